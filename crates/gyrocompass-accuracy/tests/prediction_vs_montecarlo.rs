@@ -20,7 +20,7 @@ use gyrocompass_sim::{preset, Model};
 
 /// Runs per noise type: 0.2 ms of CPU each in release.
 fn runs() -> u64 {
-    if std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some() {
+    if slow_tests() {
         10_000
     } else {
         2_500
@@ -191,4 +191,13 @@ fn cvg43_paper_designed_schedule_and_gls_against_the_bound() {
     assert!(std(&on_paper, "gls") / p_paper.crlb.azimuth_sigma_deg < 1.2);
     assert!(std(&on_designed, "gls") / p_designed.crlb.azimuth_sigma_deg < 1.2);
     assert!(std(&on_paper, "paper") / std(&on_designed, "gls") > 3.0);
+}
+
+/// The long checks run in release builds (the README's `cargo test --workspace --release`) and
+/// in debug builds only with `GYROCOMPASS_SLOW_TESTS=1`; `GYROCOMPASS_QUICK_TESTS=1` skips them.
+fn slow_tests() -> bool {
+    if std::env::var_os("GYROCOMPASS_QUICK_TESTS").is_some() {
+        return false;
+    }
+    !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
 }

@@ -3,7 +3,7 @@
 //! The reference for OADEV is computed here independently, from the rate samples, in
 //! double-double arithmetic (Dekker/Knuth error-free sums, ~32 digits): prefix sums of the rates
 //! P_k, and the m-average differences P_(i+2m) − 2P_(i+m) + P_i, whose squares are summed with
-//! Neumaier's compensation. 10⁶ samples by default; 10⁸ with `GYROCOMPASS_SLOW_TESTS`.
+//! Neumaier's compensation. 10⁶ samples in debug builds; 10⁸ in release (see `slow_tests`).
 
 use gyrocompass_allan::{deviation, Kind, PhaseRecord};
 use proptest::prelude::*;
@@ -107,7 +107,7 @@ fn a_large_bias_costs_no_accuracy() {
 
 #[test]
 fn a_large_bias_costs_no_accuracy_on_1e8_samples() {
-    if std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_none() {
+    if !slow_tests() {
         eprintln!("1e8-sample accuracy test skipped: set GYROCOMPASS_SLOW_TESTS=1");
         return;
     }
@@ -142,4 +142,13 @@ proptest! {
             }
         }
     }
+}
+
+/// The long checks run in release builds (the README's `cargo test --workspace --release`) and
+/// in debug builds only with `GYROCOMPASS_SLOW_TESTS=1`; `GYROCOMPASS_QUICK_TESTS=1` skips them.
+fn slow_tests() -> bool {
+    if std::env::var_os("GYROCOMPASS_QUICK_TESTS").is_some() {
+        return false;
+    }
+    !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
 }

@@ -3,7 +3,7 @@
 //! Cs5071A caesium-clock record (`../shared/allan-vectors`, README there).
 //!
 //! The Cs5071A tables (556 990 points, hundreds of taus; ~30 s in a debug build) run when
-//! `GYROCOMPASS_SLOW_TESTS` is set (CI sets it).
+//! the build is a release build (see `slow_tests`).
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -20,15 +20,15 @@ const CI_REL_TOL: f64 = 1e-3;
 const NBS_REL_TOL: f64 = 1e-6;
 
 fn vectors() -> PathBuf {
-    // GYROCOMPASS_ALLAN_VECTORS, else GYROCOMPASS_SHARED/allan-vectors (set by .ci/run to the
-    // vendored testdata/), else the workplace's ../shared beside the repository.
+    // GYROCOMPASS_ALLAN_VECTORS or GYROCOMPASS_SHARED/allan-vectors when set, else the
+    // repository's vendored testdata/allan-vectors (a fresh clone needs no variable).
     std::env::var_os("GYROCOMPASS_ALLAN_VECTORS")
         .map(PathBuf::from)
         .or_else(|| {
             std::env::var_os("GYROCOMPASS_SHARED").map(|d| PathBuf::from(d).join("allan-vectors"))
         })
         .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/allan-vectors")
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../testdata/allan-vectors")
         })
 }
 
@@ -255,10 +255,6 @@ fn phase_and_frequency_inputs_agree() {
     }
 }
 
-fn slow_tests() -> bool {
-    std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
-}
-
 #[test]
 fn cs5071a_decade_and_all_tau_tables() {
     if !slow_tests() {
@@ -285,4 +281,13 @@ fn cs5071a_decade_and_all_tau_tables() {
             .unwrap(),
         want
     );
+}
+
+/// The long checks run in release builds (the README's `cargo test --workspace --release`) and
+/// in debug builds only with `GYROCOMPASS_SLOW_TESTS=1`; `GYROCOMPASS_QUICK_TESTS=1` skips them.
+fn slow_tests() -> bool {
+    if std::env::var_os("GYROCOMPASS_QUICK_TESTS").is_some() {
+        return false;
+    }
+    !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
 }

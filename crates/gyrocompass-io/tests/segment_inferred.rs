@@ -408,10 +408,10 @@ proptest::proptest! {
 }
 
 /// 1 kHz, two cycles 4 h apart (2.2 million rows): slow in a debug build, so behind
-/// `GYROCOMPASS_SLOW_TESTS` like the other long tests of the workspace.
+/// `slow_tests` (release builds) like the other long tests of the workspace.
 #[test]
 fn paper_cyclogram_at_1_khz() {
-    if std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_none() {
+    if !slow_tests() {
         return;
     }
     let mut synth = Synth::paper(9, 1000.0);
@@ -431,4 +431,13 @@ fn paper_cyclogram_at_1_khz() {
         "1 kHz worst boundary error {worst:.2} s; {:.1e} rows/s; held at most {held} samples",
         samples.len() as f64 / elapsed_s
     );
+}
+
+/// The long checks run in release builds (the README's `cargo test --workspace --release`) and
+/// in debug builds only with `GYROCOMPASS_SLOW_TESTS=1`; `GYROCOMPASS_QUICK_TESTS=1` skips them.
+fn slow_tests() -> bool {
+    if std::env::var_os("GYROCOMPASS_QUICK_TESTS").is_some() {
+        return false;
+    }
+    !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
 }

@@ -68,8 +68,8 @@ fn vectors() -> PathBuf {
     let root = common::repo_root();
     [
         std::env::var_os("GYROCOMPASS_SHARED").map(|d| PathBuf::from(d).join("allan-vectors")),
-        Some(root.join("../shared/allan-vectors")),
         Some(root.join("testdata/allan-vectors")),
+        Some(root.join("../shared/allan-vectors")),
     ]
     .into_iter()
     .flatten()
