@@ -441,3 +441,22 @@ fn slow_tests() -> bool {
     }
     !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
 }
+
+/// The case proptest found (seed 954, no bias, scale 3.2026): a 1 °/h step inside U1 at 5.8σ
+/// passed an absolute 3 °/h threshold at scale 1 and not at scale 3.2, so the log was refused.
+#[test]
+fn scale_of_seed_954_moves_no_boundary() {
+    let mut synth = Synth::paper(954, 1.0);
+    synth.cycles = 1;
+    let (samples, _) = synth.generate();
+    let reference = segment(&samples, InferredOptions::default()).0.unwrap();
+    let changed: Vec<Sample> = samples
+        .iter()
+        .map(|s| Sample {
+            rate_dph: 3.2026 * s.rate_dph,
+            ..*s
+        })
+        .collect();
+    let found = segment(&changed, InferredOptions::default()).0.unwrap();
+    assert_eq!(starts(&found), starts(&reference));
+}

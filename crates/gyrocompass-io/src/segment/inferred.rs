@@ -48,8 +48,8 @@
 //!    [`InferredOptions::min_score`]. An unanchored dwell was placed by the timing of its
 //!    neighbours alone: it is trimmed further by the width of the move-time range; two unanchored
 //!    dwells in a row, or a record with no anchored boundary at all, are refused. A dwell whose
-//!    inside shows a level change larger than [`InferredOptions::min_step_dph`] and
-//!    [`InferredOptions::inside_score`] σ means the log's timing does not match the cyclogram: the
+//!    inside shows a level change larger than [`InferredOptions::min_step_ratio`] of the largest
+//!    level change at a boundary of the record and [`InferredOptions::inside_score`] σ means the log's timing does not match the cyclogram: the
 //!    log is refused. Every dwell is trimmed by [`InferredOptions::margin_s`] at both ends so
 //!    that no move or settling sample enters it, the first and last dwell of a record (one end
 //!    unseen) by half the smoothing length more, and an end next to a boundary scoring below
@@ -132,12 +132,16 @@ pub struct InferredOptions {
     pub min_score: f64,
     /// Score (σ) of a level change inside a dwell above which the log is refused. Default 5.
     pub inside_score: f64,
-    /// Smallest level change inside a dwell that refuses the log, °/h. Default 3 °/h (the
-    /// paper's positions differ by 10–30 °/h).
-    pub min_step_dph: f64,
-    /// Floor of the noise scales, °/h, so that a noise-free log does not give infinite scores.
-    /// Default 0.05 °/h.
-    pub noise_floor_dph: f64,
+    /// Smallest level change inside a dwell that refuses the log, as a fraction of the largest
+    /// level change seen at a boundary of the record so far. Default 0.1 (3 °/h in the paper's
+    /// cyclogram, whose positions differ by up to 30 °/h). A ratio of rate differences, so that
+    /// the gyro's bias and scale change nothing (an absolute threshold in °/h refused a log at
+    /// scale 3.2 that it accepted at scale 1).
+    pub min_step_ratio: f64,
+    /// Floor of the noise scales as a fraction of the range of the smoothed rate in the fitted
+    /// window, so that a noise-free log does not give infinite scores. Default 10⁻⁴ (0.02 °/h on
+    /// the paper's logs, whose smoothed rate spans ~200 °/h with the moves' transients).
+    pub noise_floor_ratio: f64,
 }
 
 impl Default for InferredOptions {
@@ -154,8 +158,8 @@ impl Default for InferredOptions {
             min_partial_s: 30.0,
             min_score: 5.0,
             inside_score: 5.0,
-            min_step_dph: 3.0,
-            noise_floor_dph: 0.05,
+            min_step_ratio: 0.1,
+            noise_floor_ratio: 1e-4,
         }
     }
 }
@@ -336,6 +340,19 @@ impl Window {
         (flat - cov * cov / var_j).max(0.0)
     }
 
+    /// Largest minus smallest valid value, °/h (0 without valid values).
+    fn range(&self) -> f64 {
+        let valid = self.y.iter().zip(&self.valid).filter(|(_, v)| **v);
+        let (lo, hi) = valid.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (y, _)| {
+            (lo.min(*y), hi.max(*y))
+        });
+        if hi >= lo {
+            hi - lo
+        } else {
+            0.0
+        }
+    }
+
     /// Number of valid bins in `[a, b)`.
     fn count(&self, a: usize, b: usize) -> f64 {
         self.c[b] - self.c[a]
@@ -482,6 +499,9 @@ struct Record {
     anchored_any: bool,
     unanchored_streak: usize,
     dwells: usize,
+    /// Largest level change seen at a boundary of the record so far, °/h: the scale of
+    /// [`InferredOptions::min_step_ratio`].
+    largest_step_dph: f64,
     /// How the phase was found, for the note of the record's first emitted dwell.
     phase_note: String,
 }
@@ -499,6 +519,7 @@ impl Record {
             anchored_any: false,
             unanchored_streak: 0,
             dwells: 0,
+            largest_step_dph: 0.0,
             phase_note: String::new(),
         }
     }
@@ -568,8 +589,8 @@ impl InferredSegmenter {
             ("record gap", o.record_gap_s),
             ("minimum boundary score", o.min_score),
             ("inside score", o.inside_score),
-            ("minimum step", o.min_step_dph),
-            ("noise floor", o.noise_floor_dph),
+            ("minimum step ratio", o.min_step_ratio),
+            ("noise floor ratio", o.noise_floor_ratio),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(format!(
@@ -747,7 +768,7 @@ impl InferredSegmenter {
         let sigma = w
             .lag_sigma(4 * self.half_bins + 1)
             .unwrap_or(0.0)
-            .max(self.options.noise_floor_dph);
+            .max(self.noise_floor(w));
         MOVE_PENALTY_SIGMA2 * sigma * sigma
     }
 
@@ -763,6 +784,13 @@ impl InferredSegmenter {
         (b > a).then_some((a, b))
     }
 
+    /// Floor of the noise scales in `w`, °/h: a fraction of the range of its smoothed rate (a
+    /// scale of the data itself, not a number in °/h; the smallest positive number for a constant
+    /// rate, whose scores are then 0).
+    fn noise_floor(&self, w: &Window) -> f64 {
+        (self.options.noise_floor_ratio * w.range()).max(f64::MIN_POSITIVE)
+    }
+
     /// Noise scales from the dwells of a fit, pooled with recent dwells of the record.
     fn noise(&self, w: &Window, fit: &Fit) -> Noise {
         let mut levels: Vec<f64> = self.level_pool.iter().copied().collect();
@@ -776,7 +804,7 @@ impl InferredSegmenter {
             levels.extend(l);
             spreads.extend(sp);
         }
-        let floor = self.options.noise_floor_dph;
+        let floor = self.noise_floor(w);
         let sigma_y = median(&mut spreads).map_or(floor, |m| m.max(floor));
         let sigma_level = median(&mut levels).map_or(sigma_y, |m| (MAD_TO_SIGMA * m).max(floor));
         Noise {
@@ -810,19 +838,8 @@ impl InferredSegmenter {
     /// Score of the boundary made by the move span at index `i` of a fit (dwells on both sides
     /// needed), σ.
     fn boundary_score(&self, w: &Window, fit: &Fit, i: usize, noise: Noise) -> Option<f64> {
-        let left = fit.spans.get(i.checked_sub(1)?)?;
+        let (ml, mr) = self.boundary_levels(w, fit, i)?;
         let mv = fit.spans.get(i)?;
-        let right = fit.spans.get(i + 1)?;
-        let g = 2 * self.half_bins;
-        let l = self.level_bins;
-        let la_end = left.end.saturating_sub(g).max(left.start + 1).min(left.end);
-        let la = la_end.saturating_sub(l).max(left.start);
-        let rb_start = (right.start + g)
-            .min(right.end.saturating_sub(1))
-            .max(right.start);
-        let rb = (rb_start + l).min(right.end);
-        let (ml, _) = w.mean(la, la_end)?;
-        let (mr, _) = w.mean(rb_start, rb)?;
         let level = (mr - ml).abs() / noise.sigma_level;
         let (lo, hi) = (ml.min(mr), ml.max(mr));
         let h = self.half_bins;
@@ -834,6 +851,24 @@ impl InferredSegmenter {
             })
             .fold(0.0, f64::max);
         Some(level.max(peak / noise.sigma_y))
+    }
+
+    /// The levels (°/h) of the two level windows on either side of the move span at index `i`
+    /// of a fit, outside the smoothing's reach.
+    fn boundary_levels(&self, w: &Window, fit: &Fit, i: usize) -> Option<(f64, f64)> {
+        let left = fit.spans.get(i.checked_sub(1)?)?;
+        let right = fit.spans.get(i + 1)?;
+        let g = 2 * self.half_bins;
+        let l = self.level_bins;
+        let la_end = left.end.saturating_sub(g).max(left.start + 1).min(left.end);
+        let la = la_end.saturating_sub(l).max(left.start);
+        let rb_start = (right.start + g)
+            .min(right.end.saturating_sub(1))
+            .max(right.start);
+        let rb = (rb_start + l).min(right.end);
+        let (ml, _) = w.mean(la, la_end)?;
+        let (mr, _) = w.mean(rb_start, rb)?;
+        Some((ml, mr))
     }
 
     /// The largest level change inside a dwell span (°/h) and where (window bin).
@@ -950,6 +985,13 @@ impl InferredSegmenter {
             }
         };
         let noise = self.noise(&w, &fit);
+        for i in 0..fit.spans.len() {
+            if let Some((ml, mr)) = self.boundary_levels(&w, &fit, i) {
+                if fit.spans[i].kind == Kind::Move {
+                    rec.largest_step_dph = rec.largest_step_dph.max((mr - ml).abs());
+                }
+            }
+        }
         let skip = usize::from(rec.track.is_some_and(|t| t.anchor > from));
         let mut decided = Vec::new();
         let last_dwell = fit
@@ -1110,7 +1152,8 @@ impl InferredSegmenter {
         let label = self.labels[d.step].clone();
         if let Some((step_dph, at, factor)) = d.inside {
             let sigma = noise.sigma_level * factor;
-            if step_dph > o.min_step_dph && step_dph > o.inside_score * sigma {
+            let min_step_dph = o.min_step_ratio * rec.largest_step_dph;
+            if step_dph > min_step_dph && step_dph > o.inside_score * sigma {
                 return Err(self.refuse(
                     start_s,
                     end_s,
