@@ -384,7 +384,15 @@ fn starts(found: &[FoundDwell]) -> Vec<f64> {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(8))]
+    // Integration tests have no lib.rs beside them for proptest's default persistence: name
+    // the regression file (relative to the crate, where `cargo test` runs).
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 8,
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct(
+            "proptest-regressions/segment_inferred.txt",
+        ))),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
 
     /// The segmentation does not depend on the gyro's bias or scale: U → a·U + b (a > 0) moves
     /// no boundary (every score and test is a ratio of rate differences).

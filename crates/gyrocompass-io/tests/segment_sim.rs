@@ -7,7 +7,7 @@
 use gyrocompass_io::log::Sample;
 use gyrocompass_io::segment::inferred::{InferredOptions, InferredSegmenter};
 use gyrocompass_io::segment::{FoundDwell, Segmenter};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_io::{Cyclogram, InputError};
 use gyrocompass_sim::engine::{simulate, Row, Sink};
 use gyrocompass_sim::{preset, SimError};
 
@@ -77,7 +77,26 @@ impl Sink for Collect {
 }
 
 fn run(rate_hz: f64, power_ons: u32, cycles: u32, seed: u64) -> (Vec<FoundDwell>, Collect) {
-    let mut model = preset::cvg43_paper();
+    let (found, sink) = run_preset(
+        "cvg43-paper",
+        rate_hz,
+        power_ons,
+        cycles,
+        seed,
+        InferredOptions::default(),
+    );
+    (found.unwrap(), sink)
+}
+
+fn run_preset(
+    name: &str,
+    rate_hz: f64,
+    power_ons: u32,
+    cycles: u32,
+    seed: u64,
+    options: InferredOptions,
+) -> (Result<Vec<FoundDwell>, InputError>, Collect) {
+    let mut model = preset::by_name(name).unwrap();
     model.output.rate_hz = rate_hz;
     model.output.internal_rate_hz = model.output.internal_rate_hz.max(rate_hz);
     model.campaign.power_ons = power_ons;
@@ -85,14 +104,15 @@ fn run(rate_hz: f64, power_ons: u32, cycles: u32, seed: u64) -> (Vec<FoundDwell>
     let cyclogram = Cyclogram::paper();
     let mut sink = Collect::default();
     simulate(&model, &cyclogram, seed, &mut sink).unwrap();
-    let mut seg =
-        InferredSegmenter::new(&cyclogram, InferredOptions::default(), "sim.csv").unwrap();
+    let mut seg = InferredSegmenter::new(&cyclogram, options, "sim.csv").unwrap();
     let mut out = Vec::new();
-    for s in &sink.samples {
-        seg.push(s, &mut out).unwrap();
-    }
-    seg.finish(&mut out).unwrap();
-    (out, sink)
+    let result = sink
+        .samples
+        .iter()
+        .try_for_each(|s| seg.push(s, &mut out))
+        .and_then(|()| seg.finish(&mut out))
+        .map(|()| out);
+    (result, sink)
 }
 
 /// Every true dwell is found once, at its position, with no sample outside it; returns the
@@ -160,4 +180,79 @@ fn simulated_paper_cycles_at_100_hz() {
         "sim 100 Hz: {} dwells, worst boundary error {worst:.2} s",
         found.len()
     );
+}
+
+/// Goal of the mean fraction of a true dwell's samples that its found dwell keeps (Issue 10).
+const MEAN_COVERAGE: f64 = 0.95;
+
+/// Mean and smallest fraction of each labelled dwell's samples kept by the found dwell, and the
+/// number of found samples outside the labelled dwell (moves, settling).
+fn coverage(found: &[FoundDwell], sink: &Collect) -> (f64, f64, usize) {
+    assert_eq!(
+        found.len(),
+        sink.truth.len(),
+        "one dwell per labelled dwell"
+    );
+    let (mut sum, mut min, mut foreign) = (0.0, f64::INFINITY, 0);
+    for (f, t) in found.iter().zip(&sink.truth) {
+        let inside = |time: f64| time >= t.start_s && time <= t.end_s;
+        let true_count = sink.samples.iter().filter(|s| inside(s.time_s)).count();
+        let kept = f.dwell.times_s.iter().filter(|&&x| inside(x)).count();
+        foreign += f.dwell.times_s.len() - kept;
+        let fraction = kept as f64 / true_count as f64;
+        if std::env::var_os("SEGMENT_DEBUG").is_some() {
+            let first = f.dwell.times_s.first().copied().unwrap_or(f64::NAN);
+            let last = f.dwell.times_s.last().copied().unwrap_or(f64::NAN);
+            eprintln!(
+                "{} {fraction:.3} start {:+.1} end {:+.1} {}",
+                t.label,
+                first - t.start_s,
+                t.end_s - last,
+                f.note
+            );
+        }
+        sum += fraction;
+        min = min.min(fraction);
+    }
+    (sum / found.len() as f64, min, foreign)
+}
+
+/// Every preset, two seeds, two power-ons of three cycles at 1 Hz, measured against the labels.
+/// The default placement keeps no move or settling sample in any dwell; the located placement
+/// (`locate_moves`) keeps at least [`MEAN_COVERAGE`] of the dwells on average except on `mems`,
+/// which is refused at some seeds (its elevation moves show neither a transient nor a level
+/// change of 5σ in 30 s windows) and where it keeps 91 %.
+/// Issue 10's goal (both at once, and ≥ 90 % of every dwell) is not reached yet; the figures are
+/// in `docs/segmentation.md`.
+#[test]
+fn coverage_of_the_true_dwells_on_every_preset() {
+    for name in preset::NAMES {
+        for seed in [11, 12] {
+            let default = InferredOptions::default();
+            let located = InferredOptions {
+                locate_moves: true,
+                ..default
+            };
+            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, default);
+            let Ok(found) = found else {
+                assert_eq!(name, "mems", "{found:?}");
+                continue;
+            };
+            let (mean, min, foreign) = coverage(&found, &sink);
+            let (found_l, sink_l) = run_preset(name, 1.0, 2, 3, seed, located);
+            let (mean_l, min_l, foreign_l) = coverage(&found_l.unwrap(), &sink_l);
+            eprintln!(
+                "{name:12} seed {seed}: {} dwells; default: mean {:.1} %, min {:.1} %, foreign {foreign}; located: mean {:.1} %, min {:.1} %, foreign {foreign_l}",
+                found.len(),
+                100.0 * mean,
+                100.0 * min,
+                100.0 * mean_l,
+                100.0 * min_l,
+            );
+            assert_eq!(foreign, 0, "{name} seed {seed}");
+            if name != "mems" {
+                assert!(mean_l >= MEAN_COVERAGE, "{name} seed {seed}: {mean_l}");
+            }
+        }
+    }
 }

@@ -114,6 +114,15 @@ pub struct InferredOptions {
     /// 2 s where a move shows a transient, to about 7 s where only the level ramps (see
     /// `docs/segmentation.md`), and up to 3 s of settling after a move look like the dwell.
     pub margin_s: f64,
+    /// Place each dwell from the moves located next to it by a model fit (see
+    /// `InferredSegmenter::locate_move`) instead of the template fit's placement with its trims.
+    /// Default false: on the simulator's presets it keeps 96–98 % of each dwell instead of 86 %,
+    /// but some moves are still located 2–7 s late, which lets move samples into dwells (see
+    /// `docs/segmentation.md`).
+    pub locate_moves: bool,
+    /// Trimmed from both ends of a dwell placed from the located moves, s. Default 1 s (the
+    /// bin).
+    pub located_margin_s: f64,
     /// Settling beyond the cyclogram's longest move that may precede a dwell, s. Default 5 s.
     pub extra_move_s: f64,
     /// Longest pause between the last dwell of a cycle and the first of the next within one
@@ -151,6 +160,8 @@ impl Default for InferredOptions {
             smooth_s: 10.0,
             level_window_s: 30.0,
             margin_s: 8.0,
+            locate_moves: false,
+            located_margin_s: 1.0,
             extra_move_s: 5.0,
             cycle_gap_max_s: 60.0,
             record_gap_s: 30.0,
@@ -375,6 +386,122 @@ impl Window {
     }
 }
 
+/// The segmenter's smoothing of `v` (bins weighted by `counts`): a centred moving average of
+/// 2h + 1 bins over the bins with samples, then one over the first pass's values; a bin no first
+/// window reaches stays 0.
+fn smooth_twice(v: &[f64], counts: &[f64], h: usize) -> Vec<f64> {
+    let n = v.len();
+    let (mut ps, mut pc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        ps[j + 1] = ps[j] + v[j] * counts[j];
+        pc[j + 1] = pc[j] + counts[j];
+    }
+    let (mut zs, mut zc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
+        let c = pc[b] - pc[a];
+        let (z, w) = if c > 0.0 {
+            ((ps[b] - ps[a]) / c, 1.0)
+        } else {
+            (0.0, 0.0)
+        };
+        zs[j + 1] = zs[j] + z;
+        zc[j + 1] = zc[j] + w;
+    }
+    (0..n)
+        .map(|j| {
+            let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
+            let c = zc[b] - zc[a];
+            if c > 0.0 {
+                (zs[b] - zs[a]) / c
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Fraction of a move's accelerating (and decelerating) time in the model of
+/// [`InferredSegmenter::locate_move`]: a trapezoidal speed profile, as indexing tables move.
+const MOVE_ACCEL_FRACTION: f64 = 0.25;
+
+/// At the fraction `x` of a move, the table's speed relative to its top speed (a trapezoid) and
+/// the fraction of the angle swept so far (its integral), which is how the level changes.
+fn trapezoid_move(x: f64) -> (f64, f64) {
+    let a = MOVE_ACCEL_FRACTION;
+    let speed = (x / a).min(1.0).min((1.0 - x) / a).max(0.0);
+    let swept = if x < a {
+        x * x / (2.0 * a)
+    } else if x < 1.0 - a {
+        a / 2.0 + (x - a)
+    } else {
+        (1.0 - a) - (1.0 - x) * (1.0 - x) / (2.0 * a)
+    };
+    (speed, swept / (1.0 - a))
+}
+
+/// Residual sum of squares of the least-squares fit of `y` by the four `basis` vectors over
+/// `[lo, hi)`, bins without samples within `reach` excluded; `None` if the fit is degenerate.
+fn least_squares_rss(
+    basis: &[Vec<f64>; 4],
+    y: &[f64],
+    counts: &[f64],
+    (lo, hi): (usize, usize),
+    reach: usize,
+) -> Option<f64> {
+    let mut has = vec![0.0; counts.len() + 1];
+    for (j, c) in counts.iter().enumerate() {
+        has[j + 1] = has[j] + if *c > 0.0 { 1.0 } else { 0.0 };
+    }
+    let full = |j: usize| {
+        let (a, b) = (j.saturating_sub(reach), (j + reach + 1).min(counts.len()));
+        has[b] - has[a] == (b - a) as f64
+    };
+    let mut ata = [[0.0; 4]; 4];
+    let mut aty = [0.0; 4];
+    let mut yy = 0.0;
+    for j in (lo..hi).filter(|&j| full(j)) {
+        for r in 0..4 {
+            aty[r] += basis[r][j] * y[j];
+            for c in 0..4 {
+                ata[r][c] += basis[r][j] * basis[c][j];
+            }
+        }
+        yy += y[j] * y[j];
+    }
+    let x = solve4(ata, aty)?;
+    let fitted: f64 = (0..4).map(|r| x[r] * aty[r]).sum();
+    Some((yy - fitted).max(0.0))
+}
+
+/// Solves the 4×4 symmetric system `a·x = b` by Gaussian elimination with partial pivoting;
+/// `None` if it is singular to working precision.
+fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
+    let scale = (0..4).map(|i| a[i][i].abs()).fold(0.0, f64::max);
+    for col in 0..4 {
+        let piv = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() <= 1e-12 * scale {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let pivot_row = a[col];
+        for r in col + 1..4 {
+            let f = a[r][col] / pivot_row[col];
+            for (x, p) in a[r].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..4).rev() {
+        let s: f64 = (r + 1..4).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    Some(x)
+}
+
 /// Median of finite values (reorders them).
 fn median(v: &mut [f64]) -> Option<f64> {
     if v.is_empty() {
@@ -544,6 +671,10 @@ struct Decided {
     after: Option<f64>,
     move_before_bins: Option<usize>,
     inside: Option<(f64, usize, f64)>,
+    /// The dwell placed from the moves located next to it (see [`InferredSegmenter::locate_move`]),
+    /// absolute bins `[start, end)`, and whether its start is only the end of the move before
+    /// (settling there is unseen).
+    located: Option<(usize, usize, bool)>,
 }
 
 /// The inferred segmenter.
@@ -600,6 +731,7 @@ impl InferredSegmenter {
         }
         for (name, v) in [
             ("margin", o.margin_s),
+            ("located margin", o.located_margin_s),
             ("extra move time", o.extra_move_s),
             ("dwell slack", o.dwell_slack_s),
             ("minimum partial dwell", o.min_partial_s),
@@ -922,6 +1054,135 @@ impl InferredSegmenter {
             .sum()
     }
 
+    /// Places the dwell span at index `i` of `fit` (window offset `from`) from the moves located
+    /// next to it: its end is the start of the move after it (a move starts right at a dwell's
+    /// end), its start its cyclogram time earlier, but not before the end of the move before it
+    /// or the record's start. A dwell without a located move after it but ending with the data
+    /// ends there. Absolute bins, and whether the start is only the end of the move before.
+    fn locate_dwell(
+        &self,
+        rec: &Record,
+        fit: &Fit,
+        i: usize,
+        from: usize,
+    ) -> Option<(usize, usize, bool)> {
+        let span = fit.spans.get(i)?;
+        let Kind::Dwell(k) = span.kind else {
+            return None;
+        };
+        let d = self.dwell_bins[k];
+        let abs = |j: usize| j + from;
+        let near = |m: usize| -> Option<(usize, usize)> {
+            let (left, mv, right) = (
+                fit.spans.get(m.checked_sub(1)?)?,
+                fit.spans.get(m)?,
+                fit.spans.get(m + 1)?,
+            );
+            if mv.kind != Kind::Move || mv.start == 0 {
+                return None;
+            }
+            let Kind::Dwell(next) = right.kind else {
+                return None;
+            };
+            let lo = abs(left.start).max(rec.base);
+            let hi = abs(right.end).min(rec.end());
+            self.locate_move(rec, (lo, hi), abs(mv.start), self.move_into(next))
+        };
+        let before = i.checked_sub(1).and_then(near).map(|(_, q)| q);
+        let record_start = rec.base.max(abs(span.start));
+        let floor = before.unwrap_or(record_start);
+        let end = match near(i + 1) {
+            Some((p, _)) => p,
+            None if abs(span.end) >= rec.end() && before.is_some() => rec.end(),
+            None => return None,
+        };
+        let start = end.saturating_sub(d);
+        if before.is_none() && start < record_start && span.start > 0 {
+            return None;
+        }
+        (end > floor).then_some((start.max(floor), end, start <= floor && before.is_some()))
+    }
+
+    /// Locates a move from the evidence: the raw bins of `[lo, hi)` (absolute) are modelled as
+    /// one level, a move from bin p to q, and another level; during the move the level ramps
+    /// between the two (the axis sweeps) with a trapezoidal transient (the table's rate through
+    /// cross-coupling) and a bow (the projection's curvature) of free amplitudes. The model is
+    /// smoothed exactly as the data are and compared with the smoothed data away from the
+    /// segment's ends; the (p, q) with the least squared residual win, p within twice the
+    /// smoothing's half width of `p_guess`, q − p within `len_range`. Unlike the template fit on
+    /// the smoothed bins, this does not blur the move's ends by the smoothing's width.
+    fn locate_move(
+        &self,
+        rec: &Record,
+        (lo, hi): (usize, usize),
+        p_guess: usize,
+        (len_lo, len_hi): (usize, usize),
+    ) -> Option<(usize, usize)> {
+        let h = self.half_bins;
+        let reach = 2 * h;
+        let n = hi.checked_sub(lo)?;
+        let bins: Vec<Bin> = rec
+            .bins
+            .range(lo - rec.base..hi - rec.base)
+            .copied()
+            .collect();
+        let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
+        let smooth = |v: &[f64]| smooth_twice(v, &counts, h);
+        let means: Vec<f64> = bins
+            .iter()
+            .map(|b| {
+                if b.count > 0 {
+                    b.sum / f64::from(b.count)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let y = smooth(&means);
+        let (cmp_lo, cmp_hi) = (reach, n.saturating_sub(reach));
+        let p_lo = p_guess.saturating_sub(reach).max(lo + reach + 2);
+        let p_hi = (p_guess + reach).min(hi.saturating_sub(reach + 2));
+        let mut best: Option<(f64, usize, usize)> = None;
+        for p in p_lo..=p_hi {
+            for len in len_lo.max(1)..=len_hi.max(1) {
+                let q = p + len;
+                if q + reach + 2 > hi {
+                    break;
+                }
+                let (pl, ql) = (p - lo, q - lo);
+                let basis = |f: &dyn Fn(f64) -> [f64; 4]| -> [Vec<f64>; 4] {
+                    let mut raw = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+                    for j in 0..n {
+                        let v = if j < pl {
+                            [1.0, 0.0, 0.0, 0.0]
+                        } else if j >= ql {
+                            [0.0, 1.0, 0.0, 0.0]
+                        } else {
+                            f((j - pl) as f64 + 0.5)
+                        };
+                        for (r, v) in raw.iter_mut().zip(v) {
+                            r[j] = v;
+                        }
+                    }
+                    raw.map(|r| smooth(&r))
+                };
+                let l = len as f64;
+                let b = basis(&|t| {
+                    let x = t / l;
+                    let (trapezoid, swept) = trapezoid_move(x);
+                    [1.0 - swept, swept, trapezoid, 4.0 * x * (1.0 - x)]
+                });
+                let Some(rss) = least_squares_rss(&b, &y, &counts, (cmp_lo, cmp_hi), reach) else {
+                    continue;
+                };
+                if best.is_none_or(|(r, _, _)| rss < r) {
+                    best = Some((rss, p, q));
+                }
+            }
+        }
+        best.map(|(_, p, q)| (p, q))
+    }
+
     fn time_of(&self, rec: &Record, abs_bin: usize) -> f64 {
         rec.t0 + abs_bin as f64 * self.options.bin_s
     }
@@ -1020,6 +1281,11 @@ impl InferredSegmenter {
                 after,
                 move_before_bins,
                 inside: self.inside_step(&w, s).map(|(d, p, f)| (d, p + from, f)),
+                located: if self.options.locate_moves {
+                    self.locate_dwell(rec, &fit, i, from)
+                } else {
+                    None
+                },
             });
             // Pool this dwell's noise for later fits of the record.
             let (levels, spread) = self.dwell_noise(&w, s);
@@ -1209,7 +1475,19 @@ impl InferredSegmenter {
             how = ", placed by timing alone".to_string();
         }
         rec.dwells += 1;
-        let (trim_before_s, trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
+        let (mut trim_before_s, mut trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
+        let (mut start_s, mut end_s) = (start_s, end_s);
+        if let (true, Some((a, b, settle_unseen))) = (anchored, d.located) {
+            // Placed from the located moves: only their uncertainty is trimmed, and at the start
+            // the settling the gyro does not see if the start is only the end of the move before.
+            (start_s, end_s) = (
+                self.time_of(rec, a),
+                self.time_of(rec, b).min(rec.last_time_s + o.bin_s),
+            );
+            trim_before_s = o.located_margin_s + if settle_unseen { o.extra_move_s } else { 0.0 };
+            trim_after_s = o.located_margin_s;
+            how.push_str(", placed from the located moves");
+        }
         let ta = start_s + trim_before_s;
         let tb = end_s - trim_after_s;
         let mut dwell = RawDwell::new(self.steps[d.step].0);
