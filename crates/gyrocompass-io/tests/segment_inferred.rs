@@ -384,7 +384,15 @@ fn starts(found: &[FoundDwell]) -> Vec<f64> {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(8))]
+    // Integration tests have no lib.rs beside them for proptest's default persistence: name
+    // the regression file (relative to the crate, where `cargo test` runs).
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 8,
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct(
+            "proptest-regressions/segment_inferred.txt",
+        ))),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
 
     /// The segmentation does not depend on the gyro's bias or scale: U → a·U + b (a > 0) moves
     /// no boundary (every score and test is a ratio of rate differences).
@@ -440,4 +448,23 @@ fn slow_tests() -> bool {
         return false;
     }
     !cfg!(debug_assertions) || std::env::var_os("GYROCOMPASS_SLOW_TESTS").is_some()
+}
+
+/// The case proptest found (seed 954, no bias, scale 3.2026): a 1 °/h step inside U1 at 5.8σ
+/// passed an absolute 3 °/h threshold at scale 1 and not at scale 3.2, so the log was refused.
+#[test]
+fn scale_of_seed_954_moves_no_boundary() {
+    let mut synth = Synth::paper(954, 1.0);
+    synth.cycles = 1;
+    let (samples, _) = synth.generate();
+    let reference = segment(&samples, InferredOptions::default()).0.unwrap();
+    let changed: Vec<Sample> = samples
+        .iter()
+        .map(|s| Sample {
+            rate_dph: 3.2026 * s.rate_dph,
+            ..*s
+        })
+        .collect();
+    let found = segment(&changed, InferredOptions::default()).0.unwrap();
+    assert_eq!(starts(&found), starts(&reference));
 }

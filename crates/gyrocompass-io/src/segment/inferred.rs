@@ -48,8 +48,8 @@
 //!    [`InferredOptions::min_score`]. An unanchored dwell was placed by the timing of its
 //!    neighbours alone: it is trimmed further by the width of the move-time range; two unanchored
 //!    dwells in a row, or a record with no anchored boundary at all, are refused. A dwell whose
-//!    inside shows a level change larger than [`InferredOptions::min_step_dph`] and
-//!    [`InferredOptions::inside_score`] σ means the log's timing does not match the cyclogram: the
+//!    inside shows a level change larger than [`InferredOptions::min_step_ratio`] of the largest
+//!    level change at a boundary of the record and [`InferredOptions::inside_score`] σ means the log's timing does not match the cyclogram: the
 //!    log is refused. Every dwell is trimmed by [`InferredOptions::margin_s`] at both ends so
 //!    that no move or settling sample enters it, the first and last dwell of a record (one end
 //!    unseen) by half the smoothing length more, and an end next to a boundary scoring below
@@ -114,6 +114,15 @@ pub struct InferredOptions {
     /// 2 s where a move shows a transient, to about 7 s where only the level ramps (see
     /// `docs/segmentation.md`), and up to 3 s of settling after a move look like the dwell.
     pub margin_s: f64,
+    /// Place each dwell from the moves located next to it by a model fit (see
+    /// `InferredSegmenter::locate_move`) instead of the template fit's placement with its trims.
+    /// Default false: on the simulator's presets it keeps 96–98 % of each dwell instead of 86 %,
+    /// but some moves are still located 2–7 s late, which lets move samples into dwells (see
+    /// `docs/segmentation.md`).
+    pub locate_moves: bool,
+    /// Trimmed from both ends of a dwell placed from the located moves, s. Default 1 s (the
+    /// bin).
+    pub located_margin_s: f64,
     /// Settling beyond the cyclogram's longest move that may precede a dwell, s. Default 5 s.
     pub extra_move_s: f64,
     /// Longest pause between the last dwell of a cycle and the first of the next within one
@@ -132,12 +141,16 @@ pub struct InferredOptions {
     pub min_score: f64,
     /// Score (σ) of a level change inside a dwell above which the log is refused. Default 5.
     pub inside_score: f64,
-    /// Smallest level change inside a dwell that refuses the log, °/h. Default 3 °/h (the
-    /// paper's positions differ by 10–30 °/h).
-    pub min_step_dph: f64,
-    /// Floor of the noise scales, °/h, so that a noise-free log does not give infinite scores.
-    /// Default 0.05 °/h.
-    pub noise_floor_dph: f64,
+    /// Smallest level change inside a dwell that refuses the log, as a fraction of the largest
+    /// level change seen at a boundary of the record so far. Default 0.1 (3 °/h in the paper's
+    /// cyclogram, whose positions differ by up to 30 °/h). A ratio of rate differences, so that
+    /// the gyro's bias and scale change nothing (an absolute threshold in °/h refused a log at
+    /// scale 3.2 that it accepted at scale 1).
+    pub min_step_ratio: f64,
+    /// Floor of the noise scales as a fraction of the range of the smoothed rate in the fitted
+    /// window, so that a noise-free log does not give infinite scores. Default 10⁻⁴ (0.02 °/h on
+    /// the paper's logs, whose smoothed rate spans ~200 °/h with the moves' transients).
+    pub noise_floor_ratio: f64,
 }
 
 impl Default for InferredOptions {
@@ -147,6 +160,8 @@ impl Default for InferredOptions {
             smooth_s: 10.0,
             level_window_s: 30.0,
             margin_s: 8.0,
+            locate_moves: false,
+            located_margin_s: 1.0,
             extra_move_s: 5.0,
             cycle_gap_max_s: 60.0,
             record_gap_s: 30.0,
@@ -154,8 +169,8 @@ impl Default for InferredOptions {
             min_partial_s: 30.0,
             min_score: 5.0,
             inside_score: 5.0,
-            min_step_dph: 3.0,
-            noise_floor_dph: 0.05,
+            min_step_ratio: 0.1,
+            noise_floor_ratio: 1e-4,
         }
     }
 }
@@ -336,6 +351,19 @@ impl Window {
         (flat - cov * cov / var_j).max(0.0)
     }
 
+    /// Largest minus smallest valid value, °/h (0 without valid values).
+    fn range(&self) -> f64 {
+        let valid = self.y.iter().zip(&self.valid).filter(|(_, v)| **v);
+        let (lo, hi) = valid.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (y, _)| {
+            (lo.min(*y), hi.max(*y))
+        });
+        if hi >= lo {
+            hi - lo
+        } else {
+            0.0
+        }
+    }
+
     /// Number of valid bins in `[a, b)`.
     fn count(&self, a: usize, b: usize) -> f64 {
         self.c[b] - self.c[a]
@@ -356,6 +384,122 @@ impl Window {
         let c = self.c[b] - self.c[a];
         (c > 0.0).then(|| ((self.s1[b] - self.s1[a]) / c + self.reference, c))
     }
+}
+
+/// The segmenter's smoothing of `v` (bins weighted by `counts`): a centred moving average of
+/// 2h + 1 bins over the bins with samples, then one over the first pass's values; a bin no first
+/// window reaches stays 0.
+fn smooth_twice(v: &[f64], counts: &[f64], h: usize) -> Vec<f64> {
+    let n = v.len();
+    let (mut ps, mut pc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        ps[j + 1] = ps[j] + v[j] * counts[j];
+        pc[j + 1] = pc[j] + counts[j];
+    }
+    let (mut zs, mut zc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
+        let c = pc[b] - pc[a];
+        let (z, w) = if c > 0.0 {
+            ((ps[b] - ps[a]) / c, 1.0)
+        } else {
+            (0.0, 0.0)
+        };
+        zs[j + 1] = zs[j] + z;
+        zc[j + 1] = zc[j] + w;
+    }
+    (0..n)
+        .map(|j| {
+            let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
+            let c = zc[b] - zc[a];
+            if c > 0.0 {
+                (zs[b] - zs[a]) / c
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Fraction of a move's accelerating (and decelerating) time in the model of
+/// [`InferredSegmenter::locate_move`]: a trapezoidal speed profile, as indexing tables move.
+const MOVE_ACCEL_FRACTION: f64 = 0.25;
+
+/// At the fraction `x` of a move, the table's speed relative to its top speed (a trapezoid) and
+/// the fraction of the angle swept so far (its integral), which is how the level changes.
+fn trapezoid_move(x: f64) -> (f64, f64) {
+    let a = MOVE_ACCEL_FRACTION;
+    let speed = (x / a).min(1.0).min((1.0 - x) / a).max(0.0);
+    let swept = if x < a {
+        x * x / (2.0 * a)
+    } else if x < 1.0 - a {
+        a / 2.0 + (x - a)
+    } else {
+        (1.0 - a) - (1.0 - x) * (1.0 - x) / (2.0 * a)
+    };
+    (speed, swept / (1.0 - a))
+}
+
+/// Residual sum of squares of the least-squares fit of `y` by the four `basis` vectors over
+/// `[lo, hi)`, bins without samples within `reach` excluded; `None` if the fit is degenerate.
+fn least_squares_rss(
+    basis: &[Vec<f64>; 4],
+    y: &[f64],
+    counts: &[f64],
+    (lo, hi): (usize, usize),
+    reach: usize,
+) -> Option<f64> {
+    let mut has = vec![0.0; counts.len() + 1];
+    for (j, c) in counts.iter().enumerate() {
+        has[j + 1] = has[j] + if *c > 0.0 { 1.0 } else { 0.0 };
+    }
+    let full = |j: usize| {
+        let (a, b) = (j.saturating_sub(reach), (j + reach + 1).min(counts.len()));
+        has[b] - has[a] == (b - a) as f64
+    };
+    let mut ata = [[0.0; 4]; 4];
+    let mut aty = [0.0; 4];
+    let mut yy = 0.0;
+    for j in (lo..hi).filter(|&j| full(j)) {
+        for r in 0..4 {
+            aty[r] += basis[r][j] * y[j];
+            for c in 0..4 {
+                ata[r][c] += basis[r][j] * basis[c][j];
+            }
+        }
+        yy += y[j] * y[j];
+    }
+    let x = solve4(ata, aty)?;
+    let fitted: f64 = (0..4).map(|r| x[r] * aty[r]).sum();
+    Some((yy - fitted).max(0.0))
+}
+
+/// Solves the 4×4 symmetric system `a·x = b` by Gaussian elimination with partial pivoting;
+/// `None` if it is singular to working precision.
+fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
+    let scale = (0..4).map(|i| a[i][i].abs()).fold(0.0, f64::max);
+    for col in 0..4 {
+        let piv = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() <= 1e-12 * scale {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let pivot_row = a[col];
+        for r in col + 1..4 {
+            let f = a[r][col] / pivot_row[col];
+            for (x, p) in a[r].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for r in (0..4).rev() {
+        let s: f64 = (r + 1..4).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    Some(x)
 }
 
 /// Median of finite values (reorders them).
@@ -482,6 +626,9 @@ struct Record {
     anchored_any: bool,
     unanchored_streak: usize,
     dwells: usize,
+    /// Largest level change seen at a boundary of the record so far, °/h: the scale of
+    /// [`InferredOptions::min_step_ratio`].
+    largest_step_dph: f64,
     /// How the phase was found, for the note of the record's first emitted dwell.
     phase_note: String,
 }
@@ -499,6 +646,7 @@ impl Record {
             anchored_any: false,
             unanchored_streak: 0,
             dwells: 0,
+            largest_step_dph: 0.0,
             phase_note: String::new(),
         }
     }
@@ -523,6 +671,10 @@ struct Decided {
     after: Option<f64>,
     move_before_bins: Option<usize>,
     inside: Option<(f64, usize, f64)>,
+    /// The dwell placed from the moves located next to it (see [`InferredSegmenter::locate_move`]),
+    /// absolute bins `[start, end)`, and whether its start is only the end of the move before
+    /// (settling there is unseen).
+    located: Option<(usize, usize, bool)>,
 }
 
 /// The inferred segmenter.
@@ -568,8 +720,8 @@ impl InferredSegmenter {
             ("record gap", o.record_gap_s),
             ("minimum boundary score", o.min_score),
             ("inside score", o.inside_score),
-            ("minimum step", o.min_step_dph),
-            ("noise floor", o.noise_floor_dph),
+            ("minimum step ratio", o.min_step_ratio),
+            ("noise floor ratio", o.noise_floor_ratio),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(format!(
@@ -579,6 +731,7 @@ impl InferredSegmenter {
         }
         for (name, v) in [
             ("margin", o.margin_s),
+            ("located margin", o.located_margin_s),
             ("extra move time", o.extra_move_s),
             ("dwell slack", o.dwell_slack_s),
             ("minimum partial dwell", o.min_partial_s),
@@ -747,7 +900,7 @@ impl InferredSegmenter {
         let sigma = w
             .lag_sigma(4 * self.half_bins + 1)
             .unwrap_or(0.0)
-            .max(self.options.noise_floor_dph);
+            .max(self.noise_floor(w));
         MOVE_PENALTY_SIGMA2 * sigma * sigma
     }
 
@@ -763,6 +916,13 @@ impl InferredSegmenter {
         (b > a).then_some((a, b))
     }
 
+    /// Floor of the noise scales in `w`, °/h: a fraction of the range of its smoothed rate (a
+    /// scale of the data itself, not a number in °/h; the smallest positive number for a constant
+    /// rate, whose scores are then 0).
+    fn noise_floor(&self, w: &Window) -> f64 {
+        (self.options.noise_floor_ratio * w.range()).max(f64::MIN_POSITIVE)
+    }
+
     /// Noise scales from the dwells of a fit, pooled with recent dwells of the record.
     fn noise(&self, w: &Window, fit: &Fit) -> Noise {
         let mut levels: Vec<f64> = self.level_pool.iter().copied().collect();
@@ -776,7 +936,7 @@ impl InferredSegmenter {
             levels.extend(l);
             spreads.extend(sp);
         }
-        let floor = self.options.noise_floor_dph;
+        let floor = self.noise_floor(w);
         let sigma_y = median(&mut spreads).map_or(floor, |m| m.max(floor));
         let sigma_level = median(&mut levels).map_or(sigma_y, |m| (MAD_TO_SIGMA * m).max(floor));
         Noise {
@@ -810,19 +970,8 @@ impl InferredSegmenter {
     /// Score of the boundary made by the move span at index `i` of a fit (dwells on both sides
     /// needed), σ.
     fn boundary_score(&self, w: &Window, fit: &Fit, i: usize, noise: Noise) -> Option<f64> {
-        let left = fit.spans.get(i.checked_sub(1)?)?;
+        let (ml, mr) = self.boundary_levels(w, fit, i)?;
         let mv = fit.spans.get(i)?;
-        let right = fit.spans.get(i + 1)?;
-        let g = 2 * self.half_bins;
-        let l = self.level_bins;
-        let la_end = left.end.saturating_sub(g).max(left.start + 1).min(left.end);
-        let la = la_end.saturating_sub(l).max(left.start);
-        let rb_start = (right.start + g)
-            .min(right.end.saturating_sub(1))
-            .max(right.start);
-        let rb = (rb_start + l).min(right.end);
-        let (ml, _) = w.mean(la, la_end)?;
-        let (mr, _) = w.mean(rb_start, rb)?;
         let level = (mr - ml).abs() / noise.sigma_level;
         let (lo, hi) = (ml.min(mr), ml.max(mr));
         let h = self.half_bins;
@@ -834,6 +983,24 @@ impl InferredSegmenter {
             })
             .fold(0.0, f64::max);
         Some(level.max(peak / noise.sigma_y))
+    }
+
+    /// The levels (°/h) of the two level windows on either side of the move span at index `i`
+    /// of a fit, outside the smoothing's reach.
+    fn boundary_levels(&self, w: &Window, fit: &Fit, i: usize) -> Option<(f64, f64)> {
+        let left = fit.spans.get(i.checked_sub(1)?)?;
+        let right = fit.spans.get(i + 1)?;
+        let g = 2 * self.half_bins;
+        let l = self.level_bins;
+        let la_end = left.end.saturating_sub(g).max(left.start + 1).min(left.end);
+        let la = la_end.saturating_sub(l).max(left.start);
+        let rb_start = (right.start + g)
+            .min(right.end.saturating_sub(1))
+            .max(right.start);
+        let rb = (rb_start + l).min(right.end);
+        let (ml, _) = w.mean(la, la_end)?;
+        let (mr, _) = w.mean(rb_start, rb)?;
+        Some((ml, mr))
     }
 
     /// The largest level change inside a dwell span (°/h) and where (window bin).
@@ -885,6 +1052,135 @@ impl InferredSegmenter {
                 g.iter().map(|(m, c)| c * (m - mean).powi(2)).sum::<f64>()
             })
             .sum()
+    }
+
+    /// Places the dwell span at index `i` of `fit` (window offset `from`) from the moves located
+    /// next to it: its end is the start of the move after it (a move starts right at a dwell's
+    /// end), its start its cyclogram time earlier, but not before the end of the move before it
+    /// or the record's start. A dwell without a located move after it but ending with the data
+    /// ends there. Absolute bins, and whether the start is only the end of the move before.
+    fn locate_dwell(
+        &self,
+        rec: &Record,
+        fit: &Fit,
+        i: usize,
+        from: usize,
+    ) -> Option<(usize, usize, bool)> {
+        let span = fit.spans.get(i)?;
+        let Kind::Dwell(k) = span.kind else {
+            return None;
+        };
+        let d = self.dwell_bins[k];
+        let abs = |j: usize| j + from;
+        let near = |m: usize| -> Option<(usize, usize)> {
+            let (left, mv, right) = (
+                fit.spans.get(m.checked_sub(1)?)?,
+                fit.spans.get(m)?,
+                fit.spans.get(m + 1)?,
+            );
+            if mv.kind != Kind::Move || mv.start == 0 {
+                return None;
+            }
+            let Kind::Dwell(next) = right.kind else {
+                return None;
+            };
+            let lo = abs(left.start).max(rec.base);
+            let hi = abs(right.end).min(rec.end());
+            self.locate_move(rec, (lo, hi), abs(mv.start), self.move_into(next))
+        };
+        let before = i.checked_sub(1).and_then(near).map(|(_, q)| q);
+        let record_start = rec.base.max(abs(span.start));
+        let floor = before.unwrap_or(record_start);
+        let end = match near(i + 1) {
+            Some((p, _)) => p,
+            None if abs(span.end) >= rec.end() && before.is_some() => rec.end(),
+            None => return None,
+        };
+        let start = end.saturating_sub(d);
+        if before.is_none() && start < record_start && span.start > 0 {
+            return None;
+        }
+        (end > floor).then_some((start.max(floor), end, start <= floor && before.is_some()))
+    }
+
+    /// Locates a move from the evidence: the raw bins of `[lo, hi)` (absolute) are modelled as
+    /// one level, a move from bin p to q, and another level; during the move the level ramps
+    /// between the two (the axis sweeps) with a trapezoidal transient (the table's rate through
+    /// cross-coupling) and a bow (the projection's curvature) of free amplitudes. The model is
+    /// smoothed exactly as the data are and compared with the smoothed data away from the
+    /// segment's ends; the (p, q) with the least squared residual win, p within twice the
+    /// smoothing's half width of `p_guess`, q − p within `len_range`. Unlike the template fit on
+    /// the smoothed bins, this does not blur the move's ends by the smoothing's width.
+    fn locate_move(
+        &self,
+        rec: &Record,
+        (lo, hi): (usize, usize),
+        p_guess: usize,
+        (len_lo, len_hi): (usize, usize),
+    ) -> Option<(usize, usize)> {
+        let h = self.half_bins;
+        let reach = 2 * h;
+        let n = hi.checked_sub(lo)?;
+        let bins: Vec<Bin> = rec
+            .bins
+            .range(lo - rec.base..hi - rec.base)
+            .copied()
+            .collect();
+        let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
+        let smooth = |v: &[f64]| smooth_twice(v, &counts, h);
+        let means: Vec<f64> = bins
+            .iter()
+            .map(|b| {
+                if b.count > 0 {
+                    b.sum / f64::from(b.count)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let y = smooth(&means);
+        let (cmp_lo, cmp_hi) = (reach, n.saturating_sub(reach));
+        let p_lo = p_guess.saturating_sub(reach).max(lo + reach + 2);
+        let p_hi = (p_guess + reach).min(hi.saturating_sub(reach + 2));
+        let mut best: Option<(f64, usize, usize)> = None;
+        for p in p_lo..=p_hi {
+            for len in len_lo.max(1)..=len_hi.max(1) {
+                let q = p + len;
+                if q + reach + 2 > hi {
+                    break;
+                }
+                let (pl, ql) = (p - lo, q - lo);
+                let basis = |f: &dyn Fn(f64) -> [f64; 4]| -> [Vec<f64>; 4] {
+                    let mut raw = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+                    for j in 0..n {
+                        let v = if j < pl {
+                            [1.0, 0.0, 0.0, 0.0]
+                        } else if j >= ql {
+                            [0.0, 1.0, 0.0, 0.0]
+                        } else {
+                            f((j - pl) as f64 + 0.5)
+                        };
+                        for (r, v) in raw.iter_mut().zip(v) {
+                            r[j] = v;
+                        }
+                    }
+                    raw.map(|r| smooth(&r))
+                };
+                let l = len as f64;
+                let b = basis(&|t| {
+                    let x = t / l;
+                    let (trapezoid, swept) = trapezoid_move(x);
+                    [1.0 - swept, swept, trapezoid, 4.0 * x * (1.0 - x)]
+                });
+                let Some(rss) = least_squares_rss(&b, &y, &counts, (cmp_lo, cmp_hi), reach) else {
+                    continue;
+                };
+                if best.is_none_or(|(r, _, _)| rss < r) {
+                    best = Some((rss, p, q));
+                }
+            }
+        }
+        best.map(|(_, p, q)| (p, q))
     }
 
     fn time_of(&self, rec: &Record, abs_bin: usize) -> f64 {
@@ -950,6 +1246,13 @@ impl InferredSegmenter {
             }
         };
         let noise = self.noise(&w, &fit);
+        for i in 0..fit.spans.len() {
+            if let Some((ml, mr)) = self.boundary_levels(&w, &fit, i) {
+                if fit.spans[i].kind == Kind::Move {
+                    rec.largest_step_dph = rec.largest_step_dph.max((mr - ml).abs());
+                }
+            }
+        }
         let skip = usize::from(rec.track.is_some_and(|t| t.anchor > from));
         let mut decided = Vec::new();
         let last_dwell = fit
@@ -978,6 +1281,11 @@ impl InferredSegmenter {
                 after,
                 move_before_bins,
                 inside: self.inside_step(&w, s).map(|(d, p, f)| (d, p + from, f)),
+                located: if self.options.locate_moves {
+                    self.locate_dwell(rec, &fit, i, from)
+                } else {
+                    None
+                },
             });
             // Pool this dwell's noise for later fits of the record.
             let (levels, spread) = self.dwell_noise(&w, s);
@@ -1110,7 +1418,8 @@ impl InferredSegmenter {
         let label = self.labels[d.step].clone();
         if let Some((step_dph, at, factor)) = d.inside {
             let sigma = noise.sigma_level * factor;
-            if step_dph > o.min_step_dph && step_dph > o.inside_score * sigma {
+            let min_step_dph = o.min_step_ratio * rec.largest_step_dph;
+            if step_dph > min_step_dph && step_dph > o.inside_score * sigma {
                 return Err(self.refuse(
                     start_s,
                     end_s,
@@ -1166,7 +1475,19 @@ impl InferredSegmenter {
             how = ", placed by timing alone".to_string();
         }
         rec.dwells += 1;
-        let (trim_before_s, trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
+        let (mut trim_before_s, mut trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
+        let (mut start_s, mut end_s) = (start_s, end_s);
+        if let (true, Some((a, b, settle_unseen))) = (anchored, d.located) {
+            // Placed from the located moves: only their uncertainty is trimmed, and at the start
+            // the settling the gyro does not see if the start is only the end of the move before.
+            (start_s, end_s) = (
+                self.time_of(rec, a),
+                self.time_of(rec, b).min(rec.last_time_s + o.bin_s),
+            );
+            trim_before_s = o.located_margin_s + if settle_unseen { o.extra_move_s } else { 0.0 };
+            trim_after_s = o.located_margin_s;
+            how.push_str(", placed from the located moves");
+        }
         let ta = start_s + trim_before_s;
         let tb = end_s - trim_after_s;
         let mut dwell = RawDwell::new(self.steps[d.step].0);
