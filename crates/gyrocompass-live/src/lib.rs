@@ -11,5 +11,6 @@
 
 pub mod clock;
 pub mod gyro;
+pub mod table;
 pub mod transport;
 pub mod uri;
