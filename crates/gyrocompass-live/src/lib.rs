@@ -10,7 +10,9 @@
 #![forbid(unsafe_code)]
 
 pub mod clock;
+pub mod emulator;
 pub mod gyro;
+pub mod nmea;
 pub mod table;
 pub mod transport;
 pub mod uri;

@@ -10,6 +10,7 @@
 pub mod ascii;
 pub mod dsp3000;
 pub mod kvh1750;
+pub mod source;
 pub mod timestamp;
 
 use crate::uri::{GyroDevice, GyroFormat};
