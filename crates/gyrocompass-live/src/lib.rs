@@ -12,6 +12,7 @@
 pub mod clock;
 pub mod emulator;
 pub mod gyro;
+pub mod journal;
 pub mod nmea;
 pub mod table;
 pub mod transport;
