@@ -14,6 +14,7 @@ pub mod emulator;
 pub mod gyro;
 pub mod journal;
 pub mod nmea;
+pub mod runner;
 pub mod table;
 pub mod transport;
 pub mod uri;
