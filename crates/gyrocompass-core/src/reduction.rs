@@ -11,6 +11,10 @@
 //! `raw_std` (samples), `reduced_std` (w-sample moving averages) and `value_sigma`, a standard
 //! error of the value by the method of batch means over non-overlapping w-sample blocks, which
 //! stays honest when the fast ripple is strongly correlated from sample to sample.
+//!
+//! A logger that drops samples leaves holes in the time grid; [`reduce_on_grid`] places every
+//! sample on its grid slot so that the windows and blocks above are windows of *time* (w slots),
+//! the empty ones skipped, while the mean, median and trimmed mean stay over the samples.
 
 use crate::math;
 use crate::stats::CompensatedSum;
@@ -65,8 +69,8 @@ pub struct ReducedDwell {
     pub value_sigma: Option<f64>,
 }
 
-/// Reduces `samples` (in time order) with `reduction`, pre-averaging window `window` samples
-/// (the paper's 1 min; clamped to n).
+/// Reduces `samples` (in time order, evenly spaced) with `reduction`, pre-averaging window
+/// `window` samples (the paper's 1 min; clamped to n).
 ///
 /// `samples` is reordered in place by the median and trimmed reductions (they sort); the spreads
 /// are computed before that.
@@ -77,6 +81,28 @@ pub struct ReducedDwell {
 /// [0, 0.5).
 pub fn reduce(
     samples: &mut [f64],
+    reduction: Reduction,
+    window: usize,
+) -> Result<ReducedDwell, CoreError> {
+    reduce_on_grid(samples, &|k| k as u64, reduction, window)
+}
+
+/// Reduces samples that sit on a regular time grid with holes (a logger that drops samples):
+/// `slot(k)` is the grid slot of sample k (slot 0 for the first, strictly increasing; a gap of
+/// m missing samples advances the slot by m + 1), and `window` counts slots, i.e. time.
+///
+/// The mean, median and trimmed mean are over the samples. The paper's moving average is over
+/// time windows of `window` slots at every slot position (full windows only), each the mean of
+/// the samples it holds; windows that hold none are skipped. The batch-means σ is over
+/// non-overlapping time blocks of `window` slots (empty ones skipped), not over blocks of
+/// `window` samples. Without holes (`slot(k) = k`) this is [`reduce`], to the last bit.
+///
+/// # Errors
+/// As [`reduce`], and [`CoreError::InvalidParameter`] when the slots do not start at 0 or do
+/// not increase.
+pub fn reduce_on_grid(
+    samples: &mut [f64],
+    slot: &dyn Fn(usize) -> u64,
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
@@ -93,12 +119,19 @@ pub fn reduce(
     if let Some(index) = samples.iter().position(|x| !x.is_finite()) {
         return Err(CoreError::NonFinite { index });
     }
-    let w = window.min(n);
+    if slot(0) != 0 || (1..n).any(|k| slot(k) <= slot(k - 1)) {
+        return Err(CoreError::InvalidParameter {
+            name: "slot",
+            reason: "grid slots must start at 0 and increase strictly",
+        });
+    }
+    let slots = slot(n - 1) + 1;
+    let w = (window as u64).min(slots);
     let mean = mean_of(samples);
     let raw_std = std_about(samples.iter().copied(), mean);
-    let (ma_mean, reduced_std) = moving_average_stats(samples, w, mean);
-    let value_sigma =
-        batch_means_sigma(samples, w, mean).or_else(|| raw_std.map(|s| s / math::sqrt(n as f64)));
+    let (ma_mean, reduced_std) = moving_average_stats(samples, slot, w, mean);
+    let value_sigma = batch_means_sigma(samples, slot, w, mean)
+        .or_else(|| raw_std.map(|s| s / math::sqrt(n as f64)));
 
     let value = match reduction {
         Reduction::Paper => ma_mean,
@@ -155,30 +188,61 @@ fn std_about(xs: impl Iterator<Item = f64>, mean: f64) -> Option<f64> {
     (n > 1).then(|| math::sqrt(ss.total() / (n - 1) as f64))
 }
 
-/// Mean and sample std of the w-sample moving averages. Works on deviations from `mean` so that
-/// a large bias does not cost digits in the running window sum.
-fn moving_average_stats(xs: &[f64], w: usize, mean: f64) -> (f64, Option<f64>) {
-    let count = xs.len() - w + 1;
+/// Mean and sample std of the moving averages over w-slot time windows (full windows only, empty
+/// ones skipped; see [`reduce_on_grid`]). Works on deviations from `mean` so that a large bias
+/// does not cost digits in the running window sum.
+///
+/// The window content changes only where a sample enters or leaves it, so the positions are
+/// visited in runs of equal content: O(n) whatever the length of the gaps.
+fn moving_average_stats(
+    xs: &[f64],
+    slot: &dyn Fn(usize) -> u64,
+    w: u64,
+    mean: f64,
+) -> (f64, Option<f64>) {
+    let n = xs.len();
+    let last = slot(n - 1) + 1 - w;
     let mut window = CompensatedSum::new();
-    for &x in &xs[..w] {
-        window.add(x - mean);
+    // The window at position p holds samples lo..hi (slots p ..= p + w − 1).
+    let (mut lo, mut hi) = (0usize, 0usize);
+    while hi < n && slot(hi) < w {
+        window.add(xs[hi] - mean);
+        hi += 1;
     }
+    let mut p = 0u64;
+    let mut count = 0u64;
     let mut sum = CompensatedSum::new();
-    let mut first = window.total() / w as f64;
     // Second moments are accumulated about the first moving average (shifted data).
-    let shift = first;
+    let shift = window.total() / (hi - lo) as f64;
     let mut sq = CompensatedSum::new();
     let mut lin = CompensatedSum::new();
-    for j in 0..count {
-        if j > 0 {
-            window.add(xs[j + w - 1] - mean);
-            window.add(-(xs[j - 1] - mean));
-            first = window.total() / w as f64;
+    loop {
+        let enter = if hi < n { slot(hi) + 1 - w } else { u64::MAX };
+        let leave = if lo < hi { slot(lo) + 1 } else { u64::MAX };
+        let next = enter.min(leave).min(last + 1);
+        if hi > lo {
+            let run = next - p;
+            let r = run as f64;
+            let average = window.total() / (hi - lo) as f64;
+            sum.add(average * r);
+            let d = average - shift;
+            lin.add(d * r);
+            sq.add(d * d * r);
+            count += run;
         }
-        sum.add(first);
-        let d = first - shift;
-        lin.add(d);
-        sq.add(d * d);
+        if next > last {
+            break;
+        }
+        p = next;
+        // Entering before leaving, as a sliding sum over evenly spaced samples does.
+        while hi < n && slot(hi) < p + w {
+            window.add(xs[hi] - mean);
+            hi += 1;
+        }
+        while lo < hi && slot(lo) < p {
+            window.add(-(xs[lo] - mean));
+            lo += 1;
+        }
     }
     let ma_mean = mean + sum.total() / count as f64;
     let std = (count > 1).then(|| {
@@ -189,19 +253,43 @@ fn moving_average_stats(xs: &[f64], w: usize, mean: f64) -> (f64, Option<f64>) {
     (ma_mean, std)
 }
 
-/// Standard error of the mean from non-overlapping w-sample block means; `None` with < 2 blocks.
-fn batch_means_sigma(xs: &[f64], w: usize, mean: f64) -> Option<f64> {
-    let blocks = xs.len() / w;
+/// Means of the samples in each full, non-empty time block of w slots, in order.
+fn block_means<'a>(
+    xs: &'a [f64],
+    slot: &'a dyn Fn(usize) -> u64,
+    w: u64,
+) -> impl Iterator<Item = f64> + 'a {
+    let blocks = (slot(xs.len() - 1) + 1) / w;
+    let mut k = 0;
+    core::iter::from_fn(move || {
+        if k >= xs.len() {
+            return None;
+        }
+        let b = slot(k) / w;
+        if b >= blocks {
+            return None;
+        }
+        let start = k;
+        while k < xs.len() && slot(k) / w == b {
+            k += 1;
+        }
+        Some(mean_of(&xs[start..k]))
+    })
+}
+
+/// Standard error of the mean from the means of non-overlapping w-slot time blocks (empty ones
+/// skipped); `None` with < 2 blocks.
+fn batch_means_sigma(xs: &[f64], slot: &dyn Fn(usize) -> u64, w: u64, mean: f64) -> Option<f64> {
+    let blocks = block_means(xs, slot, w).count();
     if blocks < 2 {
         return None;
     }
-    let means = xs.chunks_exact(w).map(mean_of);
     let block_mean = {
         let mut s = CompensatedSum::new();
-        xs.chunks_exact(w).for_each(|b| s.add(mean_of(b) - mean));
+        block_means(xs, slot, w).for_each(|m| s.add(m - mean));
         mean + s.total() / blocks as f64
     };
-    std_about(means, block_mean).map(|s| s / math::sqrt(blocks as f64))
+    std_about(block_means(xs, slot, w), block_mean).map(|s| s / math::sqrt(blocks as f64))
 }
 
 #[cfg(test)]
@@ -259,5 +347,106 @@ mod tests {
         );
         assert!(reduce(&mut [1.0], Reduction::Mean, 0).is_err());
         assert!(reduce(&mut [1.0, 2.0], Reduction::Trimmed { fraction: 0.5 }, 1).is_err());
+    }
+
+    #[test]
+    fn moving_average_over_time_windows_with_a_hole() {
+        // Samples 1, 2, (missing), 4, 5 on slots 0, 1, 3, 4 with a 2-slot window: the windows
+        // hold {1, 2}, {2}, {4}, {4, 5} -> 1.5, 2, 4, 4.5 -> mean 3.
+        let slots = [0u64, 1, 3, 4];
+        let mut xs = [1.0, 2.0, 4.0, 5.0];
+        let r = reduce_on_grid(&mut xs, &|k| slots[k], Reduction::Paper, 2).unwrap();
+        assert_eq!(r.n, 4);
+        assert!((r.value - 3.0).abs() < 1e-15);
+        // The plain mean is over the samples.
+        let mut xs = [1.0, 2.0, 4.0, 5.0];
+        let m = reduce_on_grid(&mut xs, &|k| slots[k], Reduction::Mean, 2).unwrap();
+        assert!((m.value - 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn empty_windows_are_skipped() {
+        // Two samples 5 slots apart, window 2: positions 0..=4, of which only 0 ({7}) and
+        // 4 ({9}) hold a sample; the three empty windows between them do not count.
+        let slots = [0u64, 5];
+        let mut xs = [7.0, 9.0];
+        let r = reduce_on_grid(&mut xs, &|k| slots[k], Reduction::Paper, 2).unwrap();
+        assert!((r.value - 8.0).abs() < 1e-15);
+        assert!((r.reduced_std.unwrap() - 2f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn batch_means_are_over_time_blocks() {
+        // Blocks of 4 slots; the second block lost three of its samples. By sample count the
+        // blocks would be {0,0,0,0}, {6,0,0,0}; by time they are {0,0,0,0} and {6} -> means 0, 6:
+        // σ = std(0, 6)/√2 = 3.
+        let slots = [0u64, 1, 2, 3, 7, 8, 9, 10, 11];
+        let mut xs = [0.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 0.0];
+        let r = reduce_on_grid(&mut xs, &|k| slots[k], Reduction::Mean, 4).unwrap();
+        // Slots 0..=11 make three full blocks: {0,0,0,0}, {6}, {0,0,0,0}.
+        let means = [0.0, 6.0, 0.0];
+        let mean_of_means = 2.0;
+        let var = means
+            .iter()
+            .map(|m| (m - mean_of_means) * (m - mean_of_means))
+            .sum::<f64>()
+            / 2.0;
+        assert!((r.value_sigma.unwrap() - (var / 3.0).sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn slots_must_increase_from_zero() {
+        let mut xs = [1.0, 2.0];
+        assert!(reduce_on_grid(&mut xs, &|k| [1u64, 2][k], Reduction::Mean, 1).is_err());
+        assert!(reduce_on_grid(&mut xs, &|_| 0, Reduction::Mean, 1).is_err());
+    }
+
+    /// The definition of the paper's value on a grid, by brute force: every full window of w
+    /// slots, the mean of the samples it holds, empty windows skipped.
+    fn paper_by_definition(xs: &[f64], slots: &[u64], window: u64) -> f64 {
+        let total = slots[slots.len() - 1] + 1;
+        let w = window.min(total);
+        let (mut sum, mut count) = (0.0, 0.0);
+        for p in 0..=total - w {
+            let inside: (f64, f64) = xs
+                .iter()
+                .zip(slots)
+                .filter(|(_, &s)| s >= p && s < p + w)
+                .fold((0.0, 0.0), |(a, c), (x, _)| (a + x, c + 1.0));
+            if inside.1 > 0.0 {
+                sum += inside.0 / inside.1;
+                count += 1.0;
+            }
+        }
+        sum / count
+    }
+
+    /// Sums of up to 200 values of |x| < 1e3 in plain f64: 1e-9 bounds the difference between
+    /// the running compensated window sums and the direct sums.
+    const BRUTE_FORCE_TOL: f64 = 1e-9;
+
+    proptest::proptest! {
+        /// The run-by-run moving average is the brute-force definition, with and without holes.
+        #[test]
+        fn grid_moving_average_is_the_definition(
+            xs_steps in proptest::collection::vec((-1e3f64..1e3, 1u64..4), 1..120),
+            window in 1u64..40,
+            holes in proptest::bool::ANY,
+        ) {
+            let xs: Vec<f64> = xs_steps.iter().map(|p| p.0).collect();
+            let slots: Vec<u64> = xs_steps
+                .iter()
+                .scan(0u64, |s, p| {
+                    let here = *s;
+                    *s += if holes { p.1 } else { 1 };
+                    Some(here)
+                })
+                .collect();
+            let mut work = xs.clone();
+            let r = reduce_on_grid(&mut work, &|k| slots[k], Reduction::Paper, window as usize)
+                .unwrap();
+            let expected = paper_by_definition(&xs, &slots, window);
+            proptest::prop_assert!((r.value - expected).abs() < BRUTE_FORCE_TOL, "{} vs {}", r.value, expected);
+        }
     }
 }
