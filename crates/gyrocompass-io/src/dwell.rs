@@ -1,5 +1,12 @@
 //! From a segmented dwell's samples to its reduced value: settling cut, checks (too short, gaps
 //! in time) and the reduction of `gyrocompass_core::reduction`.
+//!
+//! A logger that records in bursts leaves gaps inside a dwell. A gap is a sampling interval
+//! longer than [`GAP_FACTOR`] times the dwell's median interval; by default a gap refuses the
+//! dwell, and with `--max-gap SECONDS` ([`DwellOptions::max_gap_s`]) gaps up to that length are
+//! accepted: every sample is placed on its slot of the regular time grid so that the reduction's
+//! windows are windows of time ([`reduction::reduce_on_grid`]), and the dwell reports its gaps
+//! and the time its samples cover.
 
 use gyrocompass_core::reduction::{self, Reduction};
 
@@ -20,8 +27,10 @@ pub struct DwellOptions {
     pub preaverage_s: f64,
     /// Time cut at the start of every dwell, s.
     pub settle_s: f64,
-    /// Minimum dwell duration after the cut, s.
+    /// Minimum time covered by samples after the cut, s.
     pub min_dwell_s: f64,
+    /// The longest gap in time accepted inside a dwell, s (`--max-gap`); `None`: none is.
+    pub max_gap_s: Option<f64>,
 }
 
 impl Default for DwellOptions {
@@ -31,6 +40,7 @@ impl Default for DwellOptions {
             preaverage_s: 60.0,
             settle_s: 0.0,
             min_dwell_s: 30.0,
+            max_gap_s: None,
         }
     }
 }
@@ -50,6 +60,12 @@ pub struct DwellReport {
     pub end_s: f64,
     /// Samples used.
     pub n: usize,
+    /// Gaps in time inside the dwell (intervals over 2.5× the median interval), after the cut.
+    pub gap_count: usize,
+    /// The longest of those gaps, s (`None` without gaps).
+    pub longest_gap_s: Option<f64>,
+    /// Time covered by the samples used: the span plus one interval, less the gaps, s.
+    pub covered_s: f64,
     /// The dwell value, °/h.
     pub value_dph: f64,
     /// Standard deviation of the raw samples, °/h.
@@ -112,27 +128,40 @@ pub fn reduce_dwell(
     let interval_s = median_interval(times);
     let cut = times.partition_point(|&t| t - t0 < options.settle_s);
     let used_times = &times[cut..];
-    let duration_s = match (used_times.first(), used_times.last()) {
-        (Some(a), Some(b)) => b - a + interval_s,
+    let end_s = *times.last().unwrap_or(&t0);
+    let gap_threshold_s = GAP_FACTOR * interval_s;
+    let mut gap_count = 0usize;
+    let mut longest_gap_s: Option<f64> = None;
+    let mut gap_excess_s = 0.0;
+    let mut refused: Option<usize> = None;
+    for (i, w) in used_times.windows(2).enumerate() {
+        let dt = w[1] - w[0];
+        if dt > gap_threshold_s {
+            gap_count += 1;
+            gap_excess_s += dt - interval_s;
+            longest_gap_s = Some(longest_gap_s.map_or(dt, |l| l.max(dt)));
+            if refused.is_none() && options.max_gap_s.is_none_or(|m| dt > m) {
+                refused = Some(i);
+            }
+        }
+    }
+    let covered_s = match (used_times.first(), used_times.last()) {
+        (Some(a), Some(b)) => b - a + interval_s - gap_excess_s,
         _ => 0.0,
     };
-    let end_s = *times.last().unwrap_or(&t0);
-    if duration_s < options.min_dwell_s || used_times.len() < 2 {
+    if covered_s < options.min_dwell_s || used_times.len() < 2 {
         return Err(at(
             first_line,
             InputErrorKind::DwellTooShort {
                 label,
                 start_s: t0,
                 end_s,
-                duration_s,
+                duration_s: covered_s,
                 min_s: options.min_dwell_s,
             },
         ));
     }
-    if let Some(i) = used_times
-        .windows(2)
-        .position(|w| w[1] - w[0] > GAP_FACTOR * interval_s)
-    {
+    if let Some(i) = refused {
         return Err(at(
             dwell.lines[cut + i + 1],
             InputErrorKind::GapInDwell {
@@ -141,13 +170,19 @@ pub fn reduce_dwell(
                 to_s: used_times[i + 1],
                 gap_s: used_times[i + 1] - used_times[i],
                 interval_s,
+                max_gap_s: options.max_gap_s,
             },
         ));
     }
     let window = ((options.preaverage_s / interval_s).round() as usize).max(1);
     let mut rates = dwell.rates_dph[cut..].to_vec();
-    let r = reduction::reduce(&mut rates, options.reduction, window)
-        .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
+    let r = if gap_count == 0 {
+        reduction::reduce(&mut rates, options.reduction, window)
+    } else {
+        let slots = grid_slots(used_times, interval_s, gap_threshold_s);
+        reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
+    }
+    .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     Ok(DwellReport {
         label,
         theta_deg: spec.theta_deg,
@@ -155,6 +190,9 @@ pub fn reduce_dwell(
         start_s: used_times[0],
         end_s,
         n: r.n,
+        gap_count,
+        longest_gap_s,
+        covered_s,
         value_dph: r.value,
         raw_std_dph: r.raw_std,
         reduced_std_dph: r.reduced_std,
@@ -174,6 +212,24 @@ pub fn reduce_dwell(
         position: dwell.position,
         run: dwell.run,
     })
+}
+
+/// The slot of every sample on the regular grid of step `interval_s`: one slot per interval, and
+/// for a gap as many as the gap holds intervals.
+fn grid_slots(times: &[f64], interval_s: f64, gap_threshold_s: f64) -> Vec<u64> {
+    let mut slot = 0u64;
+    let mut slots = Vec::with_capacity(times.len());
+    slots.push(0);
+    for w in times.windows(2) {
+        let dt = w[1] - w[0];
+        slot += if dt > gap_threshold_s {
+            ((dt / interval_s).round() as u64).max(1)
+        } else {
+            1
+        };
+        slots.push(slot);
+    }
+    slots
 }
 
 /// Median of the positive sampling intervals (1 s for a single sample).
@@ -250,7 +306,64 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "f.csv:40: gap in time inside dwell U2: 6 s between samples at 29 s and 35 s (sampling interval 1 s)"
+            "f.csv:40: gap in time inside dwell U2: 6 s between samples at 29 s and 35 s (sampling interval 1 s); accept gaps with --max-gap SECONDS"
         );
+        let opts = DwellOptions {
+            max_gap_s: Some(5.0),
+            ..DwellOptions::default()
+        };
+        let e = reduce_dwell(
+            found(&times, &[0.0; 60]),
+            &Cyclogram::paper(),
+            &opts,
+            "f.csv",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("(sampling interval 1 s), longer than --max-gap 5 s"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn accepted_gaps_are_reported_and_reduced_by_time() {
+        // 1 Hz, 100 samples, a gap of 6 s after the 40th: rate 1 before, 3 after.
+        let times: Vec<f64> = (0..100)
+            .map(|i| i as f64 + if i >= 40 { 5.0 } else { 0.0 })
+            .collect();
+        let rates: Vec<f64> = (0..100).map(|i| if i >= 40 { 3.0 } else { 1.0 }).collect();
+        let opts = DwellOptions {
+            max_gap_s: Some(7.0),
+            preaverage_s: 10.0,
+            ..DwellOptions::default()
+        };
+        let d = reduce_dwell(found(&times, &rates), &Cyclogram::paper(), &opts, "f.csv").unwrap();
+        assert_eq!(d.n, 100);
+        assert_eq!(d.gap_count, 1);
+        assert_eq!(d.longest_gap_s, Some(6.0));
+        // Span 104 s + one interval, less the 5 s without samples.
+        assert_eq!(d.covered_s, 100.0);
+        // The paper's value by its definition on the 105-slot grid with 10-slot windows:
+        // positions 0..=95, the ones on slots 0..=39 and the threes on 45..=104.
+        let overlap =
+            |p: i32, lo: i32, hi: i32| f64::from(((p + 9).min(hi) - p.max(lo) + 1).max(0));
+        let sum: f64 = (0..=95)
+            .map(|p| {
+                let (ones, threes) = (overlap(p, 0, 39), overlap(p, 45, 104));
+                (ones + 3.0 * threes) / (ones + threes)
+            })
+            .sum();
+        assert!((d.value_dph - sum / 96.0).abs() < 1e-12, "{}", d.value_dph);
+        // Gap-free dwells report no gap and their span.
+        let plain: Vec<f64> = (0..60).map(f64::from).collect();
+        let d = reduce_dwell(
+            found(&plain, &[0.0; 60]),
+            &Cyclogram::paper(),
+            &opts,
+            "f.csv",
+        )
+        .unwrap();
+        assert_eq!((d.gap_count, d.longest_gap_s, d.covered_s), (0, None, 60.0));
     }
 }

@@ -103,7 +103,7 @@ pub enum InputErrorKind {
         min_s: f64,
     },
     /// A time gap inside a dwell.
-    #[error("gap in time inside dwell {label}: {gap_s} s between samples at {from_s} s and {to_s} s (sampling interval {interval_s} s)")]
+    #[error("gap in time inside dwell {label}: {gap_s} s between samples at {from_s} s and {to_s} s (sampling interval {interval_s} s){}", gap_hint(.max_gap_s))]
     GapInDwell {
         /// The dwell's label.
         label: String,
@@ -115,6 +115,8 @@ pub enum InputErrorKind {
         gap_s: f64,
         /// The dwell's typical sampling interval, s.
         interval_s: f64,
+        /// The `--max-gap` in force, s (`None`: no gap is accepted).
+        max_gap_s: Option<f64>,
     },
     /// A cycle misses positions of the cyclogram.
     #[error("cycle {cycle} of series {series} is missing position {missing} before {found} (the cyclogram order is {order})")]
@@ -136,9 +138,27 @@ pub enum InputErrorKind {
     /// The log has no usable dwell.
     #[error("no dwells found (no rows with a position label or steady table reading)")]
     NoDwells,
+    /// Dwells were found, but every one was rejected (lenient mode).
+    #[error("no usable dwells: {found} found, all rejected: {reasons}; the first: {first}")]
+    DwellsRejected {
+        /// Dwells found by the segmentation.
+        found: usize,
+        /// How many were rejected for what, e.g. `24 for a gap in time (see --max-gap)`.
+        reasons: String,
+        /// The first rejection's message.
+        first: String,
+    },
     /// Other invalid content.
     #[error("{0}")]
     Invalid(String),
+}
+
+/// The remedy named in a gap error.
+fn gap_hint(max_gap_s: &Option<f64>) -> String {
+    match max_gap_s {
+        None => "; accept gaps with --max-gap SECONDS".to_string(),
+        Some(m) => format!(", longer than --max-gap {m} s"),
+    }
 }
 
 /// An input error with its location (boxed: errors are rare, results are hot).

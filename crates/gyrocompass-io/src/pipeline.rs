@@ -102,6 +102,8 @@ pub struct OptionsEcho {
     pub settle_s: f64,
     /// Minimum dwell, s.
     pub min_dwell_s: f64,
+    /// Longest gap in time accepted inside a dwell, s (`--max-gap`; null: none).
+    pub max_gap_s: Option<f64>,
     /// Known latitude, degrees.
     pub latitude_deg: Option<f64>,
     /// Scale ratio κ = k_h/k_v.
@@ -133,6 +135,8 @@ pub struct InputReport {
     pub rows_skipped: u64,
     /// The skipped rows by reason, with the first messages.
     pub skipped: SkipLog,
+    /// Dwells the segmentation found (used and rejected).
+    pub dwells_found: usize,
     /// Dwells rejected in lenient mode (too short, gap), with reasons.
     pub dwells_rejected: Vec<String>,
     /// Sampling rate of the first file's dwells, Hz.
@@ -195,7 +199,10 @@ struct Run<'a> {
     cycles: Vec<CycleReport>,
     files: Vec<FileReport>,
     skipped: SkipLog,
+    dwells_found: usize,
     dwells_rejected: Vec<String>,
+    /// Rejections by reason: a gap, too short, other.
+    rejected_by: [usize; 3],
     warnings: Vec<String>,
     series_sources: Vec<String>,
     modes: Vec<&'static str>,
@@ -210,7 +217,9 @@ impl<'a> Run<'a> {
             cycles: Vec::new(),
             files: Vec::new(),
             skipped: SkipLog::default(),
+            dwells_found: 0,
             dwells_rejected: Vec::new(),
+            rejected_by: [0; 3],
             warnings: Vec::new(),
             series_sources: Vec::new(),
             modes: Vec::new(),
@@ -298,6 +307,7 @@ impl<'a> Run<'a> {
     ) -> Result<(), InputError> {
         for f in found.drain(..) {
             let n = f.dwell.len() as u64;
+            self.dwells_found += 1;
             match reduce_dwell(f, &self.options.cyclogram, &self.options.dwell, path) {
                 Ok(d) => {
                     report.rows_in_dwells += d.n as u64;
@@ -307,6 +317,11 @@ impl<'a> Run<'a> {
                 }
                 Err(e) if self.options.log.lenient => {
                     report.rows_outside_dwells += n;
+                    self.rejected_by[match e.kind() {
+                        InputErrorKind::GapInDwell { .. } => 0,
+                        InputErrorKind::DwellTooShort { .. } => 1,
+                        _ => 2,
+                    }] += 1;
                     self.dwells_rejected.push(e.to_string());
                 }
                 Err(e) => return Err(e),
@@ -332,7 +347,17 @@ impl<'a> Run<'a> {
         let opts = self.options;
         if self.cycles.is_empty() {
             let path = self.files.first().map_or(String::new(), |f| f.path.clone());
-            return Err(InputError::file(&path, InputErrorKind::NoDwells));
+            return Err(match self.dwells_rejected.first() {
+                Some(first) => InputError::file(
+                    &path,
+                    InputErrorKind::DwellsRejected {
+                        found: self.dwells_found,
+                        reasons: rejection_reasons(&self.rejected_by, opts),
+                        first: first.clone(),
+                    },
+                ),
+                None => InputError::file(&path, InputErrorKind::NoDwells),
+            });
         }
         let estimator = opts.estimate.estimator.name();
         let known = opts.estimate.latitude_deg;
@@ -372,6 +397,7 @@ impl<'a> Run<'a> {
             rows_read: self.files.iter().map(|f| f.rows).sum(),
             rows_skipped: self.skipped.count,
             skipped: self.skipped,
+            dwells_found: self.dwells_found,
             dwells_rejected: self.dwells_rejected,
             sample_rate_hz: self
                 .files
@@ -392,6 +418,7 @@ impl<'a> Run<'a> {
                 preaverage_s: opts.dwell.preaverage_s,
                 settle_s: opts.dwell.settle_s,
                 min_dwell_s: opts.dwell.min_dwell_s,
+                max_gap_s: opts.dwell.max_gap_s,
                 latitude_deg: e.latitude_deg,
                 k_ratio: e.k_ratio,
                 k_ratio_source: opts.k_ratio_source.clone(),
@@ -414,6 +441,25 @@ impl<'a> Run<'a> {
     }
 }
 
+/// Why dwells were rejected, by reason, naming the option that decides each.
+fn rejection_reasons(by: &[usize; 3], options: &ProcessOptions) -> String {
+    let gap = match options.dwell.max_gap_s {
+        None => "for a gap in time (accept gaps with --max-gap SECONDS)".to_string(),
+        Some(m) => format!("for a gap in time longer than --max-gap {m} s"),
+    };
+    let short = format!(
+        "for less than --min-dwell {} s of samples",
+        options.dwell.min_dwell_s
+    );
+    [gap, short, "for bad values".to_string()]
+        .iter()
+        .zip(by)
+        .filter(|(_, &n)| n > 0)
+        .map(|(why, n)| format!("{n} {why}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Where a series came from: the file, and its run identifier if the log has one.
 fn series_source(path: &str, run: Option<usize>, reader: &LogReader) -> String {
     match run {
@@ -423,7 +469,8 @@ fn series_source(path: &str, run: Option<usize>, reader: &LogReader) -> String {
 }
 
 /// A gap longer than this inside a run of one label is a cycle boundary, not missing data: twice
-/// the longest move (a re-homing turn may take two moves' time), at least 30 s.
+/// the longest move (a re-homing turn may take two moves' time), at least 30 s, and never less
+/// than the `--max-gap` accepted inside a dwell.
 fn label_split_gap_s(cyclogram: &Cyclogram) -> f64 {
     (2.0 * cyclogram.move_s.max).max(30.0)
 }
@@ -442,7 +489,9 @@ fn make_segmenter(
     };
     match choice {
         S::Label if layout.has_position => Ok((
-            Box::new(LabelSegmenter::new(label_split_gap_s(&options.cyclogram))),
+            Box::new(LabelSegmenter::new(
+                label_split_gap_s(&options.cyclogram).max(options.dwell.max_gap_s.unwrap_or(0.0)),
+            )),
             "label",
         )),
         S::Label => Err(InputError::file(

@@ -24,7 +24,7 @@ const CASES: &[(&str, &[&str], &str)] = &[
     ("duplicate-column.csv", &[], ":1:3: column time_s appears twice in the header"),
     ("bad-temperature.csv", &[], ":3:4: column temperature_c: \"warm\" is not a number"),
     ("short-dwell.csv", &[], ":2: dwell U1 from 0 s to 9 s has 10.0 s of samples, less than --min-dwell 30 s"),
-    ("gap-in-dwell.csv", &[], ":42: gap in time inside dwell U1: 6 s between samples at 39 s and 45 s (sampling interval 1 s)"),
+    ("gap-in-dwell.csv", &[], ":42: gap in time inside dwell U1: 6 s between samples at 39 s and 45 s (sampling interval 1 s); accept gaps with --max-gap SECONDS"),
     ("missing-position.csv", &[], ":92: cycle 1 of series 1 is missing position U3 before U4 (the cyclogram order is U1 U2 U3 U4 U1 U5 U6 U1)"),
     ("no-dwells.csv", &[], ": no dwells found (no rows with a position label or steady table reading)"),
     ("semicolon-decimal-comma.csv", &[], ": missing column time_s (the header is one field \"time_s;rate_dph;position\": wrong --delimiter?)"),

@@ -213,6 +213,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             preaverage_s: args.reduction.preaverage,
             settle_s: args.reduction.settle,
             min_dwell_s: 0.0,
+            max_gap_s: None,
         },
         gls: setup.map(|s| s.gls),
     };

@@ -144,6 +144,10 @@ pub struct PipelineArgs {
     /// Minimum dwell duration after the cut, seconds.
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
     pub min_dwell: f64,
+    /// Longest gap in time accepted inside a dwell, seconds (loggers that record in bursts);
+    /// default: a gap (an interval over 2.5× the median) refuses the dwell.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_gap: Option<f64>,
     /// Known latitude of the site, degrees (enables eq. 10 bias and scale, and Δφ).
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub latitude: Option<f64>,
@@ -210,6 +214,9 @@ impl PipelineArgs {
                 "--settle must be >= 0 seconds, got {}",
                 self.settle
             )));
+        }
+        if let Some(g) = self.max_gap {
+            positive("--max-gap", g)?;
         }
         if let Some(g) = self.series_gap {
             positive("--series-gap", g)?;
@@ -309,6 +316,7 @@ impl PipelineArgs {
                 preaverage_s: self.preaverage,
                 settle_s: self.settle,
                 min_dwell_s: self.min_dwell,
+                max_gap_s: self.max_gap,
             },
             estimate: EstimateOptions {
                 estimator,
