@@ -364,6 +364,17 @@ impl<'a> Run<'a> {
         let mut all = StatsAccumulator::default();
         let mut per_series: Vec<(usize, StatsAccumulator)> = Vec::new();
         let mut warnings = self.warnings;
+        if !opts
+            .cyclogram
+            .positions
+            .iter()
+            .any(|p| p.axis().unit_vector()[2].abs() > 1e-9)
+        {
+            warnings.push(format!(
+                "latitude is not observable: the cyclogram {:?} has no position out of the horizontal plane, so only the azimuth is estimated (latitude, k_h and k_v are null)",
+                opts.cyclogram.name
+            ));
+        }
         for c in &self.cycles {
             all.push(c);
             match per_series.last_mut() {

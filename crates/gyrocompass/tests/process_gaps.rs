@@ -185,3 +185,121 @@ fn a_max_gap_that_is_not_a_positive_number_is_bad_usage() {
         assert_eq!(out.status.code(), Some(2), "--max-gap {bad}");
     }
 }
+
+/// Eight horizontal positions every 45°: azimuth only.
+const HORIZONTAL_8: &str = r#"name = "horizontal-8"
+dwell_s = 120.0
+sequence = ["P000", "P045", "P090", "P135", "P180", "P225", "P270", "P315"]
+
+[positions]
+P000 = { theta_deg = 0.0 }
+P045 = { theta_deg = 45.0 }
+P090 = { theta_deg = 90.0 }
+P135 = { theta_deg = 135.0 }
+P180 = { theta_deg = 180.0 }
+P225 = { theta_deg = 225.0 }
+P270 = { theta_deg = 270.0 }
+P315 = { theta_deg = 315.0 }
+"#;
+
+/// The tactical-cvg preset gives σ_A ≈ 0.2–0.5° per cycle on this cyclogram at 45°; 2° is
+/// more than 4σ for every estimator.
+const H8_AZIMUTH_TOL_DEG: f64 = 2.0;
+
+#[test]
+fn eight_horizontal_positions_work_with_every_lsq_estimator_and_gls() {
+    let dir = tempfile::tempdir().unwrap();
+    let cyc = dir.path().join("h8.cyclogram.toml");
+    std::fs::write(&cyc, HORIZONTAL_8).unwrap();
+    let (cyc, sim) = (cyc.to_str().unwrap(), dir.path().join("sim"));
+    let out = common::run(&[
+        "simulate",
+        "--preset",
+        "tactical-cvg",
+        "--cyclogram",
+        cyc,
+        "--cycles",
+        "3",
+        "--power-ons",
+        "1",
+        "--azimuth",
+        "33",
+        "--latitude",
+        "45",
+        "--seed",
+        "3",
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = sim.join("power-on-1.csv");
+    let log = log.to_str().unwrap();
+    let noise = common::repo_root().join("examples/cvg43-paper.noise.toml");
+    let lsq = ["lsq-const", "lsq-const-hv", "lsq-linear", "lsq-quadratic"];
+    for estimator in lsq.iter().copied().chain(["gls"]) {
+        let mut args = vec!["process", log, "--cyclogram", cyc, "--estimator", estimator];
+        args.extend(["--format", "json"]);
+        if estimator == "gls" {
+            args.extend(["--noise", noise.to_str().unwrap()]);
+        }
+        let r = common::run_json(&args);
+        let cycles = r["cycles"].as_array().unwrap();
+        assert_eq!(cycles.len(), 3, "{estimator}");
+        for c in cycles {
+            let h = &c["headline"];
+            let az = h["azimuth_deg"].as_f64().unwrap();
+            assert!(
+                (az - 33.0).abs() < H8_AZIMUTH_TOL_DEG,
+                "{estimator}: A = {az}"
+            );
+            assert!(
+                h["azimuth_sigma_deg"].as_f64().unwrap() > 0.0,
+                "{estimator}"
+            );
+            assert!(h["latitude_deg"].is_null() && h["latitude_sigma_deg"].is_null());
+            assert_eq!(
+                c["warnings"].as_array().unwrap().len(),
+                0,
+                "{estimator}: {c}"
+            );
+            // The lsq block (const-hv by default, one bias here): σ from the residuals.
+            assert_eq!(c["lsq"]["sigma_source"], "residuals", "{estimator}");
+            assert_eq!(c["lsq"]["dof"], 5, "{estimator}");
+            assert!(c["lsq"]["latitude_deg"].is_null() && c["lsq"]["bias_v_dph"].is_null());
+        }
+        if estimator.starts_with("lsq-") {
+            let model = estimator.trim_start_matches("lsq-");
+            let args = [
+                "process",
+                log,
+                "--cyclogram",
+                cyc,
+                "--estimator",
+                estimator,
+                "--bias-model",
+                model,
+                "--format",
+                "json",
+            ];
+            let r = common::run_json(&args);
+            let dof = [5, 5, 4, 3][lsq.iter().position(|e| *e == estimator).unwrap()];
+            for c in r["cycles"].as_array().unwrap() {
+                assert_eq!(c["lsq"]["sigma_source"], "residuals", "{estimator}");
+                assert_eq!(c["lsq"]["dof"], dof, "{estimator}");
+                assert_eq!(c["headline"]["azimuth_deg"], c["lsq"]["azimuth_deg"]);
+            }
+        }
+        let warnings = r["warnings"].as_array().unwrap();
+        assert!(
+            warnings.iter().any(|w| w.as_str().unwrap().starts_with(
+                "latitude is not observable: the cyclogram \"horizontal-8\" has no position out of the horizontal plane"
+            )),
+            "{estimator}: {warnings:?}"
+        );
+        assert!(r["summary"]["latitude_mean_deg"].is_null());
+    }
+}

@@ -15,6 +15,11 @@
 //! mid-cycle. From g: A = atan2(−g_y, g_x), φ = atan2(g_z, |g_h|), k_h = |g|/Ω.
 //! For the six positions U1…U6 with `ConstHv` the solution is the paper's closed form.
 //!
+//! Any number of positions works, and any set that spans the horizontal plane. Without a dwell
+//! out of the horizontal plane (e.g. eight horizontal positions every 45°) g_z, and with it the
+//! latitude and k_h, is not observable: the solution gives the azimuth alone (`latitude_rad`
+//! and `scale` are `None`), and `ConstHv` has no vertical bias to separate, so it is `Const`.
+//!
 //! The solver accumulates the normal equations row by row (no allocation; any number of dwells)
 //! and solves them by Cholesky in a fixed 6×6 system in which unused unknowns are pinned to 0.
 
@@ -184,7 +189,17 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
     }
     let model = options.bias_model;
     let has_vertical = obs.iter().any(|o| o.axis.unit_vector()[2].abs() > 1e-9);
-    let n_unknowns = model.bias_unknowns() + if has_vertical { 3 } else { 2 };
+    // const-hv separates a vertical bias only if there are vertical dwells to carry it.
+    let split_hv = model == BiasModel::ConstHv
+        && obs
+            .iter()
+            .any(|o| o.axis.orientation() == Orientation::Vertical);
+    let bias_unknowns = if model == BiasModel::ConstHv && !split_hv {
+        1
+    } else {
+        model.bias_unknowns()
+    };
+    let n_unknowns = bias_unknowns + if has_vertical { 3 } else { 2 };
     if obs.len() < n_unknowns {
         return Err(CoreError::TooFewObservations {
             got: obs.len(),
@@ -204,9 +219,7 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
     };
 
     let mut active = [false; P];
-    active[..model.bias_unknowns()]
-        .iter_mut()
-        .for_each(|a| *a = true);
+    active[..bias_unknowns].iter_mut().for_each(|a| *a = true);
     active[IDX_GX] = true;
     active[IDX_GX + 1] = true;
     active[IDX_GX + 2] = has_vertical;
@@ -272,7 +285,7 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
         latitude_rad: has_vertical.then(|| propagation::latitude_rad(&g)),
         scale: has_vertical.then(|| norm / earth_rate_dph()),
         bias_dph: x[0],
-        bias_v_dph: (model == BiasModel::ConstHv).then_some(x[1]),
+        bias_v_dph: split_hv.then_some(x[1]),
         drift_dph_per_h: matches!(model, BiasModel::Linear | BiasModel::Quadratic).then_some(x[1]),
         drift_quadratic_dph_per_h2: (model == BiasModel::Quadratic).then_some(x[2]),
         n_observations: obs.len(),
@@ -480,5 +493,49 @@ mod tests {
         let sol = solve(&four, &opts).unwrap();
         let expected = 0.01 / (2f64.sqrt() * earth_rate_dph() * (50f64).to_radians().cos());
         assert!((sol.azimuth_sigma_stated_rad.unwrap() / expected - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn eight_horizontal_positions_give_the_azimuth_with_every_model() {
+        // Every 45°, twice round (so that the drift terms are determined), no vertical dwell:
+        // the azimuth is exact, latitude and scale are not observable, and const-hv is const.
+        let site = Site::from_deg(47.0, 123.0);
+        let obs: [Observation; 16] = core::array::from_fn(|i| {
+            let axis = Axis::horizontal_deg(45.0 * (i % 8) as f64);
+            let t = 60.0 + 130.0 * i as f64;
+            Observation {
+                axis,
+                time_s: t,
+                value_dph: 5.0 + 2e-4 * t + 1.1 * site_projection_dph(&site, &axis),
+                sigma_dph: None,
+            }
+        });
+        for model in BiasModel::ALL {
+            let opts = LsqOptions {
+                bias_model: model,
+                k_ratio: 1.0,
+            };
+            let sol = solve(&obs, &opts).unwrap();
+            if matches!(model, BiasModel::Linear | BiasModel::Quadratic) {
+                assert!(
+                    (rad_to_deg(sol.azimuth_rad) - 123.0).abs() < 1e-9,
+                    "{model:?}"
+                );
+            }
+            assert_eq!(
+                (sol.latitude_rad, sol.scale, sol.bias_v_dph),
+                (None, None, None)
+            );
+            assert!(
+                sol.azimuth_sigma_rad.is_some(),
+                "{model:?}: σ from the residuals"
+            );
+            let unknowns = 2 + if model == BiasModel::ConstHv {
+                1
+            } else {
+                model.bias_unknowns()
+            };
+            assert_eq!(sol.dof, 16 - unknowns, "{model:?}");
+        }
     }
 }
