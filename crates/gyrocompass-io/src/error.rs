@@ -163,13 +163,15 @@ fn gap_hint(max_gap_s: &Option<f64>) -> String {
 
 /// An input error with its location (boxed: errors are rare, results are hot).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}: {}", .0.location, .0.kind)]
+#[error("{}: {}{}", .0.location, .0.kind, .0.hint.as_deref().map_or(String::new(), |h| format!("; {h}")))]
 pub struct InputError(Box<Inner>);
 
 #[derive(Debug, Clone, PartialEq)]
 struct Inner {
     location: Location,
     kind: InputErrorKind,
+    /// A likely cause found by looking at more than the error's own place, with its remedy.
+    hint: Option<String>,
 }
 
 impl InputError {
@@ -199,7 +201,17 @@ impl InputError {
 
     /// An error at a location.
     pub fn new(location: Location, kind: InputErrorKind) -> Self {
-        Self(Box::new(Inner { location, kind }))
+        Self(Box::new(Inner {
+            location,
+            kind,
+            hint: None,
+        }))
+    }
+
+    /// The error with a hint appended to its message (`…; hint`).
+    pub fn with_hint(mut self, hint: String) -> Self {
+        self.0.hint = Some(hint);
+        self
     }
 
     /// Where.

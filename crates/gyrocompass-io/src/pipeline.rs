@@ -12,7 +12,7 @@ use crate::cycle::{
 use crate::cyclogram::Cyclogram;
 use crate::dwell::{reduce_dwell, DwellOptions};
 use crate::error::{InputError, InputErrorKind};
-use crate::log::{LogLayout, LogOptions, LogReader, Sample, SkipLog};
+use crate::log::{LogLayout, LogOptions, LogReader, Sample, SkipLog, TimeUnit};
 use crate::segment::inferred::{InferredOptions, InferredSegmenter};
 use crate::segment::label::LabelSegmenter;
 use crate::segment::table::{TableOptions, TableSegmenter};
@@ -104,6 +104,8 @@ pub struct OptionsEcho {
     pub min_dwell_s: f64,
     /// Longest gap in time accepted inside a dwell, s (`--max-gap`; null: none).
     pub max_gap_s: Option<f64>,
+    /// Unit of the time column (`s`, `ms`, `us`, `ns`).
+    pub time_unit: TimeUnit,
     /// Known latitude, degrees.
     pub latitude_deg: Option<f64>,
     /// Scale ratio κ = k_h/k_v.
@@ -203,6 +205,11 @@ struct Run<'a> {
     dwells_rejected: Vec<String>,
     /// Rejections by reason: a gap, too short, other.
     rejected_by: [usize; 3],
+    /// The longest sampling interval and the longest covered time of the dwells used, s.
+    slowest_interval_s: f64,
+    longest_dwell_s: f64,
+    /// The shortest time between two rows of the file being read, s.
+    file_interval_s: Option<f64>,
     warnings: Vec<String>,
     series_sources: Vec<String>,
     modes: Vec<&'static str>,
@@ -220,13 +227,37 @@ impl<'a> Run<'a> {
             dwells_found: 0,
             dwells_rejected: Vec::new(),
             rejected_by: [0; 3],
+            slowest_interval_s: 0.0,
+            longest_dwell_s: 0.0,
+            file_interval_s: None,
             warnings: Vec::new(),
             series_sources: Vec::new(),
             modes: Vec::new(),
         }
     }
 
-    fn file(&mut self, mut reader: LogReader) -> Result<(), InputError> {
+    fn file(&mut self, reader: LogReader) -> Result<(), InputError> {
+        self.file_interval_s = None;
+        let result = self.read_file(reader);
+        result.map_err(|e| self.hint(e))
+    }
+
+    /// Adds the time-unit hint to an error when the rows of the file are implausibly far apart.
+    fn hint(&self, e: InputError) -> InputError {
+        match self.file_interval_s {
+            Some(dt)
+                if self.options.log.time_unit == TimeUnit::S
+                    && dt > SLOWEST_PLAUSIBLE_INTERVAL_S =>
+            {
+                e.with_hint(format!(
+                    "the rows are at least {dt} s apart: if the times are milliseconds, give --time-unit ms"
+                ))
+            }
+            _ => e,
+        }
+    }
+
+    fn read_file(&mut self, mut reader: LogReader) -> Result<(), InputError> {
         let path = reader.path().to_string();
         let layout = reader.layout().clone();
         let (mut segmenter, mode) = make_segmenter(self.options, &layout, &path)?;
@@ -252,6 +283,8 @@ impl<'a> Run<'a> {
         self.new_series(&path, None, &reader, &mut report, &mut done);
         while let Some(sample) = reader.next_sample()? {
             if let Some(prev) = &last {
+                let dt = sample.time_s - prev.time_s;
+                self.file_interval_s = Some(self.file_interval_s.map_or(dt, |m| m.min(dt)));
                 let run_changed = sample.run != prev.run;
                 let gap = gap_s.is_some_and(|g| sample.time_s - prev.time_s > g);
                 if run_changed || gap {
@@ -313,6 +346,8 @@ impl<'a> Run<'a> {
                     report.rows_in_dwells += d.n as u64;
                     report.rows_settle_cut += d.settle_cut as u64;
                     report.sample_interval_s.get_or_insert(d.sample_interval_s);
+                    self.slowest_interval_s = self.slowest_interval_s.max(d.sample_interval_s);
+                    self.longest_dwell_s = self.longest_dwell_s.max(d.covered_s);
                     self.assembler.push(d, path, done)?;
                 }
                 Err(e) if self.options.log.lenient => {
@@ -347,7 +382,7 @@ impl<'a> Run<'a> {
         let opts = self.options;
         if self.cycles.is_empty() {
             let path = self.files.first().map_or(String::new(), |f| f.path.clone());
-            return Err(match self.dwells_rejected.first() {
+            let e = match self.dwells_rejected.first() {
                 Some(first) => InputError::file(
                     &path,
                     InputErrorKind::DwellsRejected {
@@ -357,13 +392,19 @@ impl<'a> Run<'a> {
                     },
                 ),
                 None => InputError::file(&path, InputErrorKind::NoDwells),
-            });
+            };
+            return Err(self.hint(e));
         }
         let estimator = opts.estimate.estimator.name();
         let known = opts.estimate.latitude_deg;
         let mut all = StatsAccumulator::default();
         let mut per_series: Vec<(usize, StatsAccumulator)> = Vec::new();
         let mut warnings = self.warnings;
+        warnings.extend(time_unit_hint(
+            opts,
+            self.slowest_interval_s,
+            self.longest_dwell_s,
+        ));
         if !opts
             .cyclogram
             .positions
@@ -430,6 +471,7 @@ impl<'a> Run<'a> {
                 settle_s: opts.dwell.settle_s,
                 min_dwell_s: opts.dwell.min_dwell_s,
                 max_gap_s: opts.dwell.max_gap_s,
+                time_unit: opts.log.time_unit,
                 latitude_deg: e.latitude_deg,
                 k_ratio: e.k_ratio,
                 k_ratio_source: opts.k_ratio_source.clone(),
@@ -450,6 +492,38 @@ impl<'a> Run<'a> {
             input,
         })
     }
+}
+
+/// A sampling interval longer than this, s, is slower than any gyro logger this reads (the
+/// paper's is 1 s): with the time in seconds it suggests milliseconds read as seconds.
+pub const SLOWEST_PLAUSIBLE_INTERVAL_S: f64 = 2.0;
+
+/// A dwell covering more than this many times the cyclogram's longest dwell suggests times in
+/// milliseconds (×1000) read as seconds; 100 leaves a factor 10 for dwells longer than planned.
+pub const DWELL_LENGTH_RATIO_MAX: f64 = 100.0;
+
+/// The hint when the times look like milliseconds read as seconds (time unit `s` only).
+fn time_unit_hint(
+    options: &ProcessOptions,
+    slowest_interval_s: f64,
+    longest_dwell_s: f64,
+) -> Option<String> {
+    if options.log.time_unit != TimeUnit::S {
+        return None;
+    }
+    let planned_s = options
+        .cyclogram
+        .steps
+        .iter()
+        .map(|s| s.dwell_s)
+        .fold(0.0, f64::max);
+    let slow = slowest_interval_s > SLOWEST_PLAUSIBLE_INTERVAL_S;
+    let long = planned_s > 0.0 && longest_dwell_s > DWELL_LENGTH_RATIO_MAX * planned_s;
+    (slow || long).then(|| {
+        format!(
+            "time column: sampling interval up to {slowest_interval_s} s and dwells up to {longest_dwell_s:.0} s (the cyclogram plans {planned_s} s): if the times are milliseconds, give --time-unit ms"
+        )
+    })
 }
 
 /// Why dwells were rejected, by reason, naming the option that decides each.

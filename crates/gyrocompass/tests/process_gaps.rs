@@ -303,3 +303,90 @@ fn eight_horizontal_positions_work_with_every_lsq_estimator_and_gls() {
         assert!(r["summary"]["latitude_mean_deg"].is_null());
     }
 }
+
+/// The committed ideal log with its times written in another unit.
+fn ideal_log_in(dir: &Path, unit_factor: f64, header: &str) -> String {
+    let text = std::fs::read_to_string(common::test_file("fixtures/ideal-paper.csv")).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        match line.split_once(',') {
+            Some(("time_s", rest)) => writeln!(out, "{header},{rest}").unwrap(),
+            Some((t, rest)) if !line.starts_with('#') => {
+                let t: f64 = t.parse().unwrap();
+                writeln!(out, "{},{rest}", (t * unit_factor).round()).unwrap()
+            }
+            _ => writeln!(out, "{line}").unwrap(),
+        }
+    }
+    let path = dir.join(format!("ideal-{header}.csv"));
+    std::fs::write(&path, out).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn time_unit_converts_and_milliseconds_read_as_seconds_are_hinted() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = common::run_json(&[
+        "process",
+        "crates/gyrocompass/tests/fixtures/ideal-paper.csv",
+        "--format",
+        "json",
+    ]);
+    let azimuth = |r: &serde_json::Value| r["cycles"][0]["azimuth_deg"].as_f64().unwrap();
+    for (unit, factor) in [("ms", 1e3), ("us", 1e6), ("ns", 1e9)] {
+        let log = ideal_log_in(dir.path(), factor, "time");
+        let r = common::run_json(&[
+            "process",
+            &log,
+            "--time-column",
+            "time",
+            "--time-unit",
+            unit,
+            "--format",
+            "json",
+        ]);
+        assert!((azimuth(&r) - azimuth(&reference)).abs() < 1e-9, "{unit}");
+        assert_eq!(r["input"]["options"]["time_unit"], unit);
+        assert_eq!(r["warnings"].as_array().unwrap().len(), 0, "{unit}: {r}");
+        assert!((r["input"]["sample_rate_hz"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    }
+    // Milliseconds read as seconds: 1000 s between rows, so every row is a dwell of its own
+    // and the log is refused; the error says why and names the fix.
+    let log = ideal_log_in(dir.path(), 1e3, "time");
+    let out = common::run(&["process", &log, "--time-column", "time"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.ends_with("; the rows are at least 1000 s apart: if the times are milliseconds, give --time-unit ms\n"),
+        "{stderr}"
+    );
+    // A 1 kHz log in milliseconds read as seconds looks like 1 Hz, but its dwells last 1000×
+    // the cyclogram's: a warning names the fix.
+    let log = ideal_log_in(dir.path(), 1.0, "time");
+    let r = common::run_json(&["process", &log, "--time-column", "time", "--format", "json"]);
+    assert_eq!(r["warnings"].as_array().unwrap().len(), 0);
+    let long = dir.path().join("long.cyclogram.toml");
+    let paper = std::fs::read_to_string(common::repo_root().join("examples/paper.cyclogram.toml"))
+        .unwrap()
+        .replace("dwell_s = 120.0", "dwell_s = 0.12");
+    std::fs::write(&long, paper).unwrap();
+    let r = common::run_json(&[
+        "process",
+        &log,
+        "--time-column",
+        "time",
+        "--cyclogram",
+        long.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    let warnings = r["warnings"].as_array().unwrap();
+    assert!(
+        warnings.iter().any(|w| {
+            let w = w.as_str().unwrap();
+            w.starts_with("time column: sampling interval up to 1 s and dwells up to 120 s (the cyclogram plans 0.12 s)")
+                && w.ends_with("if the times are milliseconds, give --time-unit ms")
+        }),
+        "{warnings:?}"
+    );
+}

@@ -34,8 +34,47 @@ pub struct LogOptions {
     pub rate_unit: Option<RateUnit>,
     /// Factor applied to the rate column before the unit (raw counts → unit).
     pub rate_scale: f64,
+    /// Unit of the time column (`--time-unit`); times are converted to seconds on reading.
+    pub time_unit: TimeUnit,
     /// Turn row errors into counted skips instead of failing.
     pub lenient: bool,
+}
+
+/// Unit of the time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TimeUnit {
+    /// Seconds (the default, as `time_s` says).
+    #[default]
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
+    /// Nanoseconds.
+    Ns,
+}
+
+impl TimeUnit {
+    /// Seconds per unit.
+    pub fn seconds(self) -> f64 {
+        match self {
+            TimeUnit::S => 1.0,
+            TimeUnit::Ms => 1e-3,
+            TimeUnit::Us => 1e-6,
+            TimeUnit::Ns => 1e-9,
+        }
+    }
+
+    /// The unit's command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeUnit::S => "s",
+            TimeUnit::Ms => "ms",
+            TimeUnit::Us => "us",
+            TimeUnit::Ns => "ns",
+        }
+    }
 }
 
 impl Default for LogOptions {
@@ -46,6 +85,7 @@ impl Default for LogOptions {
             rate_column: None,
             rate_unit: None,
             rate_scale: 1.0,
+            time_unit: TimeUnit::S,
             lenient: false,
         }
     }
@@ -381,6 +421,9 @@ impl LogReader {
     /// Checks the order of time and resolves the run identifier of a parsed row.
     fn accept(&mut self, mut row: parse::Row) -> Result<Sample, InputError> {
         row.line += self.batch.first_line;
+        if self.options.time_unit != TimeUnit::S {
+            row.time_s *= self.options.time_unit.seconds();
+        }
         if let Some(previous_s) = self.last_time_s {
             let kind = if row.time_s == previous_s {
                 Some(InputErrorKind::DuplicateTime { time_s: row.time_s })

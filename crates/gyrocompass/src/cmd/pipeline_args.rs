@@ -10,7 +10,7 @@ use gyrocompass_core::units::RateUnit;
 use gyrocompass_io::calibration::Calibration;
 use gyrocompass_io::cycle::{EstimateOptions, Estimator};
 use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_io::log::LogOptions;
+use gyrocompass_io::log::{LogOptions, TimeUnit};
 use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
 use gyrocompass_io::segment::inferred::InferredOptions;
 use gyrocompass_io::segment::table::TableOptions;
@@ -40,6 +40,19 @@ pub enum RateUnitArg {
     Dps,
     /// Radians per second.
     Radps,
+}
+
+/// Units of the time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TimeUnitArg {
+    /// Seconds.
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
+    /// Nanoseconds.
+    Ns,
 }
 
 /// Bias models.
@@ -120,6 +133,9 @@ pub struct PipelineArgs {
     /// Name of the time column.
     #[arg(long, default_value = "time_s", value_name = "NAME")]
     pub time_column: String,
+    /// Unit of the time column (times are converted to seconds on reading).
+    #[arg(long, value_enum, default_value = "s", value_name = "UNIT")]
+    pub time_unit: TimeUnitArg,
     /// Name of the rate column (default: rate_dph, rate_dps or rate_radps).
     #[arg(long, value_name = "NAME")]
     pub rate_column: Option<String>,
@@ -308,6 +324,12 @@ impl PipelineArgs {
                     RateUnitArg::Radps => RateUnit::Radps,
                 }),
                 rate_scale: self.rate_scale,
+                time_unit: match self.time_unit {
+                    TimeUnitArg::S => TimeUnit::S,
+                    TimeUnitArg::Ms => TimeUnit::Ms,
+                    TimeUnitArg::Us => TimeUnit::Us,
+                    TimeUnitArg::Ns => TimeUnit::Ns,
+                },
                 lenient: self.lenient,
             },
             cyclogram,
