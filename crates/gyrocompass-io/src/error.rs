@@ -103,7 +103,7 @@ pub enum InputErrorKind {
         min_s: f64,
     },
     /// A time gap inside a dwell.
-    #[error("gap in time inside dwell {label}: {gap_s} s between samples at {from_s} s and {to_s} s (sampling interval {interval_s} s)")]
+    #[error("gap in time inside dwell {label}: {gap_s} s between samples at {from_s} s and {to_s} s (sampling interval {interval_s} s){}", gap_hint(.max_gap_s))]
     GapInDwell {
         /// The dwell's label.
         label: String,
@@ -115,6 +115,8 @@ pub enum InputErrorKind {
         gap_s: f64,
         /// The dwell's typical sampling interval, s.
         interval_s: f64,
+        /// The `--max-gap` in force, s (`None`: no gap is accepted).
+        max_gap_s: Option<f64>,
     },
     /// A cycle misses positions of the cyclogram.
     #[error("cycle {cycle} of series {series} is missing position {missing} before {found} (the cyclogram order is {order})")]
@@ -136,20 +138,40 @@ pub enum InputErrorKind {
     /// The log has no usable dwell.
     #[error("no dwells found (no rows with a position label or steady table reading)")]
     NoDwells,
+    /// Dwells were found, but every one was rejected (lenient mode).
+    #[error("no usable dwells: {found} found, all rejected: {reasons}; the first: {first}")]
+    DwellsRejected {
+        /// Dwells found by the segmentation.
+        found: usize,
+        /// How many were rejected for what, e.g. `24 for a gap in time (see --max-gap)`.
+        reasons: String,
+        /// The first rejection's message.
+        first: String,
+    },
     /// Other invalid content.
     #[error("{0}")]
     Invalid(String),
 }
 
+/// The remedy named in a gap error.
+fn gap_hint(max_gap_s: &Option<f64>) -> String {
+    match max_gap_s {
+        None => "; accept gaps with --max-gap SECONDS".to_string(),
+        Some(m) => format!(", longer than --max-gap {m} s"),
+    }
+}
+
 /// An input error with its location (boxed: errors are rare, results are hot).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}: {}", .0.location, .0.kind)]
+#[error("{}: {}{}", .0.location, .0.kind, .0.hint.as_deref().map_or(String::new(), |h| format!("; {h}")))]
 pub struct InputError(Box<Inner>);
 
 #[derive(Debug, Clone, PartialEq)]
 struct Inner {
     location: Location,
     kind: InputErrorKind,
+    /// A likely cause found by looking at more than the error's own place, with its remedy.
+    hint: Option<String>,
 }
 
 impl InputError {
@@ -179,7 +201,17 @@ impl InputError {
 
     /// An error at a location.
     pub fn new(location: Location, kind: InputErrorKind) -> Self {
-        Self(Box::new(Inner { location, kind }))
+        Self(Box::new(Inner {
+            location,
+            kind,
+            hint: None,
+        }))
+    }
+
+    /// The error with a hint appended to its message (`…; hint`).
+    pub fn with_hint(mut self, hint: String) -> Self {
+        self.0.hint = Some(hint);
+        self
     }
 
     /// Where.

@@ -10,7 +10,7 @@ use gyrocompass_core::units::RateUnit;
 use gyrocompass_io::calibration::Calibration;
 use gyrocompass_io::cycle::{EstimateOptions, Estimator};
 use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_io::log::LogOptions;
+use gyrocompass_io::log::{LogOptions, TimeUnit};
 use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
 use gyrocompass_io::segment::inferred::InferredOptions;
 use gyrocompass_io::segment::table::TableOptions;
@@ -40,6 +40,19 @@ pub enum RateUnitArg {
     Dps,
     /// Radians per second.
     Radps,
+}
+
+/// Units of the time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TimeUnitArg {
+    /// Seconds.
+    S,
+    /// Milliseconds.
+    Ms,
+    /// Microseconds.
+    Us,
+    /// Nanoseconds.
+    Ns,
 }
 
 /// Bias models.
@@ -120,6 +133,9 @@ pub struct PipelineArgs {
     /// Name of the time column.
     #[arg(long, default_value = "time_s", value_name = "NAME")]
     pub time_column: String,
+    /// Unit of the time column (times are converted to seconds on reading).
+    #[arg(long, value_enum, default_value = "s", value_name = "UNIT")]
+    pub time_unit: TimeUnitArg,
     /// Name of the rate column (default: rate_dph, rate_dps or rate_radps).
     #[arg(long, value_name = "NAME")]
     pub rate_column: Option<String>,
@@ -144,6 +160,10 @@ pub struct PipelineArgs {
     /// Minimum dwell duration after the cut, seconds.
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
     pub min_dwell: f64,
+    /// Longest gap in time accepted inside a dwell, seconds (loggers that record in bursts);
+    /// default: a gap (an interval over 2.5× the median) refuses the dwell.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_gap: Option<f64>,
     /// Known latitude of the site, degrees (enables eq. 10 bias and scale, and Δφ).
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub latitude: Option<f64>,
@@ -210,6 +230,9 @@ impl PipelineArgs {
                 "--settle must be >= 0 seconds, got {}",
                 self.settle
             )));
+        }
+        if let Some(g) = self.max_gap {
+            positive("--max-gap", g)?;
         }
         if let Some(g) = self.series_gap {
             positive("--series-gap", g)?;
@@ -301,6 +324,12 @@ impl PipelineArgs {
                     RateUnitArg::Radps => RateUnit::Radps,
                 }),
                 rate_scale: self.rate_scale,
+                time_unit: match self.time_unit {
+                    TimeUnitArg::S => TimeUnit::S,
+                    TimeUnitArg::Ms => TimeUnit::Ms,
+                    TimeUnitArg::Us => TimeUnit::Us,
+                    TimeUnitArg::Ns => TimeUnit::Ns,
+                },
                 lenient: self.lenient,
             },
             cyclogram,
@@ -309,6 +338,7 @@ impl PipelineArgs {
                 preaverage_s: self.preaverage,
                 settle_s: self.settle,
                 min_dwell_s: self.min_dwell,
+                max_gap_s: self.max_gap,
             },
             estimate: EstimateOptions {
                 estimator,
