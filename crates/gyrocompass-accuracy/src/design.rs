@@ -178,6 +178,10 @@ fn families(h: &[String], v: &[String], r: usize) -> Vec<(String, Vec<String>)> 
 /// Vertical-to-horizontal dwell ratios tried.
 const VERTICAL_RATIOS: [f64; 3] = [0.25, 0.5, 1.0];
 
+/// Longest time budget searched, s (one day): every candidate is laid out sample by sample at
+/// 1 Hz, so the search grows with the budget.
+pub const MAX_BUDGET_S: f64 = 86_400.0;
+
 /// Most repeats tried per family.
 const MAX_REPEATS: usize = 40;
 
@@ -194,6 +198,15 @@ pub fn design(
         return Err(AccuracyError::invalid(
             "budget",
             "must be a positive number of seconds",
+        ));
+    }
+    if options.budget_s > MAX_BUDGET_S {
+        return Err(AccuracyError::invalid(
+            "budget",
+            &format!(
+                "{:e} s is longer than the limit of {MAX_BUDGET_S} s (one day)",
+                options.budget_s
+            ),
         ));
     }
     if options.horizontal_deg.len() < 3 {

@@ -194,6 +194,10 @@ pub struct McResult {
     pub estimators: Vec<EstimatorStats>,
 }
 
+/// Most runs of one Monte Carlo: the errors of every run are kept for the quantiles (about
+/// 0.2 kB a run), and at a few thousand cycles per second a million runs take minutes.
+pub const MAX_RUNS: u64 = 1_000_000;
+
 /// Runs the Monte Carlo; `progress` is called once per finished run (from any thread).
 ///
 /// # Errors
@@ -201,6 +205,12 @@ pub struct McResult {
 pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, AccuracyError> {
     if config.runs < 2 {
         return Err(AccuracyError::invalid("runs", "needs at least 2 runs"));
+    }
+    if config.runs > MAX_RUNS {
+        return Err(AccuracyError::invalid(
+            "runs",
+            &format!("{} runs are more than the limit of {MAX_RUNS}", config.runs),
+        ));
     }
     let mut model = config.model.clone();
     model.campaign.power_ons = 1;

@@ -118,6 +118,11 @@ pub struct Schedule {
     pub measurement_s: f64,
 }
 
+/// Most samples of one cycle (moves, settling and dwells) that a prediction lays out: the
+/// paper's cyclogram at 1 kHz is 1.1·10⁶. Each used sample holds a weight, so a bigger schedule
+/// is refused before anything is allocated.
+pub const MAX_CYCLE_SAMPLES: f64 = 1.0e7;
+
 /// Whole samples in `duration_s` (the simulator's rounding).
 fn samples(duration_s: f64, rate_hz: f64) -> u64 {
     (duration_s * rate_hz).round().max(0.0) as u64
@@ -155,6 +160,22 @@ impl Schedule {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(AccuracyError::invalid(name, "must be a finite number >= 0"));
             }
+        }
+        // The cycle's length in samples, counted in f64 so that no input overflows.
+        let (move_rows, other_rows) = gyrocompass_sim::engine::cycle_rows(
+            cyclogram,
+            f,
+            options.rehome_s,
+            options.table_settle_s,
+        );
+        let total = move_rows + other_rows;
+        if total.is_nan() || total > MAX_CYCLE_SAMPLES {
+            return Err(AccuracyError::invalid(
+                "cyclogram",
+                &format!(
+                    "one cycle has {total:.3e} samples at {f} Hz, more than the limit of {MAX_CYCLE_SAMPLES:.0e} (shorter dwells or a lower rate)"
+                ),
+            ));
         }
         let mut row: u64 = 0;
         let mut dwells = Vec::with_capacity(cyclogram.steps.len());

@@ -126,6 +126,16 @@ pub struct Cyclogram {
     pub move_s: MoveTime,
 }
 
+/// Most steps in one cycle's sequence: keeps every per-cycle structure small (a cyclogram is a
+/// plan for a table, not a data file).
+pub const MAX_STEPS: usize = 10_000;
+
+/// Longest dwell of one step, s (about 116 days).
+pub const MAX_DWELL_S: f64 = 1.0e7;
+
+/// Longest move of the table, s (one hour).
+pub const MAX_MOVE_S: f64 = 3600.0;
+
 /// An error in a cyclogram file.
 #[derive(Debug, thiserror::Error)]
 pub enum CyclogramError {
@@ -191,21 +201,32 @@ impl Cyclogram {
             reason: reason.to_string(),
         };
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        if !positive(file.dwell_s) {
-            return Err(invalid(
-                "dwell_s".into(),
-                "must be a positive number of seconds",
-            ));
+        let dwell_reason = format!("must be a positive number of seconds up to {MAX_DWELL_S:e}");
+        if !(positive(file.dwell_s) && file.dwell_s <= MAX_DWELL_S) {
+            return Err(invalid("dwell_s".into(), &dwell_reason));
         }
         if !(file.move_s.min.is_finite()
             && file.move_s.min >= 0.0
             && file.move_s.max.is_finite()
-            && file.move_s.max >= file.move_s.min)
+            && file.move_s.max >= file.move_s.min
+            && file.move_s.max <= MAX_MOVE_S)
         {
-            return Err(invalid("move_s".into(), "needs 0 <= min <= max seconds"));
+            return Err(invalid(
+                "move_s".into(),
+                &format!("needs 0 <= min <= max <= {MAX_MOVE_S} seconds"),
+            ));
         }
         if file.sequence.is_empty() {
             return Err(invalid("sequence".into(), "is empty"));
+        }
+        if file.sequence.len() > MAX_STEPS {
+            return Err(invalid(
+                "sequence".into(),
+                &format!(
+                    "has {} steps, more than the limit of {MAX_STEPS}",
+                    file.sequence.len()
+                ),
+            ));
         }
         for (label, p) in &file.positions {
             if label.trim().is_empty() || label.trim() != label {
@@ -225,6 +246,8 @@ impl Cyclogram {
             }
         }
         let mut labels: Vec<String> = Vec::new();
+        // Label → index, so that validation stays linear in the number of steps.
+        let mut index: BTreeMap<&str, usize> = BTreeMap::new();
         let mut positions = Vec::new();
         let mut steps = Vec::new();
         for (i, step) in file.sequence.iter().enumerate() {
@@ -233,23 +256,21 @@ impl Cyclogram {
                 StepSpec::Detailed { label, dwell_s } => (label.clone(), *dwell_s),
             };
             let dwell_s = dwell.unwrap_or(file.dwell_s);
-            if !positive(dwell_s) {
-                return Err(invalid(
-                    format!("sequence[{i}].dwell_s"),
-                    "must be a positive number of seconds",
-                ));
+            if !(positive(dwell_s) && dwell_s <= MAX_DWELL_S) {
+                return Err(invalid(format!("sequence[{i}].dwell_s"), &dwell_reason));
             }
-            let Some(spec) = file.positions.get(&label) else {
+            let Some((key, spec)) = file.positions.get_key_value(&label) else {
                 return Err(invalid(
                     format!("sequence[{i}]"),
                     &format!("label {label:?} is not defined under [positions]"),
                 ));
             };
-            let (position, repeat) = match labels.iter().position(|l| *l == label) {
-                Some(p) => (p, true),
+            let (position, repeat) = match index.get(key.as_str()) {
+                Some(&p) => (p, true),
                 None => {
                     labels.push(label.clone());
                     positions.push(spec.clone());
+                    index.insert(key.as_str(), labels.len() - 1);
                     (labels.len() - 1, false)
                 }
             };

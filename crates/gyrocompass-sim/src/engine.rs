@@ -70,7 +70,8 @@ pub const SLOW_STEP_S: f64 = 1.0;
 /// and returns the truth.
 ///
 /// # Errors
-/// [`SimError::ModelInvalid`] for an invalid model; whatever the sink returns.
+/// [`SimError::ModelInvalid`] for an invalid model, [`SimError::TooLarge`] for a simulation
+/// beyond the size limits ([`check_size`]); whatever the sink returns.
 pub fn simulate<S: Sink>(
     model: &Model,
     cyclogram: &Cyclogram,
@@ -78,6 +79,7 @@ pub fn simulate<S: Sink>(
     sink: &mut S,
 ) -> Result<Truth, SimError> {
     model.validate("model")?;
+    check_size(model, cyclogram)?;
     let rate_hz = model.output.rate_hz;
     let site = Site::from_deg(model.site.latitude_deg, model.site.azimuth_deg);
     let earth_dph = site.earth_rate_table_rad_s().map(rad_per_s_to_dph);
@@ -113,6 +115,80 @@ pub fn simulate<S: Sink>(
         n_next = end + rows(model.campaign.power_on_gap_s, rate_hz);
     }
     Ok(truth)
+}
+
+/// Most rows one simulation writes (a 24 h log at 1 kHz is 8.64·10⁷ rows): a bigger request is
+/// refused before the first row, instead of filling the disk.
+pub const MAX_ROWS: f64 = 1.0e8;
+
+/// Longest simulated campaign, from the first row to the last, s (about 3.2 years): the slow
+/// processes step through every second of it, gaps included.
+pub const MAX_SPAN_S: f64 = 1.0e8;
+
+/// Most integration sub-steps of the table moves in one simulation (rows of moves times
+/// `internal_rate_hz / rate_hz`).
+pub const MAX_MOVE_SUBSTEPS: f64 = 1.0e9;
+
+/// Rows of one cycle at `rate_hz`, counted in `f64` so that no input overflows: (rows of the
+/// moves at their longest, `move_s.max`, and of the first re-homing; rows of settling and
+/// dwells), with the simulator's rounding and at least one row per move and dwell.
+pub fn cycle_rows(cyclogram: &Cyclogram, rate_hz: f64, rehome_s: f64, settle_s: f64) -> (f64, f64) {
+    let count = |duration_s: f64| (duration_s * rate_hz).round().max(0.0);
+    let mut move_rows = 0.0;
+    let mut other_rows = 0.0;
+    for (i, step) in cyclogram.steps.iter().enumerate() {
+        let move_s = if i == 0 {
+            rehome_s.max(cyclogram.move_s.max)
+        } else {
+            cyclogram.move_s.max
+        };
+        move_rows += count(move_s).max(1.0);
+        other_rows += count(settle_s) + count(step.dwell_s).max(1.0);
+    }
+    (move_rows, other_rows)
+}
+
+/// What a simulation of `model` through `cyclogram` costs, counted in `f64` so that no input
+/// overflows: (rows written, campaign span in s, move sub-steps). Moves are counted at their
+/// longest (`move_s.max`), an upper bound of the jittered moves.
+pub fn campaign_size(model: &Model, cyclogram: &Cyclogram) -> (f64, f64, f64) {
+    let f = model.output.rate_hz;
+    let t = &model.table;
+    let c = &model.campaign;
+    let (move_rows, other_rows) = cycle_rows(cyclogram, f, t.rehome_s, t.settle_s);
+    let cycles = f64::from(c.power_ons) * f64::from(c.cycles_per_power_on);
+    let rows = cycles * (move_rows + other_rows);
+    let runs_per_power_on = f64::from(c.cycles_per_power_on.div_ceil(c.cycles_per_run));
+    let gaps_s = f64::from(c.power_ons) * (c.warmup_s + (runs_per_power_on - 1.0) * c.run_gap_s)
+        + f64::from(c.power_ons - 1) * c.power_on_gap_s;
+    let span_s = rows / f + gaps_s;
+    let substeps = (model.output.internal_rate_hz / f).round().max(1.0);
+    (rows, span_s, cycles * move_rows * substeps)
+}
+
+/// Refuses a simulation larger than [`MAX_ROWS`], [`MAX_SPAN_S`] or [`MAX_MOVE_SUBSTEPS`].
+///
+/// # Errors
+/// [`SimError::TooLarge`] saying which limit and by how much.
+pub fn check_size(model: &Model, cyclogram: &Cyclogram) -> Result<(), SimError> {
+    let (rows, span_s, substeps) = campaign_size(model, cyclogram);
+    let too_large = |what: String| Err(SimError::TooLarge { what });
+    if rows.is_nan() || rows > MAX_ROWS {
+        return too_large(format!(
+            "{rows:.3e} rows, more than the limit of {MAX_ROWS:.0e} (fewer cycles or power-ons, shorter dwells or settling, or a lower rate)"
+        ));
+    }
+    if span_s.is_nan() || span_s > MAX_SPAN_S {
+        return too_large(format!(
+            "a campaign of {span_s:.3e} s, longer than the limit of {MAX_SPAN_S:.0e} s (shorter gaps, fewer cycles, or a higher rate)"
+        ));
+    }
+    if substeps.is_nan() || substeps > MAX_MOVE_SUBSTEPS {
+        return too_large(format!(
+            "{substeps:.3e} move integration sub-steps, more than the limit of {MAX_MOVE_SUBSTEPS:.0e} (a lower output.internal_rate_hz or fewer cycles)"
+        ));
+    }
+    Ok(())
 }
 
 /// Whole rows in `duration_s` at `rate_hz`.

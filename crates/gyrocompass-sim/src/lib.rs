@@ -78,6 +78,12 @@ pub enum SimError {
         /// What is wrong.
         reason: String,
     },
+    /// The simulation asked for is beyond a documented size limit (see `engine::check_size`).
+    #[error("the simulation would be too large: {what}")]
+    TooLarge {
+        /// Which limit, and the size asked for.
+        what: String,
+    },
     /// A file or directory could not be written.
     #[error("{path}: {source}")]
     Io {

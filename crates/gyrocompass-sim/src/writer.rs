@@ -349,6 +349,9 @@ pub fn write_campaign(
     seed: u64,
     layout: Layout,
 ) -> Result<Written, SimError> {
+    // Refuse an invalid or oversized campaign before anything is created on disk.
+    model.validate("model")?;
+    crate::engine::check_size(model, cyclogram)?;
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
         path: dir.display().to_string(),
         source,

@@ -13,16 +13,16 @@ use crate::exit::usage;
 #[derive(Debug, Clone, Args)]
 pub struct NoiseArgs {
     /// Angle random walk N (white rate noise), °/√h.
-    #[arg(long, value_name = "DEG_PER_SQRT_H")]
+    #[arg(long, value_name = "DEG_PER_SQRT_H", value_parser = super::numbers::non_negative)]
     pub arw: Option<f64>,
     /// Bias instability B (flicker floor / 0.664), °/h.
-    #[arg(long, value_name = "DPH")]
+    #[arg(long, value_name = "DPH", value_parser = super::numbers::non_negative)]
     pub bias_instability: Option<f64>,
     /// Rate random walk K, °/h/√h.
-    #[arg(long, value_name = "DPH_PER_SQRT_H")]
+    #[arg(long, value_name = "DPH_PER_SQRT_H", value_parser = super::numbers::non_negative)]
     pub rrw: Option<f64>,
     /// Linear drift, °/h per hour (in prediction: the RMS drift rate from cycle to cycle).
-    #[arg(long, value_name = "DPH_PER_H")]
+    #[arg(long, value_name = "DPH_PER_H", value_parser = super::numbers::non_negative)]
     pub drift: Option<f64>,
     /// Noise file: TOML (docs/accuracy.md) or the JSON of `gyrocompass allan --fit --format json`.
     #[arg(long, value_name = "FILE")]
@@ -82,10 +82,10 @@ pub struct ReductionArgs {
     #[arg(long, value_enum, default_value = "mean")]
     pub reduction: PredictReductionArg,
     /// Pre-averaging window of the paper's reduction, s.
-    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    #[arg(long, default_value_t = 60.0, value_name = "S", value_parser = super::numbers::positive)]
     pub preaverage: f64,
     /// Time cut at the start of every dwell by the processing (`process --settle`), s.
-    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    #[arg(long, default_value_t = 0.0, value_name = "S", value_parser = super::numbers::non_negative)]
     pub settle: f64,
 }
 

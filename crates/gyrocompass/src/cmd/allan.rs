@@ -149,6 +149,7 @@ const UNIFORM_STEP_REL_TOL: f64 = 0.01;
 
 /// Runs `allan`.
 pub fn run(args: AllanArgs) -> anyhow::Result<()> {
+    crate::exit::check_input(&args.input)?;
     let taus: TauSet = args
         .taus
         .parse()

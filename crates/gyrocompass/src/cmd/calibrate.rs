@@ -85,11 +85,14 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let sd = cal
         .k_ratio_std
         .map_or(String::new(), |s| format!(" ± {s:.4}"));
-    println!(
-        "k = k_h/k_v = {:.4}{sd} from {} cycles at latitude {latitude_deg}°; written to {}",
-        cal.k_ratio,
-        cal.cycles,
-        args.output.display()
-    );
-    Ok(())
+    crate::exit::to_stdout(|o| {
+        writeln!(
+            o,
+            "k = k_h/k_v = {:.4}{sd} from {} cycles at latitude {latitude_deg}°; written to {}",
+            cal.k_ratio,
+            cal.cycles,
+            args.output.display()
+        )?;
+        Ok(())
+    })
 }

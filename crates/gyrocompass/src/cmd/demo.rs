@@ -503,9 +503,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         std::env::temp_dir().join(format!("gyrocompass-demo-seed{}", args.seed))
     });
     let out = demo(args.seed, &dir)?;
-    match args.format {
-        DemoFormat::Table => print!("{}", render(&out)),
-        DemoFormat::Json => println!("{}", serde_json::to_string_pretty(&out)?),
-    }
-    Ok(())
+    let text = match args.format {
+        DemoFormat::Table => render(&out),
+        DemoFormat::Json => serde_json::to_string_pretty(&out)? + "\n",
+    };
+    crate::exit::to_stdout(|o| Ok(o.write_all(text.as_bytes())?))
 }

@@ -12,6 +12,7 @@ use gyrocompass_io::cyclogram::MoveTime;
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
+use super::numbers;
 use crate::exit::usage;
 
 /// Arguments of `gyrocompass design`.
@@ -38,14 +39,15 @@ EXIT STATUS:
   2  bad usage")]
 pub struct DesignArgs {
     /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
     pub latitude: f64,
     /// True azimuth of U1, degrees (the bound depends on it weakly through the repeats).
     #[arg(
         long,
         default_value_t = 0.0,
         value_name = "DEG",
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = numbers::finite
     )]
     pub azimuth: f64,
     /// Take the noise (and the scale factors) of a simulator preset.
@@ -55,13 +57,13 @@ pub struct DesignArgs {
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// Time budget from the first dwell's start to the last dwell's end, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = numbers::positive)]
     pub budget: Option<f64>,
     /// Shortest move, s.
-    #[arg(long, default_value_t = 5.0, value_name = "S")]
+    #[arg(long, default_value_t = 5.0, value_name = "S", value_parser = numbers::non_negative)]
     pub move_min: f64,
     /// Longest move (a 180° turn), s.
-    #[arg(long, default_value_t = 15.0, value_name = "S")]
+    #[arg(long, default_value_t = 15.0, value_name = "S", value_parser = numbers::non_negative)]
     pub move_max: f64,
     /// Horizontal positions the table reaches, degrees, comma-separated.
     #[arg(
@@ -75,10 +77,10 @@ pub struct DesignArgs {
     #[arg(long)]
     pub no_vertical: bool,
     /// Shortest dwell, s.
-    #[arg(long, default_value_t = 20.0, value_name = "S")]
+    #[arg(long, default_value_t = 20.0, value_name = "S", value_parser = numbers::positive)]
     pub min_dwell: f64,
     /// Weight of σ_φ in the objective.
-    #[arg(long, default_value_t = 0.0, value_name = "W")]
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = numbers::non_negative)]
     pub latitude_weight: f64,
     /// The reduction.
     #[command(flatten)]
@@ -179,26 +181,26 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
         std::fs::write(path, text)
             .with_context(|| format!("{}: cannot write the cyclogram", path.display()))?;
     }
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    match args.format {
-        FormatArg::Json => {
-            let report = Report {
-                latitude_deg: args.latitude,
-                azimuth_deg: args.azimuth,
-                budget_s,
-                noise: &noise,
-                evaluated: r.evaluated,
-                best: JsonCandidate::new(&r.best),
-                paper: r.paper.as_ref().map(JsonCandidate::new),
-                runners_up: r.runners_up.iter().map(JsonCandidate::new).collect(),
-            };
-            serde_json::to_writer_pretty(&mut out, &report)?;
-            writeln!(out)?;
+    crate::exit::to_stdout(|out| {
+        match args.format {
+            FormatArg::Json => {
+                let report = Report {
+                    latitude_deg: args.latitude,
+                    azimuth_deg: args.azimuth,
+                    budget_s,
+                    noise: &noise,
+                    evaluated: r.evaluated,
+                    best: JsonCandidate::new(&r.best),
+                    paper: r.paper.as_ref().map(JsonCandidate::new),
+                    runners_up: r.runners_up.iter().map(JsonCandidate::new).collect(),
+                };
+                serde_json::to_writer_pretty(&mut *out, &report)?;
+                writeln!(out)?;
+            }
+            FormatArg::Table | FormatArg::Csv => write_table(out, budget_s, &r)?,
         }
-        FormatArg::Table | FormatArg::Csv => write_table(&mut out, budget_s, &r)?,
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 fn write_table(out: &mut dyn Write, budget_s: f64, r: &DesignResult) -> std::io::Result<()> {

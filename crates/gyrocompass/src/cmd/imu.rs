@@ -221,6 +221,7 @@ struct InputJson<'a> {
 
 /// Runs `imu`.
 pub fn run(args: ImuArgs) -> anyhow::Result<()> {
+    crate::exit::check_input(&args.log)?;
     let delimiter = super::pipeline_args::parse_delimiter(&args.delimiter)?;
     let csv_options = CsvOptions {
         delimiter,

@@ -7,6 +7,7 @@ pub mod demo;
 pub mod design;
 pub mod imu;
 pub mod montecarlo;
+pub mod numbers;
 pub mod pipeline_args;
 pub mod predict;
 pub mod process;

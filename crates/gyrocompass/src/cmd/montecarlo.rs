@@ -18,6 +18,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
+use super::numbers;
 use crate::exit::usage;
 
 /// Arguments of `gyrocompass montecarlo`.
@@ -56,7 +57,12 @@ pub struct MonteCarloArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub cyclogram: Option<PathBuf>,
     /// Number of simulated cycles.
-    #[arg(long, default_value_t = 1000, value_name = "N")]
+    #[arg(
+        long,
+        default_value_t = 1000,
+        value_name = "N",
+        value_parser = clap::value_parser!(u64).range(2..=montecarlo::MAX_RUNS)
+    )]
     pub runs: u64,
     /// Base seed.
     #[arg(long, default_value_t = 1, value_name = "S")]
@@ -69,10 +75,10 @@ pub struct MonteCarloArgs {
     )]
     pub estimators: Vec<String>,
     /// Site latitude, degrees (default: the model's).
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
     pub latitude: Option<f64>,
     /// True azimuth of U1, degrees (default: the model's).
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
     pub azimuth: Option<f64>,
     /// The noise flags (override the model's noise terms).
     #[command(flatten)]
@@ -239,85 +245,85 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         }
     }
     let crlb = prediction.as_ref().map(|p| p.crlb);
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    match args.format {
-        FormatArg::Json => {
-            let r = Report {
-                result: &result,
-                threads,
-                elapsed_s,
-                cycles_per_s: args.runs as f64 / elapsed_s,
-                preset: &model.preset,
-                cyclogram: &cyclogram.name,
-                latitude_deg: model.site.latitude_deg,
-                azimuth_deg: model.site.azimuth_deg,
-                noise: &noise,
-                crlb,
-            };
-            serde_json::to_writer_pretty(&mut out, &r)?;
-            writeln!(out)?;
-        }
-        FormatArg::Csv => write_csv(&mut out, &result)?,
-        FormatArg::Table => {
-            writeln!(
-                out,
-                "{} runs of {} on cyclogram {} (seed {}), {} threads, {:.1} s ({:.0} cycles/s)",
-                result.runs,
-                model.preset,
-                cyclogram.name,
-                result.seed,
-                threads,
-                elapsed_s,
-                args.runs as f64 / elapsed_s
-            )?;
-            writeln!(
-                out,
-                "{:<14} {:>10} {:>18} {:>9} {:>9} {:>10} {:>8} {:>10} {:>9} {:>10}",
-                "estimator",
-                "mean A °",
-                "σ_A ° (±1σ)",
-                "q95 °",
-                "max °",
-                "pred σ_A",
-                "σ/CRLB",
-                "mean φ °",
-                "σ_φ °",
-                "pred σ_φ"
-            )?;
-            let bound = crlb.map(|b| b.azimuth_sigma_deg);
-            for e in &result.estimators {
+    crate::exit::to_stdout(|out| {
+        match args.format {
+            FormatArg::Json => {
+                let r = Report {
+                    result: &result,
+                    threads,
+                    elapsed_s,
+                    cycles_per_s: args.runs as f64 / elapsed_s,
+                    preset: &model.preset,
+                    cyclogram: &cyclogram.name,
+                    latitude_deg: model.site.latitude_deg,
+                    azimuth_deg: model.site.azimuth_deg,
+                    noise: &noise,
+                    crlb,
+                };
+                serde_json::to_writer_pretty(&mut *out, &r)?;
+                writeln!(out)?;
+            }
+            FormatArg::Csv => write_csv(out, &result)?,
+            FormatArg::Table => {
                 writeln!(
                     out,
-                    "{:<14} {:>10.5} {:>18} {:>9.5} {:>9.5} {:>10} {:>8} {:>10} {:>9} {:>10}",
-                    e.name,
-                    e.azimuth_error_mean_deg,
-                    format!(
-                        "{:.5} ± {:.5}",
-                        e.azimuth_error_std_deg, e.azimuth_error_std_sigma_deg
-                    ),
-                    e.azimuth_error_q95_deg,
-                    e.azimuth_error_max_deg,
-                    cell(e.predicted_azimuth_sigma_deg, 5),
-                    cell(bound.map(|b| e.azimuth_error_std_deg / b), 3),
-                    cell(e.latitude_error_mean_deg, 5),
-                    cell(e.latitude_error_std_deg, 5),
-                    cell(e.predicted_latitude_sigma_deg, 5)
+                    "{} runs of {} on cyclogram {} (seed {}), {} threads, {:.1} s ({:.0} cycles/s)",
+                    result.runs,
+                    model.preset,
+                    cyclogram.name,
+                    result.seed,
+                    threads,
+                    elapsed_s,
+                    args.runs as f64 / elapsed_s
                 )?;
-            }
-            if let Some(b) = crlb {
                 writeln!(
                     out,
-                    "CRLB ({}): σ_A {:.5}° ({:.5}° secφ), σ_φ {}°",
-                    b.bias_model,
-                    b.azimuth_sigma_deg,
-                    b.azimuth_sigma_secphi_deg,
-                    cell(b.latitude_sigma_deg, 5)
+                    "{:<14} {:>10} {:>18} {:>9} {:>9} {:>10} {:>8} {:>10} {:>9} {:>10}",
+                    "estimator",
+                    "mean A °",
+                    "σ_A ° (±1σ)",
+                    "q95 °",
+                    "max °",
+                    "pred σ_A",
+                    "σ/CRLB",
+                    "mean φ °",
+                    "σ_φ °",
+                    "pred σ_φ"
                 )?;
+                let bound = crlb.map(|b| b.azimuth_sigma_deg);
+                for e in &result.estimators {
+                    writeln!(
+                        out,
+                        "{:<14} {:>10.5} {:>18} {:>9.5} {:>9.5} {:>10} {:>8} {:>10} {:>9} {:>10}",
+                        e.name,
+                        e.azimuth_error_mean_deg,
+                        format!(
+                            "{:.5} ± {:.5}",
+                            e.azimuth_error_std_deg, e.azimuth_error_std_sigma_deg
+                        ),
+                        e.azimuth_error_q95_deg,
+                        e.azimuth_error_max_deg,
+                        cell(e.predicted_azimuth_sigma_deg, 5),
+                        cell(bound.map(|b| e.azimuth_error_std_deg / b), 3),
+                        cell(e.latitude_error_mean_deg, 5),
+                        cell(e.latitude_error_std_deg, 5),
+                        cell(e.predicted_latitude_sigma_deg, 5)
+                    )?;
+                }
+                if let Some(b) = crlb {
+                    writeln!(
+                        out,
+                        "CRLB ({}): σ_A {:.5}° ({:.5}° secφ), σ_φ {}°",
+                        b.bias_model,
+                        b.azimuth_sigma_deg,
+                        b.azimuth_sigma_secphi_deg,
+                        cell(b.latitude_sigma_deg, 5)
+                    )?;
+                }
             }
         }
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 fn progress_bar(runs: u64) -> ProgressBar {

@@ -343,9 +343,7 @@ impl PipelineArgs {
     pub fn run(&self) -> anyhow::Result<gyrocompass_io::pipeline::ProcessReport> {
         let options = self.to_options()?;
         for log in &self.logs {
-            if !log.exists() {
-                return Err(usage(format!("{}: no such file", log.display())));
-            }
+            crate::exit::check_input(log)?;
         }
         let noise = self
             .noise

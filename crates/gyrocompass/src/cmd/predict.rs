@@ -10,6 +10,7 @@ use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
+use super::numbers;
 use crate::exit::usage;
 
 /// Arguments of `gyrocompass predict`.
@@ -36,14 +37,15 @@ EXIT STATUS:
   2  bad usage")]
 pub struct PredictArgs {
     /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
     pub latitude: f64,
     /// True azimuth of U1, degrees.
     #[arg(
         long,
         default_value_t = 0.0,
         value_name = "DEG",
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = numbers::finite
     )]
     pub azimuth: f64,
     /// The noise.
@@ -53,13 +55,13 @@ pub struct PredictArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub cyclogram: Option<PathBuf>,
     /// Horizontal scale factor k_h.
-    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    #[arg(long, default_value_t = 1.0, value_name = "K", value_parser = numbers::positive)]
     pub scale_h: f64,
     /// Vertical scale factor k_v.
-    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    #[arg(long, default_value_t = 1.0, value_name = "K", value_parser = numbers::positive)]
     pub scale_v: f64,
     /// Output sample rate, Hz.
-    #[arg(long, default_value_t = 1.0, value_name = "F")]
+    #[arg(long, default_value_t = 1.0, value_name = "F", value_parser = numbers::positive)]
     pub rate_hz: f64,
     /// The reduction.
     #[command(flatten)]
@@ -122,52 +124,52 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
     let options = args.reduction.schedule(args.rate_hz);
     let p = predict::predict(&cyclogram, &noise, &geometry, &options)?;
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    match args.format {
-        FormatArg::Json => {
-            let r = Report {
-                latitude_deg: geometry.latitude_deg,
-                azimuth_deg: geometry.azimuth_deg,
-                scale_h: geometry.scale_h,
-                scale_v: geometry.scale_v,
-                cyclogram: &cyclogram.name,
-                reduction: options.reduction.name(),
-                rate_hz: options.rate_hz,
-                noise: &noise,
-                prediction: &p,
-            };
-            serde_json::to_writer_pretty(&mut out, &r)?;
-            writeln!(out)?;
-        }
-        FormatArg::Csv => {
-            writeln!(
+    crate::exit::to_stdout(|out| {
+        match args.format {
+            FormatArg::Json => {
+                let r = Report {
+                    latitude_deg: geometry.latitude_deg,
+                    azimuth_deg: geometry.azimuth_deg,
+                    scale_h: geometry.scale_h,
+                    scale_v: geometry.scale_v,
+                    cyclogram: &cyclogram.name,
+                    reduction: options.reduction.name(),
+                    rate_hz: options.rate_hz,
+                    noise: &noise,
+                    prediction: &p,
+                };
+                serde_json::to_writer_pretty(&mut *out, &r)?;
+                writeln!(out)?;
+            }
+            FormatArg::Csv => {
+                writeln!(
                 out,
                 "name,azimuth_sigma_deg,azimuth_sigma_secphi_deg,latitude_sigma_deg,azimuth_sigma_over_crlb"
             )?;
-            let c = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:e}"));
-            for e in &p.estimators {
+                let c = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:e}"));
+                for e in &p.estimators {
+                    writeln!(
+                        out,
+                        "{},{},{},{},{}",
+                        e.name,
+                        c(e.azimuth_sigma_deg),
+                        c(e.azimuth_sigma_secphi_deg),
+                        c(e.latitude_sigma_deg),
+                        c(e.azimuth_sigma_over_crlb)
+                    )?;
+                }
                 writeln!(
                     out,
-                    "{},{},{},{},{}",
-                    e.name,
-                    c(e.azimuth_sigma_deg),
-                    c(e.azimuth_sigma_secphi_deg),
-                    c(e.latitude_sigma_deg),
-                    c(e.azimuth_sigma_over_crlb)
+                    "crlb,{},{},{},1",
+                    c(Some(p.crlb.azimuth_sigma_deg)),
+                    c(Some(p.crlb.azimuth_sigma_secphi_deg)),
+                    c(p.crlb.latitude_sigma_deg)
                 )?;
             }
-            writeln!(
-                out,
-                "crlb,{},{},{},1",
-                c(Some(p.crlb.azimuth_sigma_deg)),
-                c(Some(p.crlb.azimuth_sigma_secphi_deg)),
-                c(p.crlb.latitude_sigma_deg)
-            )?;
+            FormatArg::Table => write_table(out, &cyclogram.name, &geometry, &p)?,
         }
-        FormatArg::Table => write_table(&mut out, &cyclogram.name, &geometry, &p)?,
-    }
-    Ok(())
+        Ok(())
+    })
 }
 
 fn write_table(

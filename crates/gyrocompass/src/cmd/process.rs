@@ -66,11 +66,7 @@ pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
         let plots = output::plots::run_plots(&report, &args.pipeline.logs, &options, &args.plots)?;
         output::plots::write_plots(&plots, dir, args.plot_format)?;
     }
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    write_report(&report, args.format, &mut out)?;
-    out.flush()?;
-    Ok(())
+    crate::exit::to_stdout(|out| write_report(&report, args.format, out))
 }
 
 /// Writes the report in a format.

@@ -43,16 +43,16 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "N")]
     pub power_ons: Option<u32>,
     /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = super::numbers::finite)]
     pub latitude: Option<f64>,
     /// True azimuth of the U1 axis, degrees clockwise from north.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = super::numbers::finite)]
     pub azimuth: Option<f64>,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 1, value_name = "S")]
     pub seed: u64,
     /// Output rate, Hz (up to 1000).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", value_parser = super::numbers::positive)]
     pub rate_hz: Option<f64>,
     /// Output directory (created if needed).
     #[arg(
@@ -74,6 +74,9 @@ pub struct SimulateArgs {
     /// Leave out the `temperature_c` column.
     #[arg(long)]
     pub no_temperature: bool,
+    /// Write into an output directory that is not empty (files of the same name are replaced).
+    #[arg(long)]
+    pub force: bool,
     /// Print the effective model as TOML and exit.
     #[arg(long)]
     pub print_model: bool,
@@ -157,17 +160,40 @@ pub fn cyclogram(path: Option<&PathBuf>) -> anyhow::Result<Cyclogram> {
     })
 }
 
+/// An output directory must be a directory (or not exist yet) and, without `--force`, empty, so
+/// that a simulation never mixes its logs with other files.
+fn check_output_dir(dir: &Path, force: bool) -> anyhow::Result<()> {
+    let shown = dir.display();
+    match std::fs::metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(anyhow::Error::new(e).context(format!("{shown}"))),
+        Ok(m) if !m.is_dir() => Err(crate::exit::usage(format!(
+            "{shown}: exists and is not a directory (-o names the output directory)"
+        ))),
+        Ok(_) => {
+            let mut entries = std::fs::read_dir(dir).with_context(|| format!("{shown}"))?;
+            if !force && entries.next().is_some() {
+                return Err(crate::exit::usage(format!(
+                    "{shown}: the output directory is not empty (give --force to write into it)"
+                )));
+            }
+            Ok(())
+        }
+    }
+}
+
 /// Runs `simulate`.
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let model = effective_model(&args)?;
     if args.print_model {
-        print!("{}", model.to_toml());
-        return Ok(());
+        let text = model.to_toml();
+        return crate::exit::to_stdout(|o| Ok(o.write_all(text.as_bytes())?));
     }
     let cyclogram = cyclogram(args.cyclogram.as_ref())?;
     let Some(dir) = &args.output else {
         return Err(crate::exit::usage("simulate: -o DIR is required"));
     };
+    check_output_dir(dir, args.force)?;
     let layout = Layout {
         columns: Columns {
             labels: !args.no_labels,
@@ -177,20 +203,11 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         },
         single_file: args.single_file,
     };
-    let written = writer::write_campaign(dir, &model, &cyclogram, args.seed, layout)?;
-    println!(
-        "simulated preset {} (seed {}): {} power-on(s), {} dwells, {} cycles at {} Hz",
-        model.preset,
-        args.seed,
-        written.truth.power_ons.len(),
-        written.truth.dwells.len(),
-        written.truth.dwells.len() / cyclogram.steps.len().max(1),
-        model.output.rate_hz
-    );
-    for log in &written.logs {
-        println!("log:   {}", log.display());
-    }
-    println!("truth: {}", written.truth_path.display());
+    let written = match writer::write_campaign(dir, &model, &cyclogram, args.seed, layout) {
+        // Asking for more than the simulator writes is a request to change, not bad data.
+        Err(e @ SimError::TooLarge { .. }) => return Err(crate::exit::usage(e.to_string())),
+        r => r?,
+    };
     let logs: Vec<String> = written
         .logs
         .iter()
@@ -201,10 +218,27 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         .as_ref()
         .map(|p| format!(" --cyclogram {}", p.display()))
         .unwrap_or_default();
-    println!(
-        "next:  gyrocompass process {}{cyclogram_flag} --latitude {}",
-        logs.join(" "),
-        model.site.latitude_deg
-    );
-    Ok(())
+    crate::exit::to_stdout(|o| {
+        writeln!(
+            o,
+            "simulated preset {} (seed {}): {} power-on(s), {} dwells, {} cycles at {} Hz",
+            model.preset,
+            args.seed,
+            written.truth.power_ons.len(),
+            written.truth.dwells.len(),
+            written.truth.dwells.len() / cyclogram.steps.len().max(1),
+            model.output.rate_hz
+        )?;
+        for log in &logs {
+            writeln!(o, "log:   {log}")?;
+        }
+        writeln!(o, "truth: {}", written.truth_path.display())?;
+        writeln!(
+            o,
+            "next:  gyrocompass process {}{cyclogram_flag} --latitude {}",
+            logs.join(" "),
+            model.site.latitude_deg
+        )?;
+        Ok(())
+    })
 }
