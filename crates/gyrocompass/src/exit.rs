@@ -42,24 +42,6 @@ pub fn to_stdout(write: impl FnOnce(&mut dyn Write) -> anyhow::Result<()>) -> an
     })
 }
 
-/// Checks that an input path names something to read: a missing path or a directory is bad
-/// usage, named once. `-` (standard input) always passes; other errors are left to the reader.
-pub fn check_input(path: &std::path::Path) -> anyhow::Result<()> {
-    if path.as_os_str() == "-" {
-        return Ok(());
-    }
-    match std::fs::metadata(path) {
-        Err(e) if e.kind() == ErrorKind::NotFound => {
-            Err(usage(format!("{}: no such file", path.display())))
-        }
-        Ok(m) if m.is_dir() => Err(usage(format!(
-            "{}: is a directory, not a file",
-            path.display()
-        ))),
-        _ => Ok(()),
-    }
-}
-
 /// The kind of the I/O error behind a cause, also when it hides inside a JSON serializer error
 /// (whose `source()` skips the `io::Error` itself).
 fn io_kind(cause: &(dyn std::error::Error + 'static)) -> Option<ErrorKind> {

@@ -9,6 +9,7 @@
 mod cli;
 mod cmd;
 mod exit;
+mod files;
 mod output;
 
 use std::io::Write;

@@ -327,3 +327,202 @@ fn a_missing_input_file_is_bad_usage_named_once() {
         refused(args, 2, "crates: is a directory, not a file");
     }
 }
+
+/// Runs with `input` on standard input.
+fn with_stdin(args: &[&str], input: &[u8]) -> Output {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gyrocompass"))
+        .args(args)
+        .current_dir(common::repo_root())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run gyrocompass");
+    let mut stdin = child.stdin.take().expect("stdin");
+    let input = input.to_vec();
+    let feeder = std::thread::spawn(move || {
+        // The command may stop reading early (an error): a closed pipe is fine here.
+        let _ = stdin.write_all(&input);
+    });
+    let out = child.wait_with_output().expect("wait");
+    feeder.join().expect("feeder");
+    out
+}
+
+#[test]
+fn a_dash_reads_standard_input() {
+    let root = common::repo_root();
+    let log = std::fs::read(root.join(EXAMPLE)).expect("example");
+    let from_file = common::run_json(&["process", EXAMPLE, "--format", "json"]);
+    let out = with_stdin(&["process", "-", "--format", "json"], &log);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let from_stdin: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(from_stdin["cycles"], from_file["cycles"]);
+    assert_eq!(from_stdin["summary"], from_file["summary"]);
+    assert_eq!(from_stdin["input"]["files"][0]["path"], "<stdin>");
+
+    let bad = b"time_s,rate_dph,position\n0,abc,U1\n";
+    let out = with_stdin(&["process", "-"], bad);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "gyrocompass: <stdin>:2:2: column rate_dph: \"abc\" is not a number\n"
+    );
+    refused(
+        &["process", "-", "-"],
+        2,
+        "standard input (-) can be read only once",
+    );
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let html = dir.path().join("r.html");
+    let out = with_stdin(
+        &["report", "-", "--latitude", "50.429", "-o", s(&html)],
+        &log,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(&html).expect("report");
+    assert!(
+        page.contains("&lt;stdin&gt;"),
+        "the provenance names standard input"
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        format!(
+            "report of 6 cycles written to {} ({} bytes)\n",
+            s(&html),
+            page.len()
+        )
+    );
+
+    let cal = dir.path().join("cal.toml");
+    let out = with_stdin(
+        &["calibrate", "-", "--latitude", "50.429", "-o", s(&cal)],
+        &log,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&cal).expect("calibration");
+    assert!(text.contains("\"<stdin>\""), "{text}");
+
+    let values: String = (0..4096)
+        .map(|i| format!("{}\n", (i % 7) as f64 * 0.01))
+        .collect();
+    let from_stdin = with_stdin(&["allan", "-", "--rate-hz", "1"], values.as_bytes());
+    let file = dir.path().join("values.txt");
+    std::fs::write(&file, &values).expect("write");
+    let from_file = common::run(&["allan", s(&file), "--rate-hz", "1"]);
+    assert!(
+        from_stdin.status.success(),
+        "{}",
+        String::from_utf8_lossy(&from_stdin.stderr)
+    );
+    assert_eq!(from_stdin.stdout, from_file.stdout);
+}
+
+#[test]
+fn a_report_from_a_fifo_reads_it_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let fifo = dir.path().join("log.fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().expect("mkfifo");
+    assert!(made.success());
+    let log = std::fs::read(common::repo_root().join(EXAMPLE)).expect("example");
+    let writer_path = fifo.clone();
+    // Writes the log into the FIFO once; a second open by the reader would block for ever.
+    let writer = std::thread::spawn(move || std::fs::write(writer_path, log).expect("fifo"));
+    let html = dir.path().join("r.html");
+    let start = Instant::now();
+    let out = common::run(&["report", s(&fifo), "--latitude", "50.429", "-o", s(&html)]);
+    writer.join().expect("writer");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(start.elapsed() < Duration::from_secs(60));
+    let page = std::fs::read_to_string(&html).expect("report");
+    assert!(page.contains(s(&fifo)), "the provenance names the FIFO");
+}
+
+#[test]
+fn outputs_never_overwrite_an_input_and_say_what_is_wrong() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let copy = dir.path().join("log.csv");
+    std::fs::copy(common::repo_root().join(EXAMPLE), &copy).expect("copy");
+    let before = std::fs::read(&copy).expect("read");
+    let c = s(&copy);
+    for cmd in ["report", "calibrate"] {
+        refused(
+            &[cmd, c, "--latitude", "50.429", "-o", c],
+            2,
+            &format!("{c}: is the input {c}: refusing to overwrite it (give -o another file)"),
+        );
+    }
+    assert_eq!(
+        std::fs::read(&copy).expect("read"),
+        before,
+        "the log is intact"
+    );
+    let d = s(dir.path());
+    refused(
+        &["report", c, "-o", d],
+        2,
+        &format!("{d}: is a directory (-o names a file)"),
+    );
+    refused(
+        &["process", c, "--plot", c],
+        2,
+        &format!("{c}: exists and is not a directory (--plot names a directory)"),
+    );
+}
+
+#[test]
+fn imu_reads_a_csv_record_from_standard_input() {
+    // A level gyro triad (right, forward, up) facing north at 45°: ω = Ω (0, cos φ, sin φ), with
+    // a small deterministic ripple so that the measured noise is not zero.
+    let earth_dps = 15.041_067 / 3600.0;
+    let (c, s45) = (45f64.to_radians().cos(), 45f64.to_radians().sin());
+    let mut csv = String::from("time_s,gx_dps,gy_dps,gz_dps\n");
+    for k in 0..1200 {
+        let wiggle = 1e-6 * ((k * 7919 % 13) as f64 - 6.0);
+        csv.push_str(&format!(
+            "{},{},{},{}\n",
+            k as f64 * 0.1,
+            wiggle,
+            earth_dps * c - wiggle,
+            earth_dps * s45 + 0.5 * wiggle
+        ));
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("imu.csv");
+    std::fs::write(&file, &csv).expect("write");
+    let from_file = common::run_json(&["imu", s(&file), "--format", "json"]);
+    let out = with_stdin(&["imu", "-", "--format", "json"], csv.as_bytes());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let from_stdin: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    for field in ["heading_deg", "latitude_deg", "earth_rate_dph"] {
+        assert!(from_stdin[field].is_f64(), "{field}");
+        assert_eq!(from_stdin[field], from_file[field], "{field}");
+    }
+    refused(
+        &["imu", "-", "--input", "psins"],
+        2,
+        "a PSINS record is read from a file: standard input is CSV",
+    );
+}

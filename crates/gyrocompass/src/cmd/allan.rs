@@ -149,7 +149,7 @@ const UNIFORM_STEP_REL_TOL: f64 = 0.01;
 
 /// Runs `allan`.
 pub fn run(args: AllanArgs) -> anyhow::Result<()> {
-    crate::exit::check_input(&args.input)?;
+    crate::files::check_input(&args.input)?;
     let taus: TauSet = args
         .taus
         .parse()
@@ -312,6 +312,12 @@ fn load(args: &AllanArgs, given_tau0: Option<f64>, progress: &Progress) -> anyho
     let unit = args.unit.unwrap_or(UnitArg::Dph);
     let factor = unit_factor(unit, args.input_kind);
     let mut tick = |n: usize| progress.read(n);
+    let stdin = crate::files::is_stdin(path);
+    if stdin && args.raw.is_some() {
+        return Err(usage(
+            "raw input is read from a file (its size gives the sample count): not from standard input",
+        ));
+    }
     if let Some(raw) = args.raw {
         let tau0_s = given_tau0.ok_or_else(|| usage("raw input needs --rate-hz or --tau0"))?;
         let raw = match raw {
@@ -322,7 +328,11 @@ fn load(args: &AllanArgs, given_tau0: Option<f64>, progress: &Progress) -> anyho
         let values = input::read_raw(path, raw, factor, &mut tick)?;
         return Ok(Loaded::contiguous(values, tau0_s, unit == UnitArg::Raw));
     }
-    let mut reader = input::open_maybe_gzip(path)?;
+    let mut reader: Box<dyn std::io::BufRead + Send> = if stdin {
+        Box::new(std::io::BufReader::with_capacity(1 << 20, std::io::stdin()))
+    } else {
+        input::open_maybe_gzip(path)?
+    };
     if input::looks_like_plain_values(&mut reader, path)? {
         let tau0_s = given_tau0.ok_or_else(|| usage("text input needs --rate-hz or --tau0"))?;
         progress.start_reading(path);

@@ -2,7 +2,7 @@
 //! scales (eq. 10) from logs taken at a known latitude, written as a calibration file that
 //! `process --calibration` applies in eq. 12.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gyrocompass_core::units::{deg_to_rad, rad_to_deg};
@@ -46,7 +46,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             return Err(usage("--azimuth must be a finite number of degrees"));
         }
     }
-    let report = args.pipeline.run()?;
+    let logs: Vec<&Path> = args.pipeline.logs.iter().map(PathBuf::as_path).collect();
+    crate::files::check_output_file(&args.output, "-o", &logs)?;
+    let (report, inputs) = args.pipeline.run(false)?;
     let s = &report.summary;
     let Some(k_ratio) = s.k_ratio else {
         anyhow::bail!(
@@ -70,16 +72,12 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         azimuth_deg: args.azimuth,
         azimuth_offset_deg,
         cycles: s.cycles,
-        inputs: args
-            .pipeline
-            .logs
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect(),
+        inputs: inputs.names.clone(),
         created: Some(crate::output::utc_now_rfc3339()),
         gyrocompass_version: Some(env!("CARGO_PKG_VERSION").to_string()),
     };
-    cal.validate(&args.output.display().to_string())?;
+    // A value out of range comes from the logs, not from the file about to be written.
+    cal.validate(&format!("the calibration of {}", inputs.names.join(", ")))?;
     std::fs::write(&args.output, cal.to_toml())
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.output.display()))?;
     let sd = cal

@@ -2,7 +2,7 @@
 //! pitch and their uncertainty) from a PSINS `.imu` file or a three-axis CSV log.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
@@ -221,7 +221,7 @@ struct InputJson<'a> {
 
 /// Runs `imu`.
 pub fn run(args: ImuArgs) -> anyhow::Result<()> {
-    crate::exit::check_input(&args.log)?;
+    crate::files::check_input(&args.log)?;
     let delimiter = super::pipeline_args::parse_delimiter(&args.delimiter)?;
     let csv_options = CsvOptions {
         delimiter,
@@ -256,7 +256,18 @@ pub fn run(args: ImuArgs) -> anyhow::Result<()> {
         InputArg::Psins => InputFormat::Psins,
         InputArg::Csv => InputFormat::Csv,
     };
-    let record = gyrocompass_imu::read(&args.log, format, &csv_options).map_err(classify)?;
+    let record = if crate::files::is_stdin(&args.log) {
+        if format == InputFormat::Psins {
+            return Err(usage(
+                "a PSINS record is read from a file: standard input is CSV",
+            ));
+        }
+        let name = Path::new(crate::files::STDIN_NAME);
+        gyrocompass_imu::csv_log::read_from(std::io::stdin().lock(), name, &csv_options)
+    } else {
+        gyrocompass_imu::read(&args.log, format, &csv_options)
+    }
+    .map_err(classify)?;
     let config = AnalysisConfig {
         axes: match args.axes {
             AxesArg::Rfu => AxisConvention::Rfu,

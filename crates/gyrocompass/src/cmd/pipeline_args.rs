@@ -10,13 +10,14 @@ use gyrocompass_core::units::RateUnit;
 use gyrocompass_io::calibration::Calibration;
 use gyrocompass_io::cycle::{EstimateOptions, Estimator};
 use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_io::log::LogOptions;
+use gyrocompass_io::log::{LogOptions, LogReader};
 use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
 use gyrocompass_io::segment::inferred::InferredOptions;
 use gyrocompass_io::segment::table::TableOptions;
 use gyrocompass_io::Cyclogram;
 
 use crate::exit::usage;
+use crate::files::Inputs;
 
 /// Dwell reductions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -339,21 +340,39 @@ impl PipelineArgs {
         })
     }
 
-    /// Runs the pipeline on the logs.
-    pub fn run(&self) -> anyhow::Result<gyrocompass_io::pipeline::ProcessReport> {
+    /// Runs the pipeline on the logs (`-` is standard input), each read once; with `reread`
+    /// the logs that can be read only once are first copied to scratch files, so that the
+    /// returned [`Inputs`] can be opened again (plots, provenance).
+    pub fn run(
+        &self,
+        reread: bool,
+    ) -> anyhow::Result<(gyrocompass_io::pipeline::ProcessReport, Inputs)> {
         let options = self.to_options()?;
-        for log in &self.logs {
-            crate::exit::check_input(log)?;
-        }
+        let inputs = Inputs::prepare(&self.logs, reread)?;
         let noise = self
             .noise
             .as_ref()
             .map(|p| gyrocompass_accuracy::noise::NoiseModel::from_path(p))
             .transpose()?;
-        let mut report = gyrocompass_io::pipeline::process_paths(&self.logs, &options)?;
+        let mut report = if inputs.as_given() {
+            // Files open one at a time, as the pipeline reaches them.
+            gyrocompass_io::pipeline::process_paths(&inputs.paths, &options)?
+        } else {
+            let readers = (0..inputs.paths.len())
+                .map(|i| {
+                    Ok(LogReader::from_reader(
+                        inputs.open(i)?,
+                        &inputs.names[i],
+                        &options.cyclogram.labels,
+                        &options.log,
+                    )?)
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            gyrocompass_io::pipeline::process_readers(readers, &options)?
+        };
         if let Some(noise) = &noise {
             gyrocompass_accuracy::process_gls::apply(&mut report, &options, noise);
         }
-        Ok(report)
+        Ok((report, inputs))
     }
 }

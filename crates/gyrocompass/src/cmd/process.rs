@@ -60,10 +60,13 @@ pub struct ProcessArgs {
 
 /// Runs `process`.
 pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
-    let report = args.pipeline.run()?;
+    if let Some(dir) = &args.plot {
+        crate::files::check_output_dir(dir, "--plot")?;
+    }
+    let (report, inputs) = args.pipeline.run(args.plot.is_some())?;
     if let Some(dir) = &args.plot {
         let options = args.pipeline.to_options()?;
-        let plots = output::plots::run_plots(&report, &args.pipeline.logs, &options, &args.plots)?;
+        let plots = output::plots::run_plots(&report, &inputs.paths, &options, &args.plots)?;
         output::plots::write_plots(&plots, dir, args.plot_format)?;
     }
     crate::exit::to_stdout(|out| write_report(&report, args.format, out))

@@ -1,7 +1,7 @@
 //! `gyrocompass report`: the processing of `process` rendered as one self-contained HTML file
 //! (summary, per-cycle table, every plot inline as SVG, warnings, provenance).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
@@ -37,11 +37,26 @@ pub struct ReportArgs {
 
 /// Runs `report`.
 pub fn run(args: ReportArgs) -> anyhow::Result<()> {
-    let report = args.pipeline.run()?;
+    let logs: Vec<&Path> = args.pipeline.logs.iter().map(PathBuf::as_path).collect();
+    crate::files::check_output_file(&args.output, "-o", &logs)?;
+    let (report, inputs) = args.pipeline.run(true)?;
     let options = args.pipeline.to_options()?;
-    let plots = plots::run_plots(&report, &args.pipeline.logs, &options, &args.plots)?;
-    let provenance = Provenance::collect(&args.pipeline.logs)?;
+    let plots = plots::run_plots(&report, &inputs.paths, &options, &args.plots)?;
+    let mut provenance = Provenance::collect(&inputs.paths)?;
+    // The scratch copies of standard input or a FIFO carry the names the user gave.
+    for (file, name) in provenance.files.iter_mut().zip(&inputs.names) {
+        file.0.clone_from(name);
+    }
     let page = html::render(&report, &plots, &provenance)?;
-    std::fs::write(&args.output, page).with_context(|| format!("{}", args.output.display()))?;
-    Ok(())
+    std::fs::write(&args.output, &page).with_context(|| format!("{}", args.output.display()))?;
+    crate::exit::to_stdout(|out| {
+        writeln!(
+            out,
+            "report of {} cycles written to {} ({} bytes)",
+            report.cycles.len(),
+            args.output.display(),
+            page.len()
+        )?;
+        Ok(())
+    })
 }
