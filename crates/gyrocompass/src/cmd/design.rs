@@ -141,6 +141,10 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
             "no noise given: use --preset, --arw, --bias-instability, --rrw, --drift or --noise FILE",
         ));
     }
+    if let Some(path) = &args.output {
+        let inputs: Vec<&std::path::Path> = args.noise.noise.iter().map(PathBuf::as_path).collect();
+        crate::files::check_output_file(path, "-o", &inputs)?;
+    }
     let noise = args.noise.apply(base)?;
     let geometry = super::predict::geometry(args.latitude, args.azimuth, scale_h, scale_v)?;
     args.reduction.check()?;
