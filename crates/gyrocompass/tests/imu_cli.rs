@@ -255,6 +255,11 @@ fn bad_data_exits_1_and_bad_usage_exits_2() {
     let out = run(&["imu", ok.to_str().unwrap(), "--gyro-bias-dph", "1,2"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("three comma-separated"));
+    // A missing input file is bad usage, as in every subcommand.
     let out = run(&["imu", "/nonexistent/x.imu"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "gyrocompass: /nonexistent/x.imu: no such file\n"
+    );
 }
