@@ -126,9 +126,10 @@ pub struct Cyclogram {
     pub move_s: MoveTime,
 }
 
-/// Most steps in one cycle's sequence: keeps every per-cycle structure small (a cyclogram is a
-/// plan for a table, not a data file).
-pub const MAX_STEPS: usize = 10_000;
+/// Most steps in one cycle's sequence: a cyclogram is a plan for a table, not a data file, and
+/// the prediction and GLS solve a dense system of one row per step (1000 steps take about 1.4 s
+/// in `predict`; the cost grows with the cube).
+pub const MAX_STEPS: usize = 1_000;
 
 /// Longest dwell of one step, s (about 116 days).
 pub const MAX_DWELL_S: f64 = 1.0e7;

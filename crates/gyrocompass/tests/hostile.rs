@@ -177,7 +177,7 @@ fn a_cyclogram_of_a_hundred_thousand_steps_is_refused_at_once() {
     refused(
         &predict(p),
         1,
-        &format!("{p}: sequence: has 100000 steps, more than the limit of 10000"),
+        &format!("{p}: sequence: has 100000 steps, more than the limit of 1000"),
     );
 }
 
