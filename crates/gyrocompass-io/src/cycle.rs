@@ -14,6 +14,7 @@ use gyrocompass_core::units::{deg_to_rad, rad_to_deg};
 use crate::cyclogram::Cyclogram;
 use crate::dwell::DwellReport;
 use crate::error::{InputError, InputErrorKind};
+use crate::plausibility::{self, MeasuredEarthRate};
 
 /// The dwells of one cycle.
 #[derive(Debug, Clone, PartialEq)]
@@ -335,8 +336,13 @@ pub struct CycleReport {
     pub dwell_sigma_dph: Option<f64>,
     /// U0_h by eq. 10 (needs --latitude), °/h.
     pub bias_h_dph: Option<f64>,
+    /// 1σ of U0_h, °/h: the dwell σ (`dwell_sigma_dph`) through eq. 10's mean of four dwells,
+    /// σ_d / 2.
+    pub bias_h_sigma_dph: Option<f64>,
     /// U0_v by eq. 10, °/h.
     pub bias_v_dph: Option<f64>,
+    /// 1σ of U0_v, °/h: σ_d / √2 (the mean of U5 and U6).
+    pub bias_v_sigma_dph: Option<f64>,
     /// k_h by eq. 10.
     pub scale_h: Option<f64>,
     /// k_v by eq. 10.
@@ -514,6 +520,12 @@ pub fn estimate_cycle(
             .push("paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees".into());
     }
 
+    warnings.extend(plausibility::warning(&measured_earth_rate(
+        lsq.as_ref(),
+        paper_solution.as_ref(),
+        bias_scale.as_ref(),
+    )));
+
     let start_s = cycle.dwells.first().map_or(0.0, |d| d.start_s);
     let end_s = cycle.dwells.last().map_or(0.0, |d| d.end_s);
     let complete = cycle.complete();
@@ -537,13 +549,44 @@ pub fn estimate_cycle(
         sigma_source: sigma_source.filter(|_| paper_solution.is_some()),
         dwell_sigma_dph: dwell_sigma.filter(|_| paper_solution.is_some()),
         bias_h_dph: bias_scale.map(|b| b.bias_h_dph),
+        bias_h_sigma_dph: bias_scale.and(dwell_sigma).map(|sd| sd / 2.0),
         bias_v_dph: bias_scale.and_then(|b| b.bias_v_dph),
+        bias_v_sigma_dph: bias_scale
+            .and_then(|b| b.bias_v_dph)
+            .and(dwell_sigma)
+            .map(|sd| sd / std::f64::consts::SQRT_2),
         scale_h: bias_scale.and_then(|b| b.scale_h),
         scale_v: bias_scale.and_then(|b| b.scale_v),
         k_ratio: bias_scale.and_then(|b| b.k_ratio()),
         lsq: lsq_report,
         headline,
         warnings,
+    }
+}
+
+/// The Earth rate a cycle measured: the least-squares g when it solved (any cyclogram), else the
+/// closed forms' signals h/2 and v/2; the scales of eq. 10 when the latitude is known.
+fn measured_earth_rate(
+    lsq: Option<&LsqSolution>,
+    paper: Option<&PaperSolution>,
+    bias_scale: Option<&BiasScale>,
+) -> MeasuredEarthRate {
+    let (horizontal_dph, vertical_dph) = match (lsq, paper) {
+        (Some(l), _) => (
+            Some(l.g_dph[0].hypot(l.g_dph[1])),
+            l.has_vertical.then_some(l.g_dph[2]),
+        ),
+        (None, Some(p)) => (
+            Some(p.horizontal_signal_dph / 2.0),
+            p.vertical_signal_dph.map(|v| v / 2.0),
+        ),
+        (None, None) => (None, None),
+    };
+    MeasuredEarthRate {
+        horizontal_dph,
+        vertical_dph,
+        scale_h: bias_scale.and_then(|b| b.scale_h),
+        scale_v: bias_scale.and_then(|b| b.scale_v),
     }
 }
 

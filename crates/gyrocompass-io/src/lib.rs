@@ -19,4 +19,5 @@ pub mod campaign;
 pub mod cycle;
 pub mod dwell;
 pub mod pipeline;
+pub mod plausibility;
 pub mod segment;

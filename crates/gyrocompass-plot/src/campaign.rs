@@ -5,6 +5,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::style::{self, colour, finite_range, padded};
 use crate::{Figure, PlotError};
@@ -68,12 +69,95 @@ pub struct CampaignChart {
     pub references: Vec<Reference>,
 }
 
-impl Figure for CampaignChart {
-    fn size_px(&self) -> (u32, u32) {
-        (900, 520)
+/// Size of the plot itself, px; the legend gets a strip of its own below it.
+const PLOT_PX: (u32, u32) = (900, 520);
+
+/// Legend entries per row of the strip below the plot.
+const LEGEND_COLUMNS: usize = 3;
+
+/// Height of one legend row, px.
+const LEGEND_ROW_PX: u32 = 22;
+
+/// How a legend entry is keyed.
+enum Key {
+    /// A dot with its 1σ bar (a set).
+    Dot,
+    /// A dashed line (a reference).
+    Dashed,
+}
+
+impl CampaignChart {
+    /// The legend entries in drawing order: (text, colour, key).
+    fn legend(&self) -> Vec<(String, RGBAColor, Key)> {
+        let sets = self.sets.iter().enumerate().map(|(i, set)| {
+            let text = if set.bands.is_empty() {
+                format!("{} (bar: 1σ)", set.name)
+            } else {
+                format!("{} (bar: 1σ; band: series mean ± 1σ)", set.name)
+            };
+            (text, colour(i).to_rgba(), Key::Dot)
+        });
+        let references = self
+            .references
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (r.label.clone(), reference_colour(i), Key::Dashed));
+        sets.chain(references).collect()
     }
 
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
+    /// Height of the legend strip, px.
+    fn legend_px(&self) -> u32 {
+        let rows = self.legend().len().div_ceil(LEGEND_COLUMNS) as u32;
+        rows * LEGEND_ROW_PX + 10
+    }
+
+    /// Draws the legend into its strip, outside the plot area so that it never hides data.
+    fn draw_legend<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Result<(), PlotError> {
+        let (width, _) = area.dim_in_pixel();
+        let column_px = (width as i32 - 20) / LEGEND_COLUMNS as i32;
+        for (k, (text, c, key)) in self.legend().into_iter().enumerate() {
+            let x = 10 + (k % LEGEND_COLUMNS) as i32 * column_px;
+            let y = 12 + (k / LEGEND_COLUMNS) as i32 * LEGEND_ROW_PX as i32;
+            match key {
+                Key::Dot => {
+                    area.draw(&PathElement::new(
+                        [(x + 9, y - 7), (x + 9, y + 7)],
+                        c.stroke_width(1),
+                    ))?;
+                    area.draw(&Circle::new((x + 9, y), 4, c.filled()))?;
+                }
+                Key::Dashed => {
+                    for a in [0, 10] {
+                        area.draw(&PathElement::new(
+                            [(x + a, y), (x + a + 7, y)],
+                            c.stroke_width(2),
+                        ))?;
+                    }
+                }
+            }
+            let style = style::note(12).pos(Pos::new(HPos::Left, VPos::Center));
+            area.draw(&Text::new(text, (x + 24, y), style))?;
+        }
+        Ok(())
+    }
+}
+
+/// Colour of the `i`-th reference line.
+fn reference_colour(i: usize) -> RGBAColor {
+    colour(6 - i.min(1) * 3).mix(0.8)
+}
+
+impl Figure for CampaignChart {
+    fn size_px(&self) -> (u32, u32) {
+        (PLOT_PX.0, PLOT_PX.1 + self.legend_px())
+    }
+
+    fn draw<DB: DrawingBackend>(&self, whole: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
+        let (area, legend) = whole.split_vertically(PLOT_PX.1);
+        let area = &area;
         let points = || {
             self.sets
                 .iter()
@@ -123,6 +207,7 @@ impl Figure for CampaignChart {
                     String::new()
                 }
             })
+            .y_label_formatter(&style::linear_tick)
             .x_desc("cycle (campaign order)")
             .y_desc(&self.y_label)
             .axis_desc_style(style::note(style::LABEL_PX))
@@ -161,33 +246,21 @@ impl Figure for CampaignChart {
                     8,
                 ))
             }))?;
-            chart
-                .draw_series(
-                    finite
-                        .iter()
-                        .map(|p| Circle::new((p.cycle as f64 + offset, p.value), 4, c.filled())),
-                )?
-                .label(if set.bands.is_empty() {
-                    set.name.clone()
-                } else {
-                    format!("{} (series mean ± 1σ band)", set.name)
-                })
-                .legend(style::dot_key(c.filled(), 4));
+            chart.draw_series(
+                finite
+                    .iter()
+                    .map(|p| Circle::new((p.cycle as f64 + offset, p.value), 4, c.filled())),
+            )?;
         }
         for (i, r) in self.references.iter().enumerate() {
-            let c = colour(6 - i.min(1) * 3).mix(0.8);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(x0, r.value), (x1, r.value)],
-                    8,
-                    5,
-                    c.stroke_width(2),
-                ))?
-                .label(r.label.clone())
-                .legend(style::line_key(c.stroke_width(2)));
+            chart.draw_series(DashedLineSeries::new(
+                [(x0, r.value), (x1, r.value)],
+                8,
+                5,
+                reference_colour(i).stroke_width(2),
+            ))?;
         }
-        style::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        Ok(())
+        self.draw_legend(&legend)
     }
 }
 
@@ -256,6 +329,26 @@ mod tests {
             "cycle (campaign order)",
         ] {
             assert!(svg.contains(s), "missing {s}");
+        }
+    }
+
+    #[test]
+    fn the_legend_sits_below_the_plot_area() {
+        let c = latitude();
+        let (_, h) = c.size_px();
+        assert_eq!(h, PLOT_PX.1 + c.legend_px());
+        let svg = crate::svg(&c).expect("svg");
+        // Every legend text is drawn in the strip below the plot (y > the plot's height).
+        for name in ["φ eq. 3 (bar", "φ eq. 12 (bar", "known latitude 50.429°"] {
+            let at = svg.find(name).unwrap_or_else(|| panic!("missing {name}"));
+            let tag = &svg[svg[..at].rfind("<text").expect("text tag")..at];
+            let y: f64 = tag
+                .split("y=\"")
+                .nth(1)
+                .and_then(|r| r.split('"').next())
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("no y in {tag}"));
+            assert!(y > f64::from(PLOT_PX.1), "{name} at y = {y}");
         }
     }
 

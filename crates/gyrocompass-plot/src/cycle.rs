@@ -203,6 +203,8 @@ impl CycleSeries {
             .configure_mesh()
             .light_line_style(style::LIGHT_GRID)
             .disable_x_mesh()
+            .x_label_formatter(&style::linear_tick)
+            .y_label_formatter(&style::linear_tick)
             .x_desc(&self.time_label)
             .y_desc("rate (°/h)")
             .axis_desc_style(style::note(style::LABEL_PX))

@@ -120,6 +120,8 @@ fn panel<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .light_line_style(style::LIGHT_GRID)
+        .x_label_formatter(&style::linear_tick)
+        .y_label_formatter(&style::linear_tick)
         .x_desc(time_label)
         .y_desc("rate (°/h)")
         .axis_desc_style(style::note(style::LABEL_PX))

@@ -115,6 +115,8 @@ fn panel<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .light_line_style(style::LIGHT_GRID)
+        .x_label_formatter(&style::linear_tick)
+        .y_label_formatter(&style::linear_tick)
         .x_desc(&h.x_label)
         .y_desc("density (1/unit)")
         .axis_desc_style(style::note(13))

@@ -73,6 +73,29 @@ pub fn padded((lo, hi): (f64, f64), fraction: f64) -> (f64, f64) {
     }
 }
 
+/// A tick label on a linear axis: the shortest decimal of the tick value (`200`, not `200.0`;
+/// `0.25`, not `0.250000`), with an exponent only for magnitudes below 10⁻⁴ or from 10⁷ on.
+pub fn linear_tick(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 {
+        return "0".into();
+    }
+    if v.abs() < 1e-4 || v.abs() >= 1e7 {
+        let s = format!("{v:.3e}");
+        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        return format!("{mantissa}e{exponent}");
+    }
+    // Ticks are round numbers; six decimals remove the binary noise (0.30000000000000004).
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
 /// A legend key: a short line in `style`.
 pub fn line_key(
     style: impl Into<ShapeStyle>,
@@ -122,6 +145,17 @@ mod tests {
             Some((-1.0, 2.0))
         );
         assert_eq!(finite_range([f64::NAN]), None);
+    }
+
+    #[test]
+    fn linear_ticks_are_the_shortest_decimal() {
+        assert_eq!(linear_tick(&200.0), "200");
+        assert_eq!(linear_tick(&-37.5), "-37.5");
+        assert_eq!(linear_tick(&0.30000000000000004), "0.3");
+        assert_eq!(linear_tick(&0.0), "0");
+        assert_eq!(linear_tick(&-1e-12), "-1e-12");
+        assert_eq!(linear_tick(&2.5e-5), "2.5e-5");
+        assert_eq!(linear_tick(&3e8), "3e8");
     }
 
     #[test]

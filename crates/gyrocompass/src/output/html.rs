@@ -11,7 +11,7 @@ use gyrocompass_io::pipeline::ProcessReport;
 use sha2::{Digest, Sha256};
 
 use super::plots::{NamedPlot, PlotGroup};
-use super::table::{summary_columns, summary_rows};
+use super::table::{dash_notes, summary_columns, summary_rows};
 use super::{opt, utc_now_rfc3339};
 
 /// Where a report came from.
@@ -114,6 +114,10 @@ figure.small svg { max-width: 700px; }
 figcaption { color: var(--muted); font-size: 0.92em; margin-top: 4px; }
 .grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(460px, 1fr)); gap: 0 18px; }
 .warn { color: var(--warn); }
+.note { color: var(--muted); font-size: 0.9em; margin: 2px 0; }
+table.cycles { font-size: 0.86em; }
+table.cycles th, table.cycles td { padding: 2px 4px; }
+table.cycles th { white-space: normal; vertical-align: bottom; }
 code, pre { font-family: "DejaVu Sans Mono", ui-monospace, monospace; font-size: 0.88em; }
 pre { background: var(--head); padding: 8px 10px; overflow-x: auto; white-space: pre-wrap; word-break: break-all; }
 .hash { word-break: break-all; }
@@ -258,7 +262,11 @@ fn cycles(h: &mut String, r: &ProcessReport) {
         }
         h.push_str("</tr>\n");
     }
-    h.push_str("</tbody></table></div>\n</section>\n");
+    h.push_str("</tbody></table></div>\n");
+    for note in dash_notes(r) {
+        let _ = writeln!(h, "<p class=\"note\">{}</p>", escape(note));
+    }
+    h.push_str("</section>\n");
 }
 
 fn plot_sections(h: &mut String, plots: &[NamedPlot]) {

@@ -371,13 +371,13 @@ fn campaign_plots(report: &ProcessReport, options: &ProcessOptions) -> Vec<Named
                 Quantity {
                     name: "U0_h",
                     value: |c| c.bias_h_dph,
-                    sigma: no_sigma,
+                    sigma: |c| c.bias_h_sigma_dph,
                     stats: |s| (s.bias_h_mean_dph, s.bias_h_std_dph),
                 },
                 Quantity {
                     name: "U0_v",
                     value: |c| c.bias_v_dph,
-                    sigma: no_sigma,
+                    sigma: |c| c.bias_v_sigma_dph,
                     stats: |s| (s.bias_v_mean_dph, s.bias_v_std_dph),
                 },
             ],

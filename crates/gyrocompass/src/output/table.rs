@@ -96,6 +96,9 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
             opt(c.scale_v, 3),
         )?;
     }
+    for note in dash_notes(r) {
+        writeln!(out, "{note}")?;
+    }
     writeln!(out)?;
     let columns = summary_columns(r);
     writeln!(
@@ -145,4 +148,22 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
         }
     }
     Ok(())
+}
+
+/// Footnotes that say why whole columns are "–": the options they need were not given.
+pub fn dash_notes(r: &ProcessReport) -> Vec<&'static str> {
+    let o = &r.input.options;
+    let mut notes = Vec::new();
+    if o.latitude_deg.is_none() {
+        notes.push(
+            "– U0h, U0v, k_h, k_v and Δφ: eq. 10 and the latitude error need the site latitude \
+             (--latitude DEG)",
+        );
+    }
+    if o.k_ratio.is_none() {
+        notes.push(
+            "– φ eq12: eq. 12 needs the scale ratio k_h/k_v (--k-ratio K or --calibration FILE)",
+        );
+    }
+    notes
 }
