@@ -148,6 +148,41 @@ fn the_report_renders_in_headless_chromium_without_page_errors() {
         "plots in the DOM"
     );
 
+    // The cycle table fits a 1280 px window: its scroll box does not scroll sideways. A copy of
+    // the report gets a measuring script (the report itself has none) that writes the widths
+    // into the DOM Chromium dumps after layout.
+    let measured = dir.path().join("measured.html");
+    let html = std::fs::read_to_string(&report).expect("report");
+    let script = "<script>var e = document.querySelector('table.cycles').parentElement; \
+                  document.body.setAttribute('data-widths', e.scrollWidth + ' ' + e.clientWidth);\
+                  </script></body>";
+    std::fs::write(&measured, html.replace("</body>", script)).expect("measured copy");
+    let (dom, _) = headless(
+        &browser,
+        &dir.path().join("p3"),
+        &measured,
+        &[
+            format!("--window-size={},{}", WINDOW.0, WINDOW.1),
+            "--dump-dom".into(),
+        ],
+    );
+    let widths: Vec<u32> = dom
+        .split("data-widths=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .map(|w| w.split(' ').filter_map(|v| v.parse().ok()).collect())
+        .unwrap_or_default();
+    eprintln!(
+        "cycle table at {} px: scrollWidth, clientWidth = {widths:?}",
+        WINDOW.0
+    );
+    assert_eq!(widths.len(), 2, "no widths in the DOM");
+    assert!(
+        widths[0] <= widths[1],
+        "the cycle table scrolls sideways at {} px: {widths:?}",
+        WINDOW.0
+    );
+
     let shot = dir.path().join("screenshot.png");
     let (_, err) = headless(
         &browser,
