@@ -9,6 +9,9 @@ use clap::{Parser, Subcommand};
     name = "gyrocompass",
     version,
     about,
+    // No wrapping: the examples of every `--help` are single command lines to paste, and the
+    // prose around them is wrapped in the source (each help text keeps its own line breaks).
+    term_width = 0,
     after_help = "EXIT STATUS:\n  0  success\n  1  bad data (the message names file:line:column)\n  2  bad usage"
 )]
 pub struct Cli {

@@ -69,7 +69,7 @@ impl NoiseArgs {
 /// Reductions the error prediction models exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PredictReductionArg {
-    /// Plain mean (the efficient reduction for white noise; DOMAIN.md §6's σ_d = 60 N/√T).
+    /// Plain mean (the efficient reduction for white noise; docs/method.md §6's σ_d = 60 N/√T).
     Mean,
     /// The paper's: 1-min moving average, then the mean (a trapezoidal weighting).
     Paper,

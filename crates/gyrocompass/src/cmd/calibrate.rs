@@ -13,12 +13,20 @@ use crate::exit::usage;
 
 /// Arguments of `gyrocompass calibrate`.
 #[derive(Debug, Args)]
-#[command(after_help = "EXAMPLE:
+#[command(after_help = "EXAMPLES:
   gyrocompass calibrate examples/paper-campaign.csv --latitude 50.429 -o cal.toml
   gyrocompass process examples/paper-campaign.csv --calibration cal.toml
 
 The ratio is the mean of the per-cycle k_h/k_v of the paper's closed forms (eq. 10, 11);
-its σ is their standard deviation. --latitude is required.")]
+its σ is their standard deviation. --latitude is required; the ratio is what calibrate finds,
+so it takes no --k-ratio or --calibration (give those to process or report).
+The file (TOML) holds k_ratio and its σ, the biases and scales of eq. 10, the latitude, the
+number of cycles, the inputs and, with --azimuth, the azimuth offset found.
+
+EXIT STATUS:
+  0  success
+  1  bad data (file:line:column named; no cycle gave both k_h and k_v; the file cannot be written)
+  2  bad usage (no --latitude, an option out of range, a missing input file)")]
 pub struct CalibrateArgs {
     /// Pipeline options (the same as `process`; --latitude is required).
     #[command(flatten)]
@@ -36,11 +44,6 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let Some(latitude_deg) = args.pipeline.latitude else {
         return Err(usage("calibrate needs the site's --latitude DEG"));
     };
-    if args.pipeline.k_ratio.is_some() || args.pipeline.calibration.is_some() {
-        return Err(usage(
-            "calibrate finds the scale ratio: do not give --k-ratio or --calibration",
-        ));
-    }
     if let Some(a) = args.azimuth {
         if !a.is_finite() {
             return Err(usage("--azimuth must be a finite number of degrees"));

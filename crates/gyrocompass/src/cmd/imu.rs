@@ -69,7 +69,7 @@ pub enum AccelUnitArg {
 /// Arguments of `gyrocompass imu`.
 #[derive(Debug, Args)]
 #[command(after_help = "EXAMPLES:
-  gyrocompass imu ../shared/data/psins-lasergyro/lasergyro.imu
+  gyrocompass imu testdata/data/psins-lasergyro/lasergyro.imu
   gyrocompass imu log.csv --gyro-columns wx,wy,wz --gyro-unit dps --accel-columns fx,fy,fz --accel-unit g --axes frd
   gyrocompass imu log.csv --calibration imu-cal.toml --window 120s --format json
   gyrocompass imu gyro-only.csv --no-accel          # level mount assumed, and said so

@@ -105,6 +105,25 @@ pub fn parse_delimiter(text: &str) -> anyhow::Result<u8> {
     }
 }
 
+/// The scale ratio of eq. 12, for the subcommands that apply one (`process`, `report`).
+#[derive(Debug, Args)]
+pub struct ScaleRatioArgs {
+    /// Scale ratio k = k_h/k_v for the corrected latitude (eq. 12).
+    #[arg(long, value_name = "K", conflicts_with = "calibration")]
+    pub k_ratio: Option<f64>,
+    /// Calibration file from `gyrocompass calibrate` (gives k for eq. 12).
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
+}
+
+impl ScaleRatioArgs {
+    /// Hands the ratio to the pipeline options.
+    pub fn apply_to(self, pipeline: &mut PipelineArgs) {
+        pipeline.k_ratio = self.k_ratio;
+        pipeline.calibration = self.calibration;
+    }
+}
+
 /// Options of the processing pipeline.
 #[derive(Debug, Args)]
 pub struct PipelineArgs {
@@ -147,11 +166,12 @@ pub struct PipelineArgs {
     /// Known latitude of the site, degrees (enables eq. 10 bias and scale, and Δφ).
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub latitude: Option<f64>,
-    /// Scale ratio k = k_h/k_v for the corrected latitude (eq. 12).
-    #[arg(long, value_name = "K", conflicts_with = "calibration")]
+    /// Scale ratio k = k_h/k_v for eq. 12: not an argument here, set from [`ScaleRatioArgs`] by
+    /// the subcommands that take one (`calibrate` finds it and has no such option).
+    #[arg(skip)]
     pub k_ratio: Option<f64>,
-    /// Calibration file from `gyrocompass calibrate` (gives k for eq. 12).
-    #[arg(long, value_name = "FILE")]
+    /// Calibration file giving k (see `k_ratio`).
+    #[arg(skip)]
     pub calibration: Option<PathBuf>,
     /// Bias model of the least-squares block.
     #[arg(long, value_enum, default_value = "const-hv")]

@@ -21,7 +21,7 @@ use crate::exit::usage;
 
 The noise is a file (TOML or the JSON of `gyrocompass allan --fit --format json`) and/or the
 flags, which override the file's fields. With white noise only the paper's estimator gives
-DOMAIN.md §6: σ_A = σ_d/(√2 k_h Ω cos φ), σ_d = 60 N/√T. The Cramér–Rao bound is that of the
+docs/method.md §6: σ_A = σ_d/(√2 k_h Ω cos φ), σ_d = 60 N/√T. The Cramér–Rao bound is that of the
 linear model with a horizontal and a vertical bias (one bias without vertical dwells) and the
 noise covariance of the dwell values; GLS attains it.
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use gyrocompass_io::pipeline::ProcessReport;
 
-use super::pipeline_args::PipelineArgs;
+use super::pipeline_args::{PipelineArgs, ScaleRatioArgs};
 use crate::output;
 use crate::output::plots::{PlotArgs, PlotFormat};
 
@@ -44,6 +44,9 @@ pub struct ProcessArgs {
     /// Pipeline options.
     #[command(flatten)]
     pub pipeline: PipelineArgs,
+    /// The scale ratio of eq. 12.
+    #[command(flatten)]
+    pub scale_ratio: ScaleRatioArgs,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: ProcessFormat,
@@ -59,7 +62,8 @@ pub struct ProcessArgs {
 }
 
 /// Runs `process`.
-pub fn run(args: ProcessArgs) -> anyhow::Result<()> {
+pub fn run(mut args: ProcessArgs) -> anyhow::Result<()> {
+    args.scale_ratio.apply_to(&mut args.pipeline);
     let report = args.pipeline.run()?;
     if let Some(dir) = &args.plot {
         let options = args.pipeline.to_options()?;

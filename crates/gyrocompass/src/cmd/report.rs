@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use super::pipeline_args::PipelineArgs;
+use super::pipeline_args::{PipelineArgs, ScaleRatioArgs};
 use crate::output::html::{self, Provenance};
 use crate::output::plots::{self, PlotArgs};
 
@@ -27,6 +27,9 @@ pub struct ReportArgs {
     /// Pipeline options (the same as `process`).
     #[command(flatten)]
     pub pipeline: PipelineArgs,
+    /// The scale ratio of eq. 12.
+    #[command(flatten)]
+    pub scale_ratio: ScaleRatioArgs,
     /// The HTML file to write.
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
@@ -36,7 +39,8 @@ pub struct ReportArgs {
 }
 
 /// Runs `report`.
-pub fn run(args: ReportArgs) -> anyhow::Result<()> {
+pub fn run(mut args: ReportArgs) -> anyhow::Result<()> {
+    args.scale_ratio.apply_to(&mut args.pipeline);
     let report = args.pipeline.run()?;
     let options = args.pipeline.to_options()?;
     let plots = plots::run_plots(&report, &args.pipeline.logs, &options, &args.plots)?;
