@@ -459,3 +459,65 @@ fn predict_takes_the_noise_that_allan_fits_from_a_static_record() {
     .unwrap();
     assert!(p.crlb.azimuth_sigma_deg > white.crlb.azimuth_sigma_deg);
 }
+
+#[test]
+fn montecarlo_and_design_tables_name_the_systematic_error() {
+    let text = |args: &[&str]| {
+        let out = common::run(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).expect("utf-8")
+    };
+    let mc = text(&[
+        "montecarlo",
+        "--preset",
+        "cvg43-paper",
+        "--runs",
+        "200",
+        "--seed",
+        "1",
+        "--estimators",
+        "paper,gls",
+    ]);
+    assert!(
+        mc.contains("A mean err °") && mc.contains("φ mean err °"),
+        "{mc}"
+    );
+    // The tilted table and misaligned axis of cvg43-paper bias the azimuth by ~0.4°, well
+    // beyond 3 standard errors of 200 runs (σ_A ≈ 0.2–0.3°): a line says so in units of σ.
+    let line = mc
+        .lines()
+        .find(|l| l.contains("systematic error of paper: azimuth +0."))
+        .unwrap_or_else(|| panic!("no systematic line: {mc}"));
+    assert!(line.contains(" σ_A"), "{line}");
+    assert!(
+        mc.contains("systematic terms of the model: tilt_x_deg = 0.211"),
+        "{mc}"
+    );
+    // White noise only: no systematic terms, and (for this seed) no mean error beyond 3
+    // standard errors.
+    let ideal = text(&[
+        "montecarlo",
+        "--preset",
+        "ideal",
+        "--arw",
+        "0.01",
+        "--runs",
+        "200",
+        "--seed",
+        "1",
+    ]);
+    assert!(!ideal.contains("systematic terms of the model"), "{ideal}");
+    assert!(!ideal.contains("systematic error of"), "{ideal}");
+
+    let design = text(&["design", "--latitude", "50.429", "--preset", "cvg43-paper"]);
+    assert!(
+        design.contains("the model also has systematic terms (tilt_x_deg"),
+        "{design}"
+    );
+    let design = text(&["design", "--latitude", "50.429", "--arw", "0.01"]);
+    assert!(!design.contains("systematic terms"), "{design}");
+}

@@ -123,16 +123,17 @@ struct Report<'a> {
 
 /// Runs `design`.
 pub fn run(args: DesignArgs) -> anyhow::Result<()> {
-    let (base, scale_h, scale_v) = match &args.preset {
+    let (base, scale_h, scale_v, systematic) = match &args.preset {
         Some(name) => {
             let m = gyrocompass_sim::preset::by_name(name).map_err(|e| usage(e.to_string()))?;
             (
                 NoiseModel::from_sim_model(&m),
                 m.sensor.scale_h,
                 m.sensor.scale_v,
+                super::montecarlo::systematic_terms(&m),
             )
         }
-        None => (NoiseModel::default(), 1.0, 1.0),
+        None => (NoiseModel::default(), 1.0, 1.0, None),
     };
     if args.preset.is_none() && !args.noise.any() {
         return Err(usage(
@@ -196,7 +197,17 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
             serde_json::to_writer_pretty(&mut out, &report)?;
             writeln!(out)?;
         }
-        FormatArg::Table | FormatArg::Csv => write_table(&mut out, budget_s, &r)?,
+        FormatArg::Table | FormatArg::Csv => {
+            write_table(&mut out, budget_s, &r)?;
+            if let Some(terms) = systematic {
+                writeln!(
+                    out,
+                    "The σ above are the noise's only: the model also has systematic terms \
+                     ({terms}), which add a mean error that no schedule averages away \
+                     (`gyrocompass montecarlo` shows it as \"mean err\")."
+                )?;
+            }
+        }
     }
     Ok(())
 }

@@ -273,15 +273,15 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             )?;
             writeln!(
                 out,
-                "{:<14} {:>10} {:>18} {:>9} {:>9} {:>10} {:>8} {:>10} {:>9} {:>10}",
+                "{:<14} {:>13} {:>18} {:>9} {:>9} {:>10} {:>8} {:>13} {:>9} {:>10}",
                 "estimator",
-                "mean A °",
+                "A mean err °",
                 "σ_A ° (±1σ)",
                 "q95 °",
                 "max °",
                 "pred σ_A",
                 "σ/CRLB",
-                "mean φ °",
+                "φ mean err °",
                 "σ_φ °",
                 "pred σ_φ"
             )?;
@@ -289,7 +289,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             for e in &result.estimators {
                 writeln!(
                     out,
-                    "{:<14} {:>10.5} {:>18} {:>9.5} {:>9.5} {:>10} {:>8} {:>10} {:>9} {:>10}",
+                    "{:<14} {:>13.5} {:>18} {:>9.5} {:>9.5} {:>10} {:>8} {:>13} {:>9} {:>10}",
                     e.name,
                     e.azimuth_error_mean_deg,
                     format!(
@@ -315,9 +315,81 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
                     cell(b.latitude_sigma_deg, 5)
                 )?;
             }
+            writeln!(
+                out,
+                "mean err = mean of (estimate − truth) over the runs: the systematic error, which \
+                 σ (the scatter about it), the prediction and the CRLB do not contain"
+            )?;
+            for line in systematic_lines(&result) {
+                writeln!(out, "{line}")?;
+            }
+            if let Some(terms) = systematic_terms(&model) {
+                writeln!(out, "systematic terms of the model: {terms}")?;
+            }
         }
     }
     Ok(())
+}
+
+/// How many standard errors of the mean a mean error must exceed to be called systematic.
+const SYSTEMATIC_STANDARD_ERRORS: f64 = 3.0;
+
+/// One line per estimator whose mean error is systematic (beyond
+/// [`SYSTEMATIC_STANDARD_ERRORS`] standard errors σ/√runs), saying how it compares with σ.
+fn systematic_lines(result: &McResult) -> Vec<String> {
+    let significant = |mean: f64, std: f64, n: u64| {
+        n > 1 && mean.abs() > SYSTEMATIC_STANDARD_ERRORS * std / (n as f64).sqrt()
+    };
+    result
+        .estimators
+        .iter()
+        .filter_map(|e| {
+            let mut parts = Vec::new();
+            if significant(e.azimuth_error_mean_deg, e.azimuth_error_std_deg, e.runs_ok) {
+                parts.push(format!(
+                    "azimuth {:+.5}° = {:.2} σ_A",
+                    e.azimuth_error_mean_deg,
+                    e.azimuth_error_mean_deg.abs() / e.azimuth_error_std_deg
+                ));
+            }
+            if let (Some(m), Some(s)) = (e.latitude_error_mean_deg, e.latitude_error_std_deg) {
+                if significant(m, s, e.runs_ok) {
+                    parts.push(format!("latitude {m:+.5}° = {:.2} σ_φ", m.abs() / s));
+                }
+            }
+            (!parts.is_empty())
+                .then(|| format!("  systematic error of {}: {}", e.name, parts.join(", ")))
+        })
+        .collect()
+}
+
+/// The model's terms that bias the estimates rather than scatter them (table level and
+/// indexing, axis misalignment, g-sensitivity, a horizontal/vertical scale difference), as
+/// `name = value` for the non-zero ones; `None` when there are none.
+pub fn systematic_terms(model: &Model) -> Option<String> {
+    let (s, t) = (&model.sensor, &model.table);
+    let terms: Vec<String> = [
+        ("tilt_x_deg", t.tilt_x_deg),
+        ("tilt_y_deg", t.tilt_y_deg),
+        ("tilt_creep_x_deg_per_day", t.tilt_creep_x_deg_per_day),
+        ("tilt_creep_y_deg_per_day", t.tilt_creep_y_deg_per_day),
+        ("index_systematic_sigma_deg", t.index_systematic_sigma_deg),
+        ("misalignment_azimuth_deg", s.misalignment_azimuth_deg),
+        ("misalignment_elevation_deg", s.misalignment_elevation_deg),
+        ("g_along_dph_per_g", s.g_along_dph_per_g),
+        ("g_across_dph_per_g", s.g_across_dph_per_g),
+        ("scale_asymmetry", s.scale_asymmetry),
+        ("scale_v - scale_h", s.scale_v - s.scale_h),
+    ]
+    .into_iter()
+    .filter(|(_, v)| *v != 0.0)
+    // Five significant digits, printed as the shortest decimal (0.259, not 0.25900000000000006).
+    .map(|(name, v)| {
+        let rounded: f64 = format!("{v:.4e}").parse().unwrap_or(v);
+        format!("{name} = {rounded}")
+    })
+    .collect();
+    (!terms.is_empty()).then(|| terms.join(", "))
 }
 
 fn progress_bar(runs: u64) -> ProgressBar {
