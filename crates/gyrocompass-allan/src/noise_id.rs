@@ -318,8 +318,102 @@ fn b1_alpha(x: &[f64], tau0_s: f64, m: usize, d_max: usize) -> Option<i32> {
     })
 }
 
+/// The name of a power-law noise type α, and beside it what it is for a gyro (IEEE Std 952): the
+/// label of the `noise` column of `gyrocompass allan`.
+pub fn noise_label(alpha: Option<i32>) -> &'static str {
+    match alpha {
+        Some(2) => "white PM (quantization / angle white noise)",
+        Some(1) => "flicker PM (flicker angle noise)",
+        Some(0) => "white FM (ARW: angle random walk)",
+        Some(-1) => "flicker FM (bias instability)",
+        Some(-2) => "RW FM (RRW: rate random walk)",
+        Some(-3) => "flicker walk FM (rate ramp slope)",
+        Some(-4) => "RR FM (random run, above rate ramp)",
+        _ => "-",
+    }
+}
+
+/// Widest ratio between a tau and its neighbours that take part in the smoothing of
+/// [`smoothed_alphas`]: one octave either side.
+pub const SMOOTHING_TAU_RATIO: f64 = 2.0;
+
+/// The noise type per tau, smoothed so that the label does not jump between neighbouring taus:
+/// the median of the identified α over the taus within a factor [`SMOOTHING_TAU_RATIO`] of this
+/// one (itself included; taus without an α left out), the lower (redder) of the two middle values
+/// for an even count. A single odd row among agreeing neighbours takes their type; a run of two or
+/// more octaves of one type is kept; a tau with at most one neighbour in its window keeps its own
+/// α (two values are no majority). The raw α stays what Stable32's tables are compared with.
+///
+/// `taus_s` and `alphas` are the rows in increasing tau; a length mismatch gives the raw values.
+pub fn smoothed_alphas(taus_s: &[f64], alphas: &[Option<i32>]) -> Vec<Option<i32>> {
+    if taus_s.len() != alphas.len() {
+        return alphas.to_vec();
+    }
+    taus_s
+        .iter()
+        .zip(alphas)
+        .map(|(&tau, own)| {
+            own.as_ref()?;
+            let mut window: Vec<i32> = taus_s
+                .iter()
+                .zip(alphas)
+                .filter(|(t, _)| {
+                    **t >= tau / SMOOTHING_TAU_RATIO && **t <= tau * SMOOTHING_TAU_RATIO
+                })
+                .filter_map(|(_, a)| *a)
+                .collect();
+            if window.len() <= 2 {
+                return *own;
+            }
+            window.sort_unstable();
+            window.get((window.len() - 1) / 2).copied()
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn smoothing_removes_isolated_jumps_and_keeps_runs() {
+        let taus: Vec<f64> = (0..10).map(|k| 2f64.powi(k)).collect();
+        let a = |v: &[i32]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
+        // One odd row between agreeing neighbours takes their type.
+        assert_eq!(
+            smoothed_alphas(&taus, &a(&[0, 0, 0, -1, 0, 0, -2, -2, -2, -2])),
+            a(&[0, 0, 0, 0, 0, 0, -2, -2, -2, -2])
+        );
+        // A monotonic change of type stays where it is.
+        let steps = a(&[2, 2, 0, 0, 0, -1, -1, -2, -2, -2]);
+        assert_eq!(smoothed_alphas(&taus, &steps), steps);
+        // The first and last rows have one neighbour: they keep their own type.
+        let ends = a(&[2, 0, 0, 0, 0, 0, 0, 0, 0, -2]);
+        assert_eq!(smoothed_alphas(&taus, &ends), ends);
+        // Constant types are unchanged; taus without a type stay without.
+        let mut gaps = a(&[0; 10]);
+        gaps[4] = None;
+        assert_eq!(smoothed_alphas(&taus, &gaps), gaps);
+    }
+
+    #[test]
+    fn smoothing_on_dense_taus_does_not_alternate() {
+        // All-tau sets: 0 and -1 alternating row by row settle on one type.
+        let taus: Vec<f64> = (1..=40).map(f64::from).collect();
+        let raw: Vec<Option<i32>> = (0..40).map(|k| Some(-(k % 2))).collect();
+        let smooth = smoothed_alphas(&taus, &raw);
+        let changes = smooth.windows(2).filter(|w| w[0] != w[1]).count();
+        assert!(changes <= 2, "{smooth:?}");
+    }
+
+    #[test]
+    fn labels_name_the_gyro_noise_beside_the_power_law() {
+        assert_eq!(noise_label(Some(0)), "white FM (ARW: angle random walk)");
+        assert_eq!(noise_label(Some(-1)), "flicker FM (bias instability)");
+        assert_eq!(noise_label(Some(-2)), "RW FM (RRW: rate random walk)");
+        assert!(noise_label(Some(2)).contains("quantization"));
+        assert!(noise_label(Some(-3)).contains("rate ramp"));
+        assert_eq!(noise_label(None), "-");
+    }
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};

@@ -462,15 +462,7 @@ fn predict_takes_the_noise_that_allan_fits_from_a_static_record() {
 
 #[test]
 fn montecarlo_and_design_tables_name_the_systematic_error() {
-    let text = |args: &[&str]| {
-        let out = common::run(args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).expect("utf-8")
-    };
+    let text = common::run_text;
     let mc = text(&[
         "montecarlo",
         "--preset",

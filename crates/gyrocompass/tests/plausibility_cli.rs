@@ -92,11 +92,7 @@ fn the_example_log_has_no_plausibility_warning_and_bias_sigmas() {
 
 #[test]
 fn the_table_says_why_columns_are_dashes() {
-    let table = |args: &[&str]| {
-        let out = common::run(args);
-        assert!(out.status.success());
-        String::from_utf8(out.stdout).expect("utf-8")
-    };
+    let table = common::run_text;
     let bare = table(&["process", "examples/paper-campaign.csv"]);
     assert!(
         bare.contains("need the site latitude (--latitude DEG)"),

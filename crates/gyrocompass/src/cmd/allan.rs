@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use gyrocompass_allan::fit::{self, NoiseFit};
-use gyrocompass_allan::input;
 use gyrocompass_allan::{
     analysis, AllanError, InputKind, Kind, Options, PhaseRecord, SampleBuffer, TauRow, TauSet,
 };
+use gyrocompass_allan::{input, noise_id};
 use gyrocompass_core::units::{DEG_PER_RAD, S_PER_H};
 use gyrocompass_io::log::{LogOptions, LogReader};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -40,7 +40,8 @@ then steps of 1+m/35: Stable32's all-tau rule), all:D, every, or seconds T1,T2,.
 
 JSON: kind, unit, tau0_s, n_samples, n_gaps, taus[] {tau_s, m, n_terms, deviation, ci_low, ci_high, edf,
 noise_alpha (S_y ∝ f^alpha: 2 white PM/angle noise, 0 white FM/ARW, -1 flicker FM/bias instability,
--2 random-walk FM/RRW), ci95_low/ci95_high with --ci}; fit {quantization_deg, arw_deg_per_sqrt_h,
+-2 random-walk FM/RRW), noise_alpha_smoothed and noise (its name: the type over neighbouring taus,
+docs/allan.md), ci95_low/ci95_high with --ci}; fit {quantization_deg, arw_deg_per_sqrt_h,
 bias_instability_dph, rrw_dph_per_sqrt_h, rate_ramp_dph_per_h, each {value, sigma}; readoff}.
 See docs/allan.md.
 
@@ -240,7 +241,15 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
         n_samples,
         n_gaps,
         rows_moving: loaded.rows_moving,
-        taus: rows.iter().map(|r| JsonRow::new(r, scale)).collect(),
+        taus: {
+            let taus_s: Vec<f64> = rows.iter().map(|r| r.tau_s).collect();
+            let alphas: Vec<Option<i32>> = rows.iter().map(|r| r.noise_alpha).collect();
+            let smoothed = noise_id::smoothed_alphas(&taus_s, &alphas);
+            rows.iter()
+                .zip(smoothed)
+                .map(|(r, a)| JsonRow::new(r, scale, a))
+                .collect()
+        },
         fit,
     };
     if let (Some(path), Some(png)) = (&args.plot, plot_png) {
@@ -503,10 +512,14 @@ struct JsonRow {
     ci95_high: Option<f64>,
     edf: f64,
     noise_alpha: Option<i32>,
+    /// α smoothed over neighbouring taus (`noise_id::smoothed_alphas`).
+    noise_alpha_smoothed: Option<i32>,
+    /// The smoothed type's name, power law and gyro noise.
+    noise: &'static str,
 }
 
 impl JsonRow {
-    fn new(r: &TauRow, scale: f64) -> Self {
+    fn new(r: &TauRow, scale: f64, noise_alpha_smoothed: Option<i32>) -> Self {
         Self {
             tau_s: r.tau_s,
             m: r.m,
@@ -518,6 +531,8 @@ impl JsonRow {
             ci95_high: r.ci_extra.map(|c| c.1 * scale),
             edf: r.edf,
             noise_alpha: r.noise_alpha,
+            noise_alpha_smoothed,
+            noise: noise_id::noise_label(noise_alpha_smoothed),
         }
     }
 }
@@ -549,7 +564,7 @@ fn write_plot(r: &Report, path: &Path, png: bool) -> anyhow::Result<()> {
             "{} of {} samples, tau0 = {} s",
             r.kind.to_uppercase(),
             r.n_samples,
-            r.tau0_s
+            short(r.tau0_s)
         ),
         deviation_label: format!("{} ({})", r.kind.to_uppercase(), r.unit),
         taus_s: r.taus.iter().map(|t| t.tau_s).collect(),
@@ -568,17 +583,26 @@ fn write_plot(r: &Report, path: &Path, png: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn noise_name(alpha: Option<i32>) -> &'static str {
-    match alpha {
-        Some(2) => "white PM",
-        Some(1) => "flicker PM",
-        Some(0) => "white FM",
-        Some(-1) => "flicker FM",
-        Some(-2) => "RW FM",
-        Some(-3) => "flicker walk FM",
-        Some(-4) => "RR FM",
-        _ => "-",
+/// `digits` significant digits in decimal notation (`0.0856334`, `357.796`), an exponent only
+/// below 10⁻⁴ or from 10⁹ on, so that a column reads as numbers in its unit.
+fn sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return format!("{v}");
     }
+    let exponent = v.abs().log10().floor() as i32;
+    if !(-4..9).contains(&exponent) {
+        return format!("{v:.*e}", digits.saturating_sub(1));
+    }
+    let decimals = (digits as i32 - 1 - exponent).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// The shortest decimal of `v` rounded to 12 significant digits: a tau of 0.01 s, not
+/// 0.009999999999999998 s (τ0 = 1/rate carries binary rounding).
+fn short(v: f64) -> String {
+    format!("{v:.11e}")
+        .parse::<f64>()
+        .map_or_else(|_| format!("{v}"), |r| format!("{r}"))
 }
 
 fn write_csv(r: &Report, extra: bool, out: &mut dyn Write) -> std::io::Result<()> {
@@ -613,7 +637,7 @@ fn write_table(r: &Report, extra: Option<f64>, out: &mut dyn Write) -> std::io::
         "{} of {} samples, tau0 = {} s, unit {}",
         r.kind.to_uppercase(),
         r.n_samples,
-        r.tau0_s,
+        short(r.tau0_s),
         r.unit
     )?;
     if r.rows_moving > 0 {
@@ -641,15 +665,20 @@ fn write_table(r: &Report, extra: Option<f64>, out: &mut dyn Write) -> std::io::
     for row in &r.taus {
         write!(
             out,
-            "{:>12.6e} {:>9} {:>10} {:>12.5e} {:>12.5e} {:>12.5e}",
-            row.tau_s, row.m, row.n_terms, row.deviation, row.ci_low, row.ci_high
+            "{:>12} {:>9} {:>10} {:>12} {:>12} {:>12}",
+            short(row.tau_s),
+            row.m,
+            row.n_terms,
+            sig(row.deviation, 6),
+            sig(row.ci_low, 6),
+            sig(row.ci_high, 6)
         )?;
         if extra.is_some() {
             write!(
                 out,
-                " {:>12.5e} {:>12.5e}",
-                row.ci95_low.unwrap_or(f64::NAN),
-                row.ci95_high.unwrap_or(f64::NAN)
+                " {:>12} {:>12}",
+                sig(row.ci95_low.unwrap_or(f64::NAN), 6),
+                sig(row.ci95_high.unwrap_or(f64::NAN), 6)
             )?;
         }
         let alpha = row
@@ -661,7 +690,7 @@ fn write_table(r: &Report, extra: Option<f64>, out: &mut dyn Write) -> std::io::
             " {:>10.1} {:>6}  {}",
             row.edf,
             alpha,
-            noise_name(row.noise_alpha)
+            noise_id::noise_label(row.noise_alpha_smoothed)
         )?;
     }
     if let Some(f) = &r.fit {
@@ -674,8 +703,9 @@ fn write_table(r: &Report, extra: Option<f64>, out: &mut dyn Write) -> std::io::
         let line = |out: &mut dyn Write, name: &str, c: &fit::Coefficient, unit: &str| {
             writeln!(
                 out,
-                "  {name:<22} {:>12.5e} ± {:<12.3e} {unit}",
-                c.value, c.sigma
+                "  {name:<22} {:>12} ± {:<12} {unit}",
+                sig(c.value, 6),
+                sig(c.sigma, 4)
             )
         };
         line(out, "Q quantization", &f.quantization_deg, "°")?;
@@ -684,24 +714,26 @@ fn write_table(r: &Report, extra: Option<f64>, out: &mut dyn Write) -> std::io::
         line(out, "K rate random walk", &f.rrw_dph_per_sqrt_h, "°/h/√h")?;
         line(out, "R rate ramp", &f.rate_ramp_dph_per_h, "°/h²")?;
         let ro = &f.readoff;
-        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.5e}"));
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| sig(v, 6));
         writeln!(out, "Read-offs:")?;
         writeln!(
             out,
             "  N at tau = 1 h on the -1/2 line   {} °/√h (from tau = {} s)",
             opt(ro.arw_deg_per_sqrt_h),
-            opt(ro.arw_tau_s)
+            ro.arw_tau_s.map_or("-".to_string(), short)
         )?;
         writeln!(
             out,
             "  K at tau = 3 h on the +1/2 line   {} °/h/√h (from tau = {} s)",
             opt(ro.rrw_dph_per_sqrt_h),
-            opt(ro.rrw_tau_s)
+            ro.rrw_tau_s.map_or("-".to_string(), short)
         )?;
         writeln!(
             out,
-            "  floor {:.5e} °/h at tau = {} s -> B = floor/0.664 = {:.5e} °/h",
-            ro.floor_dph, ro.floor_tau_s, ro.bias_instability_dph
+            "  floor {} °/h at tau = {} s -> B = floor/0.664 = {} °/h",
+            sig(ro.floor_dph, 6),
+            short(ro.floor_tau_s),
+            sig(ro.bias_instability_dph, 6)
         )?;
     }
     Ok(())

@@ -28,6 +28,17 @@ pub fn run(args: &[&str]) -> Output {
         .expect("run gyrocompass")
 }
 
+/// Runs, asserting success, and returns stdout as text.
+pub fn run_text(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "gyrocompass {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("UTF-8 on stdout")
+}
+
 /// Runs and decodes stdout as JSON, asserting success.
 pub fn run_json(args: &[&str]) -> serde_json::Value {
     let out = run(args);
