@@ -90,10 +90,15 @@ impl CampaignChart {
     /// The legend entries in drawing order: (text, colour, key).
     fn legend(&self) -> Vec<(String, RGBAColor, Key)> {
         let sets = self.sets.iter().enumerate().map(|(i, set)| {
-            let text = if set.bands.is_empty() {
-                format!("{} (bar: 1σ)", set.name)
-            } else {
-                format!("{} (bar: 1σ; band: series mean ± 1σ)", set.name)
+            let bars = set
+                .points
+                .iter()
+                .any(|p| p.sigma.is_some_and(f64::is_finite));
+            let text = match (bars, set.bands.is_empty()) {
+                (true, true) => format!("{} (bar: 1σ)", set.name),
+                (true, false) => format!("{} (bar: 1σ; band: series mean ± 1σ)", set.name),
+                (false, true) => set.name.clone(),
+                (false, false) => format!("{} (band: series mean ± 1σ)", set.name),
             };
             (text, colour(i).to_rgba(), Key::Dot)
         });
@@ -350,6 +355,17 @@ mod tests {
                 .unwrap_or_else(|| panic!("no y in {tag}"));
             assert!(y > f64::from(PLOT_PX.1), "{name} at y = {y}");
         }
+    }
+
+    #[test]
+    fn the_legend_mentions_bars_only_for_sets_that_have_them() {
+        let mut c = latitude();
+        for p in &mut c.sets[0].points {
+            p.sigma = None;
+        }
+        let svg = crate::svg(&c).expect("svg");
+        assert!(svg.contains("φ eq. 3 (band: series mean ± 1σ)"));
+        assert!(svg.contains("φ eq. 12 (bar: 1σ; band"));
     }
 
     #[test]
