@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::Args;
 
-use super::pipeline_args::PipelineArgs;
+use super::pipeline_args::{PipelineArgs, ScaleRatioArgs};
 use crate::output::html::{self, Provenance};
 use crate::output::plots::{self, PlotArgs};
 
@@ -27,6 +27,9 @@ pub struct ReportArgs {
     /// Pipeline options (the same as `process`).
     #[command(flatten)]
     pub pipeline: PipelineArgs,
+    /// The scale ratio of eq. 12.
+    #[command(flatten)]
+    pub scale_ratio: ScaleRatioArgs,
     /// The HTML file to write.
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
@@ -36,9 +39,10 @@ pub struct ReportArgs {
 }
 
 /// Runs `report`.
-pub fn run(args: ReportArgs) -> anyhow::Result<()> {
+pub fn run(mut args: ReportArgs) -> anyhow::Result<()> {
     let logs: Vec<&Path> = args.pipeline.logs.iter().map(PathBuf::as_path).collect();
     crate::files::check_output_file(&args.output, "-o", &logs)?;
+    args.scale_ratio.apply_to(&mut args.pipeline);
     let (report, inputs) = args.pipeline.run(true)?;
     let options = args.pipeline.to_options()?;
     let plots = plots::run_plots(&report, &inputs.paths, &options, &args.plots)?;
