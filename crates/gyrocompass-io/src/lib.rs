@@ -1,22 +1,23 @@
 //! # gyrocompass-io
 //!
-//! Everything between a file and the core numerics: the CSV log schema and its streaming reader,
-//! cyclogram files, segmentation of a log into dwells (by labels, by table angles, or inferred
-//! from the rate), assembly of dwells into cycles, campaign statistics and calibration files.
+//! The file formats of gyrocompass: the CSV log schema and its streaming reader, cyclogram
+//! files and calibration files. The pipeline they feed (segmentation, dwells, cycles, campaign
+//! statistics, the report) is `gyrocompass-pipeline`, re-exported here under its old paths.
 //!
 //! The log format is documented in `docs/log-format.md`; the cyclogram format in
 //! [`cyclogram`] and `docs/cyclogram.md`.
 
-pub mod cyclogram;
+pub use gyrocompass_pipeline::{campaign, cycle, cyclogram, dwell, error, segment};
 
 pub use cyclogram::Cyclogram;
-pub mod error;
 pub mod log;
 
 pub use error::{InputError, InputErrorKind, Location};
 pub mod calibration;
-pub mod campaign;
-pub mod cycle;
-pub mod dwell;
-pub mod pipeline;
-pub mod segment;
+mod process;
+
+/// The processing pipeline over log files (`gyrocompass_pipeline::pipeline` and the file drivers).
+pub mod pipeline {
+    pub use crate::process::{process_paths, process_readers};
+    pub use gyrocompass_pipeline::pipeline::*;
+}

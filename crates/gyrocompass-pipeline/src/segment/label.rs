@@ -6,7 +6,7 @@
 
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::error::InputError;
-use crate::log::Sample;
+use crate::source::Sample;
 
 /// The label segmenter.
 #[derive(Debug)]

@@ -2,10 +2,10 @@
 //! `cvg43-paper`, whose re-homing at each cycle start adds a full turn). The simulator's labels
 //! are the truth; the segmenter sees only the angles.
 
-use gyrocompass_io::log::Sample;
-use gyrocompass_io::segment::table::{TableOptions, TableSegmenter};
-use gyrocompass_io::segment::{FoundDwell, SegmentationMode, Segmenter};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::segment::table::{TableOptions, TableSegmenter};
+use gyrocompass_pipeline::segment::{FoundDwell, SegmentationMode, Segmenter};
+use gyrocompass_pipeline::source::Sample;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::engine::{simulate, Row, Sink};
 use gyrocompass_sim::{preset, SimError};
 

@@ -4,10 +4,10 @@
 //! cycles, two power-ons 300 h apart). The simulator's labels are the truth; the segmenter never
 //! sees them.
 
-use gyrocompass_io::log::Sample;
-use gyrocompass_io::segment::inferred::{InferredOptions, InferredSegmenter};
-use gyrocompass_io::segment::{FoundDwell, Segmenter};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::segment::inferred::{InferredOptions, InferredSegmenter};
+use gyrocompass_pipeline::segment::{FoundDwell, Segmenter};
+use gyrocompass_pipeline::source::Sample;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::engine::{simulate, Row, Sink};
 use gyrocompass_sim::{preset, SimError};
 

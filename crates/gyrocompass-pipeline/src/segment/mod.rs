@@ -11,7 +11,7 @@ pub mod label;
 pub mod table;
 
 use crate::error::InputError;
-use crate::log::Sample;
+use crate::source::Sample;
 
 /// How a dwell was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

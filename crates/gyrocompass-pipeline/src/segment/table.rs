@@ -17,7 +17,7 @@ use std::collections::VecDeque;
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::cyclogram::{Cyclogram, PositionSpec};
 use crate::error::{InputError, InputErrorKind};
-use crate::log::Sample;
+use crate::source::Sample;
 
 /// Relative slack on the steadiness window so that a 1 Hz log's previous sample, exactly
 /// `steady_window_s` = 1 s earlier, counts as inside the window despite rounding of the times

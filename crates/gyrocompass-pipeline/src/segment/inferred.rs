@@ -72,7 +72,7 @@ use std::collections::VecDeque;
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
-use crate::log::Sample;
+use crate::source::Sample;
 
 /// Scale from the median absolute deviation to the standard deviation of a normal distribution
 /// (1 / Φ⁻¹(3/4) = 1.4826).

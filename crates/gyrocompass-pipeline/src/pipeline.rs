@@ -3,8 +3,6 @@
 //! It streams: only the samples of the dwell being read are held (plus, for inferred
 //! segmentation, at most one cycle), so memory does not grow with the length of a log.
 
-use std::path::PathBuf;
-
 use crate::campaign::{CampaignStats, StatsAccumulator};
 use crate::cycle::{
     estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, PaperRoles,
@@ -12,11 +10,11 @@ use crate::cycle::{
 use crate::cyclogram::Cyclogram;
 use crate::dwell::{reduce_dwell, DwellOptions};
 use crate::error::{InputError, InputErrorKind};
-use crate::log::{LogLayout, LogOptions, LogReader, Sample, SkipLog};
 use crate::segment::inferred::{InferredOptions, InferredSegmenter};
 use crate::segment::label::LabelSegmenter;
 use crate::segment::table::{TableOptions, TableSegmenter};
 use crate::segment::{FoundDwell, Segmenter};
+use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog};
 
 /// Which segmentation to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -160,30 +158,18 @@ pub struct ProcessReport {
     pub input: InputReport,
 }
 
-/// Processes log files; each file is one series (split further by `run` and `--series-gap`).
+/// Processes sources in order; each is one series (split further by `run` and `--series-gap`).
+/// A source is opened only when the previous one is done, so the first error is the first met.
 ///
 /// # Errors
 /// The first [`InputError`] (not in lenient mode for row and dwell errors).
-pub fn process_paths(
-    paths: &[PathBuf],
+pub fn process_sources<S: SampleSource>(
+    sources: impl IntoIterator<Item = Result<S, InputError>>,
     options: &ProcessOptions,
 ) -> Result<ProcessReport, InputError> {
     let mut run = Run::new(options);
-    for path in paths {
-        let reader = LogReader::open(path, &options.cyclogram.labels, &options.log)?;
-        run.file(reader)?;
-    }
-    run.finish()
-}
-
-/// Processes already-opened readers (e.g. in-memory logs), in order.
-pub fn process_readers(
-    readers: Vec<LogReader>,
-    options: &ProcessOptions,
-) -> Result<ProcessReport, InputError> {
-    let mut run = Run::new(options);
-    for reader in readers {
-        run.file(reader)?;
+    for source in sources {
+        run.file(&mut source?)?;
     }
     run.finish()
 }
@@ -217,8 +203,8 @@ impl<'a> Run<'a> {
         }
     }
 
-    fn file(&mut self, mut reader: LogReader) -> Result<(), InputError> {
-        let path = reader.path().to_string();
+    fn file(&mut self, reader: &mut dyn SampleSource) -> Result<(), InputError> {
+        let path = reader.name().to_string();
         let layout = reader.layout().clone();
         let (mut segmenter, mode) = make_segmenter(self.options, &layout, &path)?;
         if !self.modes.contains(&mode) {
@@ -240,7 +226,7 @@ impl<'a> Run<'a> {
         let mut found = Vec::new();
         let mut done = Vec::new();
         let mut last: Option<Sample> = None;
-        self.new_series(&path, None, &reader, &mut report, &mut done);
+        self.new_series(&path, None, reader, &mut report, &mut done);
         while let Some(sample) = reader.next_sample()? {
             if let Some(prev) = &last {
                 let run_changed = sample.run != prev.run;
@@ -248,12 +234,12 @@ impl<'a> Run<'a> {
                 if run_changed || gap {
                     segmenter.finish(&mut found)?;
                     self.dwells(&mut found, &path, &mut report, &mut done)?;
-                    self.new_series(&path, sample.run, &reader, &mut report, &mut done);
+                    self.new_series(&path, sample.run, reader, &mut report, &mut done);
                 }
             } else if sample.run.is_some() {
                 // Name the first series after its run.
                 if let Some(src) = self.series_sources.last_mut() {
-                    *src = series_source(&path, sample.run, &reader);
+                    *src = series_source(&path, sample.run, reader);
                 }
             }
             segmenter.push(&sample, &mut found)?;
@@ -278,7 +264,7 @@ impl<'a> Run<'a> {
         &mut self,
         path: &str,
         run: Option<usize>,
-        reader: &LogReader,
+        reader: &dyn SampleSource,
         report: &mut FileReport,
         done: &mut Vec<CycleDwells>,
     ) {
@@ -415,7 +401,7 @@ impl<'a> Run<'a> {
 }
 
 /// Where a series came from: the file, and its run identifier if the log has one.
-fn series_source(path: &str, run: Option<usize>, reader: &LogReader) -> String {
+fn series_source(path: &str, run: Option<usize>, reader: &dyn SampleSource) -> String {
     match run {
         Some(r) => format!("{path} run {}", reader.runs()[r]),
         None => path.to_string(),

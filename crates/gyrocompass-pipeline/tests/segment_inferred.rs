@@ -2,10 +2,10 @@
 //! a 250 °/h ripple, moves with a cross-coupling transient and ringing, 4-hour gaps between
 //! cycles, a log that starts mid-cycle, and logs that must be refused.
 
-use gyrocompass_io::log::Sample;
-use gyrocompass_io::segment::inferred::{InferredOptions, InferredSegmenter};
-use gyrocompass_io::segment::{FoundDwell, SegmentationMode, Segmenter};
-use gyrocompass_io::{Cyclogram, InputErrorKind};
+use gyrocompass_pipeline::segment::inferred::{InferredOptions, InferredSegmenter};
+use gyrocompass_pipeline::segment::{FoundDwell, SegmentationMode, Segmenter};
+use gyrocompass_pipeline::source::Sample;
+use gyrocompass_pipeline::{Cyclogram, InputErrorKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -217,7 +217,10 @@ fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
 fn segment(
     samples: &[Sample],
     options: InferredOptions,
-) -> (Result<Vec<FoundDwell>, gyrocompass_io::InputError>, usize) {
+) -> (
+    Result<Vec<FoundDwell>, gyrocompass_pipeline::InputError>,
+    usize,
+) {
     let mut seg = InferredSegmenter::new(&Cyclogram::paper(), options, "synth.csv").unwrap();
     let mut out = Vec::new();
     let mut most_held = 0;

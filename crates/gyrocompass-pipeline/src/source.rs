@@ -1,0 +1,153 @@
+//! Samples and what is known about their source: the [`Sample`] a reader or a device delivers,
+//! the options and the layout of a log, and the rows skipped in lenient mode.
+
+use std::collections::BTreeMap;
+
+use gyrocompass_core::units::RateUnit;
+
+use crate::error::{InputError, InputErrorKind};
+
+/// How to read a log's columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogOptions {
+    /// Field delimiter (`b','` by default).
+    pub delimiter: u8,
+    /// Name of the time column (`time_s`).
+    pub time_column: String,
+    /// Name of the rate column; `None` = whichever of `rate_dph`, `rate_dps`, `rate_radps` exists.
+    pub rate_column: Option<String>,
+    /// Unit of the rate column; `None` = from the column's suffix.
+    pub rate_unit: Option<RateUnit>,
+    /// Factor applied to the rate column before the unit (raw counts → unit).
+    pub rate_scale: f64,
+    /// Turn row errors into counted skips instead of failing.
+    pub lenient: bool,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self {
+            delimiter: b',',
+            time_column: "time_s".to_string(),
+            rate_column: None,
+            rate_unit: None,
+            rate_scale: 1.0,
+            lenient: false,
+        }
+    }
+}
+
+/// One row of a log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// 1-based line number in the file.
+    pub line: u64,
+    /// Time, s.
+    pub time_s: f64,
+    /// Rate, °/h (after `rate_scale` and unit conversion).
+    pub rate_dph: f64,
+    /// Index of the position label among the known labels (`None`: empty, the table moves).
+    pub position: Option<usize>,
+    /// Indexer reading θ, degrees.
+    pub table_azimuth_deg: Option<f64>,
+    /// Indexer elevation, degrees.
+    pub table_elevation_deg: Option<f64>,
+    /// Index of the run identifier in [`SampleSource::runs`].
+    pub run: Option<usize>,
+    /// Temperature, °C.
+    pub temperature_c: Option<f64>,
+}
+
+/// Rows that were skipped in lenient mode, by reason, with the first few messages.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct SkipLog {
+    /// Number of rows skipped.
+    pub count: u64,
+    /// Count per reason.
+    pub reasons: BTreeMap<String, u64>,
+    /// The first messages, `file:line:column: message`.
+    pub first: Vec<String>,
+}
+
+/// How many skipped-row messages are kept verbatim.
+pub const SKIP_MESSAGES_KEPT: usize = 10;
+
+impl SkipLog {
+    /// Records a skipped row.
+    pub fn record(&mut self, err: &InputError) {
+        self.count += 1;
+        *self
+            .reasons
+            .entry(reason_name(err.kind()).to_string())
+            .or_default() += 1;
+        if self.first.len() < SKIP_MESSAGES_KEPT {
+            self.first.push(err.to_string());
+        }
+    }
+
+    /// Merges another log into this one.
+    pub fn merge(&mut self, other: &SkipLog) {
+        self.count += other.count;
+        for (k, v) in &other.reasons {
+            *self.reasons.entry(k.clone()).or_default() += v;
+        }
+        for m in &other.first {
+            if self.first.len() < SKIP_MESSAGES_KEPT {
+                self.first.push(m.clone());
+            }
+        }
+    }
+}
+
+fn reason_name(kind: &InputErrorKind) -> &'static str {
+    match kind {
+        InputErrorKind::EmptyField(_) => "empty field",
+        InputErrorKind::NotANumber { .. } => "not a number",
+        InputErrorKind::NonFinite(_) => "NaN or infinite",
+        InputErrorKind::DuplicateTime { .. } => "duplicate time",
+        InputErrorKind::TimeNotIncreasing { .. } => "time not increasing",
+        InputErrorKind::UnknownLabel { .. } => "unknown label",
+        InputErrorKind::Csv(_) => "malformed CSV",
+        _ => "other",
+    }
+}
+
+/// What the header told about the log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LogLayout {
+    /// The time column's name.
+    pub time_column: String,
+    /// The rate column's name.
+    pub rate_column: String,
+    /// The rate column's unit.
+    pub rate_unit: String,
+    /// Whether there is a `position` column.
+    pub has_position: bool,
+    /// Whether there are table-angle columns.
+    pub has_table_angles: bool,
+    /// Whether there is a `run` column.
+    pub has_run: bool,
+    /// Whether there is a `temperature_c` column.
+    pub has_temperature: bool,
+    /// Header columns that are not used.
+    pub ignored_columns: Vec<String>,
+}
+
+/// Anything that delivers samples in time order: a log reader, a simulator, a device.
+pub trait SampleSource {
+    /// The source's name as given (a file path, a device name), used in messages.
+    fn name(&self) -> &str;
+    /// The columns the source has.
+    fn layout(&self) -> &LogLayout;
+    /// The next valid sample, `Ok(None)` at the end.
+    ///
+    /// # Errors
+    /// The source's first bad row (not in lenient mode) or I/O error.
+    fn next_sample(&mut self) -> Result<Option<Sample>, InputError>;
+    /// Run identifiers seen so far, indexed by [`Sample::run`].
+    fn runs(&self) -> &[String];
+    /// Data rows read so far (used and skipped).
+    fn rows(&self) -> u64;
+    /// Rows skipped so far (lenient mode).
+    fn skipped(&self) -> &SkipLog;
+}
