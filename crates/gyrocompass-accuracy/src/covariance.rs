@@ -117,7 +117,7 @@ mod tests {
     use crate::noise::GaussMarkovTerm;
     use crate::schedule::{DwellTiming, ScheduleOptions};
     use gyrocompass_core::geometry::Axis;
-    use gyrocompass_io::Cyclogram;
+    use gyrocompass_pipeline::Cyclogram;
 
     /// Two short dwells, for brute-force double sums.
     fn two_dwells() -> Schedule {

@@ -16,8 +16,8 @@
 
 use std::collections::BTreeMap;
 
-use gyrocompass_io::cyclogram::{CyclogramFile, MoveTime, PositionSpec, StepSpec};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::cyclogram::{CyclogramFile, MoveTime, PositionSpec, StepSpec};
+use gyrocompass_pipeline::Cyclogram;
 use serde::Serialize;
 
 use crate::noise::NoiseModel;

@@ -6,8 +6,8 @@
 use gyrocompass_core::estimate::least_squares::{self, BiasModel, LsqOptions};
 use gyrocompass_core::estimate::paper::{self, PaperRates};
 use gyrocompass_core::estimate::Observation;
-use gyrocompass_io::cycle::PaperRoles;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::cycle::PaperRoles;
+use gyrocompass_pipeline::Cyclogram;
 
 use crate::gls::Gls;
 

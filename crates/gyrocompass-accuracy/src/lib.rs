@@ -17,7 +17,7 @@
 //!
 //! ```
 //! use gyrocompass_accuracy::{noise::NoiseModel, predict, schedule::ScheduleOptions};
-//! use gyrocompass_io::Cyclogram;
+//! use gyrocompass_pipeline::Cyclogram;
 //!
 //! // White noise only, N = 0.01 °/√h: σ_A = σ_d / (√2 k_h Ω cos φ), σ_d = 60 N / √T.
 //! let noise = NoiseModel { arw_deg_per_rt_h: 0.01, ..NoiseModel::default() };
@@ -88,7 +88,7 @@ pub enum AccuracyError {
     Sim(#[from] gyrocompass_sim::SimError),
     /// A simulated dwell could not be reduced.
     #[error(transparent)]
-    Input(#[from] gyrocompass_io::InputError),
+    Input(#[from] gyrocompass_pipeline::InputError),
 }
 
 impl AccuracyError {

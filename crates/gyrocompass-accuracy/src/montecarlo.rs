@@ -1,15 +1,17 @@
 //! Monte Carlo of whole cycles (issue 5 §4): every run is one cycle of full time series from the
-//! simulator (`gyrocompass_sim::simulate` into a [`Sink`]), cut into dwells by their labels,
-//! reduced by `gyrocompass_io::dwell::reduce_dwell` exactly as `process` reduces them, and
+//! simulator (`gyrocompass_sim::simulate` into a [`Sink`]), fed into the same
+//! [`Session`] as `process`'s logs (segmented by their labels, dwells reduced as `process` reduces them), and
 //! solved by every estimator.
 //!
 //! Run i uses the seed [`run_seed`]`(seed, i)`, so each run's streams are its own and the result
 //! is the same for any number of threads; rayon spreads the runs over the cores.
 
 use gyrocompass_core::estimate::Observation;
-use gyrocompass_io::dwell::{reduce_dwell, DwellOptions};
-use gyrocompass_io::segment::{FoundDwell, RawDwell, SegmentationMode};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::dwell::DwellOptions;
+use gyrocompass_pipeline::pipeline::ProcessOptions;
+use gyrocompass_pipeline::session::{Event, PositionKind, Session, SourceEnd, SourceInfo};
+use gyrocompass_pipeline::source::{LogLayout, Sample};
+use gyrocompass_pipeline::{Cyclogram, InputError};
 use gyrocompass_sim::{Model, Row, SimError, Sink};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -46,63 +48,101 @@ pub fn run_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Collects the labelled rows of a cycle into dwells.
-struct DwellSink<'a> {
+/// The source name of a simulated cycle in messages.
+const SIMULATED: &str = "<simulated>";
+
+/// The options of the session that reduces a simulated cycle: labels, the given dwell
+/// reduction, no series gap, not lenient.
+pub fn session_options(cyclogram: &Cyclogram, dwell: &DwellOptions) -> ProcessOptions {
+    ProcessOptions::labelled(cyclogram.clone(), *dwell)
+}
+
+/// Feeds the simulator's rows into a session as the samples of one labelled source, and keeps
+/// the reduced dwells as observations.
+struct SessionSink<'a> {
+    session: Session<'a>,
     cyclogram: &'a Cyclogram,
-    current: Option<RawDwell>,
-    done: Vec<RawDwell>,
+    events: Vec<Event>,
+    observations: Vec<Observation>,
+    error: Option<InputError>,
     line: u64,
     /// Address and length of the last label seen, and its position.
     last_label: Option<((usize, usize), usize)>,
 }
 
-impl DwellSink<'_> {
-    fn close(&mut self) {
-        if let Some(d) = self.current.take() {
-            self.done.push(d);
+impl SessionSink<'_> {
+    /// Keeps the observations of the dwells reduced so far; stops the simulation on an error.
+    fn take(&mut self, result: Result<(), InputError>) -> Result<(), SimError> {
+        for event in self.events.drain(..) {
+            if let Event::DwellReduced(d) = event {
+                self.observations.push(Observation {
+                    axis: self.cyclogram.positions[d.position].axis(),
+                    time_s: d.mid_time_s(),
+                    value_dph: d.value_dph,
+                    sigma_dph: None,
+                });
+            }
         }
+        result.map_err(|e| {
+            let reason = e.to_string();
+            self.error = Some(e);
+            SimError::ModelInvalid {
+                path: SIMULATED.into(),
+                field: "dwells".into(),
+                reason,
+            }
+        })
     }
 }
 
-impl Sink for DwellSink<'_> {
+impl Sink for SessionSink<'_> {
     fn begin_power_on(&mut self, _power_on: u32) -> Result<(), SimError> {
-        Ok(())
+        let info = SourceInfo {
+            name: SIMULATED.into(),
+            layout: LogLayout::labelled(),
+            position: PositionKind::Sequence,
+        };
+        let r = self.session.begin_source(info, &mut self.events);
+        self.take(r)
     }
 
     fn row(&mut self, row: &Row<'_>) -> Result<(), SimError> {
         self.line += 1;
-        let Some(label) = row.label else {
-            self.close();
-            return Ok(());
-        };
         // The simulator hands out the cyclogram's own label strings: the same address means
         // the same label, which saves a lookup per row.
-        let key = (label.as_ptr() as usize, label.len());
-        let position = match self.last_label {
-            Some((k, p)) if k == key => p,
-            _ => {
-                let p = self.cyclogram.position_of(label).unwrap_or(0);
-                self.last_label = Some((key, p));
-                p
+        let position = row.label.map(|label| {
+            let key = (label.as_ptr() as usize, label.len());
+            match self.last_label {
+                Some((k, p)) if k == key => p,
+                _ => {
+                    let p = self.cyclogram.position_of(label).unwrap_or(0);
+                    self.last_label = Some((key, p));
+                    p
+                }
             }
+        });
+        let sample = Sample {
+            line: self.line,
+            time_s: row.time_s,
+            rate_dph: row.rate_dph,
+            position,
+            table_azimuth_deg: None,
+            table_elevation_deg: None,
+            run: None,
+            temperature_c: None,
         };
-        if self
-            .current
-            .as_ref()
-            .is_some_and(|d| d.position != position)
-        {
-            self.close();
+        let r = self.session.push(&sample, &mut self.events);
+        if self.events.is_empty() && r.is_ok() {
+            return Ok(());
         }
-        let d = self.current.get_or_insert_with(|| RawDwell::new(position));
-        d.times_s.push(row.time_s);
-        d.rates_dph.push(row.rate_dph);
-        d.lines.push(self.line);
-        Ok(())
+        self.take(r)
     }
 
     fn end_power_on(&mut self) -> Result<(), SimError> {
-        self.close();
-        Ok(())
+        let r = self
+            .session
+            .end_source(SourceEnd::default(), &mut self.events);
+        self.take(r)
     }
 }
 
@@ -116,31 +156,34 @@ pub fn simulate_cycle(
     seed: u64,
     dwell: &DwellOptions,
 ) -> Result<Vec<Observation>, AccuracyError> {
-    let mut sink = DwellSink {
-        cyclogram,
-        current: None,
-        done: Vec::with_capacity(cyclogram.steps.len()),
+    simulate_cycle_with(model, &session_options(cyclogram, dwell), seed)
+}
+
+/// [`simulate_cycle`] with the session's options made once ([`session_options`]).
+///
+/// # Errors
+/// As [`simulate_cycle`].
+pub fn simulate_cycle_with(
+    model: &Model,
+    options: &ProcessOptions,
+    seed: u64,
+) -> Result<Vec<Observation>, AccuracyError> {
+    let mut sink = SessionSink {
+        session: Session::new(options).dwells_only(),
+        cyclogram: &options.cyclogram,
+        events: Vec::new(),
+        observations: Vec::with_capacity(options.cyclogram.steps.len()),
+        error: None,
         line: 0,
         last_label: None,
     };
-    gyrocompass_sim::simulate(model, cyclogram, seed, &mut sink)?;
-    sink.done
-        .into_iter()
-        .map(|raw| {
-            let found = FoundDwell {
-                dwell: raw,
-                mode: SegmentationMode::Label,
-                note: String::new(),
-            };
-            let d = reduce_dwell(found, cyclogram, dwell, "<simulated>")?;
-            Ok(Observation {
-                axis: cyclogram.positions[d.position].axis(),
-                time_s: d.mid_time_s(),
-                value_dph: d.value_dph,
-                sigma_dph: None,
-            })
-        })
-        .collect()
+    match gyrocompass_sim::simulate(model, &options.cyclogram, seed, &mut sink) {
+        Ok(_) => Ok(sink.observations),
+        Err(e) => Err(match sink.error.take() {
+            Some(input) => input.into(),
+            None => e.into(),
+        }),
+    }
 }
 
 /// Errors of one run: azimuth and latitude, radians (`None` when the estimator failed).
@@ -212,17 +255,13 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
     model.output.internal_rate_hz = model.output.rate_hz;
     model.validate("model")?;
     let roles = estimators::paper_dwells(&config.cyclogram);
+    let options = session_options(&config.cyclogram, &config.dwell);
     let az_true = model.site.azimuth_deg.to_radians();
     let lat_true = model.site.latitude_deg.to_radians();
     let per_run: Vec<RunErrors> = (0..config.runs)
         .into_par_iter()
         .map(|i| {
-            let obs = simulate_cycle(
-                &model,
-                &config.cyclogram,
-                run_seed(config.seed, i),
-                &config.dwell,
-            )?;
+            let obs = simulate_cycle_with(&model, &options, run_seed(config.seed, i))?;
             progress();
             if obs.len() != config.cyclogram.steps.len() {
                 return Ok(vec![None; config.estimators.len()]);

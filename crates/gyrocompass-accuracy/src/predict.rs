@@ -11,7 +11,7 @@
 use gyrocompass_core::earth::{site_projection_dph, Site};
 use gyrocompass_core::estimate::Observation;
 use gyrocompass_core::geometry::Orientation;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 

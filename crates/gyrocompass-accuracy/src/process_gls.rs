@@ -1,14 +1,14 @@
 //! GLS as the headline estimator of `process` (`--estimator gls --noise FILE`, issue 5 §3).
 //!
-//! The pipeline runs as for any estimator; then every cycle is solved again by GLS with the
+//! [`GlsEstimator`] is a [`CycleEstimator`] of the session: every cycle is solved by GLS with the
 //! covariance of *its own* dwells (their actual start, length, sampling interval and the
-//! reduction's weights, [`crate::covariance`]) under the stated noise model, and the headline
-//! numbers and the campaign statistics are replaced. The σ reported is GLS's own covariance
+//! reduction's weights, [`crate::covariance`]) under the stated noise model, and that is the
+//! cycle's headline; the campaign statistics are computed once, of it. The σ reported is GLS's own covariance
 //! from the noise model (not from the residuals), so it is only as right as the noise model.
 
-use gyrocompass_io::campaign::StatsAccumulator;
-use gyrocompass_io::cycle::{CycleReport, Headline};
-use gyrocompass_io::pipeline::{ProcessOptions, ProcessReport};
+use gyrocompass_pipeline::cycle::{CycleReport, Headline};
+use gyrocompass_pipeline::pipeline::ProcessOptions;
+use gyrocompass_pipeline::session::CycleEstimator;
 
 use crate::covariance::dwell_covariance;
 use crate::gls::{default_bias_model, AngleSigmas, Gls};
@@ -54,58 +54,38 @@ fn solve_cycle(
     Ok(gls.solve(&values))
 }
 
-/// Replaces the headline of every cycle of `report` by GLS under `noise`, and the statistics.
-pub fn apply(report: &mut ProcessReport, options: &ProcessOptions, noise: &NoiseModel) {
-    let kappa = options.estimate.k_ratio;
-    for c in &mut report.cycles {
-        let plain = solve_cycle(c, options, noise, 1.0);
-        let corrected = kappa.map(|k| solve_cycle(c, options, noise, k));
-        match &plain {
-            Ok(p) => {
-                let shown = match &corrected {
-                    Some(Ok(s)) => s,
-                    _ => p,
-                };
-                c.headline = Headline {
-                    estimator: NAME,
-                    azimuth_deg: Some(p.azimuth_rad.to_degrees()),
-                    azimuth_sigma_deg: Some(p.azimuth_sigma_rad.to_degrees()),
-                    latitude_deg: p.latitude_rad.map(f64::to_degrees),
-                    latitude_corrected_deg: match &corrected {
-                        Some(Ok(s)) => s.latitude_rad.map(f64::to_degrees),
-                        _ => None,
-                    },
-                    latitude_sigma_deg: shown.latitude_sigma_rad.map(f64::to_degrees),
-                };
-            }
-            Err(e) => {
-                c.warnings.push(format!("gls: {e}"));
-                c.headline = Headline {
-                    estimator: NAME,
-                    azimuth_deg: None,
-                    azimuth_sigma_deg: None,
-                    latitude_deg: None,
-                    latitude_corrected_deg: None,
-                    latitude_sigma_deg: None,
-                };
-            }
-        }
+/// GLS under a noise model as the headline estimator of a session.
+#[derive(Debug, Clone)]
+pub struct GlsEstimator {
+    /// The noise model of the dwells.
+    pub noise: NoiseModel,
+}
+
+impl CycleEstimator for GlsEstimator {
+    fn name(&self) -> &'static str {
+        NAME
     }
-    report.estimator = NAME;
-    let known = options.estimate.latitude_deg;
-    let mut all = StatsAccumulator::default();
-    for c in &report.cycles {
-        all.push(c);
-    }
-    report.summary = all.finish(NAME, known);
-    for s in &mut report.series {
-        let mut acc = StatsAccumulator::default();
-        for c in report.cycles.iter().filter(|c| Some(c.series) == s.series) {
-            acc.push(c);
-        }
-        let mut st = acc.finish(NAME, known);
-        st.series = s.series;
-        st.source = s.source.take();
-        *s = st;
+
+    fn headline(&self, c: &CycleReport, options: &ProcessOptions) -> Result<Headline, String> {
+        let plain = solve_cycle(c, options, &self.noise, 1.0)?;
+        let corrected = options
+            .estimate
+            .k_ratio
+            .map(|k| solve_cycle(c, options, &self.noise, k));
+        let shown = match &corrected {
+            Some(Ok(s)) => s,
+            _ => &plain,
+        };
+        Ok(Headline {
+            estimator: NAME,
+            azimuth_deg: Some(plain.azimuth_rad.to_degrees()),
+            azimuth_sigma_deg: Some(plain.azimuth_sigma_rad.to_degrees()),
+            latitude_deg: plain.latitude_rad.map(f64::to_degrees),
+            latitude_corrected_deg: match &corrected {
+                Some(Ok(s)) => s.latitude_rad.map(f64::to_degrees),
+                _ => None,
+            },
+            latitude_sigma_deg: shown.latitude_sigma_rad.map(f64::to_degrees),
+        })
     }
 }

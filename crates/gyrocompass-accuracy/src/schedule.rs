@@ -12,7 +12,7 @@
 
 use gyrocompass_core::geometry::Axis;
 use gyrocompass_core::reduction::Reduction;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 
 use crate::AccuracyError;
 

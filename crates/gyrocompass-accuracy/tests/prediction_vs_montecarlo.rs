@@ -14,8 +14,8 @@ use gyrocompass_accuracy::predict::{Geometry, Prediction, Setup};
 use gyrocompass_accuracy::schedule::ScheduleOptions;
 use gyrocompass_core::estimate::least_squares::BiasModel;
 use gyrocompass_core::reduction::Reduction;
-use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::dwell::DwellOptions;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::{preset, Model};
 
 /// Runs per noise type: 0.2 ms of CPU each in release.

@@ -18,6 +18,6 @@ mod process;
 
 /// The processing pipeline over log files (`gyrocompass_pipeline::pipeline` and the file drivers).
 pub mod pipeline {
-    pub use crate::process::{process_paths, process_readers};
+    pub use crate::process::{process_paths, process_paths_with, process_readers};
     pub use gyrocompass_pipeline::pipeline::*;
 }

@@ -1,8 +1,10 @@
-//! The file drivers of the pipeline: log readers feed `gyrocompass_pipeline::pipeline`.
+//! The file drivers of the session: one [`LogReader`] per file, each a source of the
+//! [`Session`].
 
 use std::path::PathBuf;
 
-use gyrocompass_pipeline::pipeline::{process_sources, ProcessOptions, ProcessReport};
+use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
+use gyrocompass_pipeline::session::Session;
 use gyrocompass_pipeline::source::{LogLayout, Sample, SampleSource, SkipLog};
 
 use crate::error::InputError;
@@ -42,16 +44,37 @@ pub fn process_paths(
     paths: &[PathBuf],
     options: &ProcessOptions,
 ) -> Result<ProcessReport, InputError> {
-    let readers = paths
-        .iter()
-        .map(|path| LogReader::open(path, &options.cyclogram.labels, &options.log));
-    process_sources(readers, options)
+    process_paths_with(paths, Session::new(options))
+}
+
+/// Reads log files through a session prepared by the caller (e.g. with another headline
+/// estimator); a file is opened only when the previous one is done.
+///
+/// # Errors
+/// As [`process_paths`].
+pub fn process_paths_with(
+    paths: &[PathBuf],
+    mut session: Session<'_>,
+) -> Result<ProcessReport, InputError> {
+    let options = session.options();
+    for path in paths {
+        let mut reader = LogReader::open(path, &options.cyclogram.labels, &options.log)?;
+        session.read_source(&mut reader, &mut |_| {})?;
+    }
+    session.finish()
 }
 
 /// Processes already-opened readers (e.g. in-memory logs), in order.
+///
+/// # Errors
+/// As [`process_paths`].
 pub fn process_readers(
     readers: Vec<LogReader>,
     options: &ProcessOptions,
 ) -> Result<ProcessReport, InputError> {
-    process_sources(readers.into_iter().map(Ok), options)
+    let mut session = Session::new(options);
+    for mut reader in readers {
+        session.read_source(&mut reader, &mut |_| {})?;
+    }
+    session.finish()
 }

@@ -18,3 +18,4 @@ pub mod cycle;
 pub mod dwell;
 pub mod pipeline;
 pub mod segment;
+pub mod session;

@@ -133,6 +133,23 @@ pub struct LogLayout {
     pub ignored_columns: Vec<String>,
 }
 
+impl LogLayout {
+    /// The layout of a source of labelled samples in °/h and nothing else (`time_s`,
+    /// `rate_dph`, `position`): a simulator's rows or a device that knows its table position.
+    pub fn labelled() -> Self {
+        Self {
+            time_column: "time_s".into(),
+            rate_column: "rate_dph".into(),
+            rate_unit: "dph".into(),
+            has_position: true,
+            has_table_angles: false,
+            has_run: false,
+            has_temperature: false,
+            ignored_columns: Vec::new(),
+        }
+    }
+}
+
 /// Anything that delivers samples in time order: a log reader, a simulator, a device.
 pub trait SampleSource {
     /// The source's name as given (a file path, a device name), used in messages.

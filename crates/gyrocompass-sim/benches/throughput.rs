@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::engine::{simulate, Row, Sink};
 use gyrocompass_sim::writer::{self, Layout};
 use gyrocompass_sim::{preset, Model, SimError};

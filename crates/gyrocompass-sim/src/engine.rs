@@ -20,7 +20,7 @@
 use gyrocompass_core::earth::{site_projection_dph, Site};
 use gyrocompass_core::geometry::Axis;
 use gyrocompass_core::units::{deg_to_rad, rad_per_s_to_dph};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 

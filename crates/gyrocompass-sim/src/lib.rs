@@ -17,7 +17,7 @@
 //! power-on and per noise source, so adding cycles or power-ons never changes earlier rows.
 //!
 //! ```
-//! use gyrocompass_io::Cyclogram;
+//! use gyrocompass_pipeline::Cyclogram;
 //! use gyrocompass_sim::{preset, writer};
 //!
 //! let dir = tempfile::tempdir().unwrap();

@@ -4,7 +4,7 @@
 //! `preset`, `power_ons[]` {`bias_dph`, `scale_h`, `scale_v`, `files`}, `dwells[]` {`label`,
 //! `start_s`, `end_s`, `true_rate_dph`, `true_bias_dph`}; the others are additions.
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use serde::{Deserialize, Serialize};
 
 use crate::model::Model;

@@ -4,7 +4,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 
 use crate::engine::{simulate, Row, Sink};
 use crate::model::Model;

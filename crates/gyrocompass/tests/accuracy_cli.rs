@@ -387,6 +387,35 @@ fn process_with_gls_on_white_noise_is_least_squares_with_the_noise_sigma() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--estimator gls needs --noise FILE"));
 }
 
+/// Issue 11 §2: `--estimator gls` is a first-class estimator of the session, so the options echo
+/// says `gls` like the headline and the statistics (it said `lsq-const-hv`).
+#[test]
+fn process_with_gls_echoes_gls_in_the_options() {
+    let log = common::repo_root().join("examples/paper-campaign.csv");
+    let noise = common::repo_root().join("examples/cvg43-paper.noise.toml");
+    let report = common::run_json(&[
+        "process",
+        log.to_str().unwrap(),
+        "--latitude",
+        "50.429",
+        "--estimator",
+        "gls",
+        "--noise",
+        noise.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(report["estimator"], "gls");
+    assert_eq!(report["summary"]["estimator"], "gls");
+    assert_eq!(report["input"]["options"]["estimator"], "gls");
+    for s in report["series"].as_array().unwrap() {
+        assert_eq!(s["estimator"], "gls");
+    }
+    for c in report["cycles"].as_array().unwrap() {
+        assert_eq!(c["headline"]["estimator"], "gls");
+    }
+}
+
 #[test]
 fn predict_takes_the_noise_that_allan_fits_from_a_static_record() {
     let dir = tempfile::tempdir().unwrap();

@@ -14,6 +14,8 @@ pub struct LabelSegmenter {
     current: Option<RawDwell>,
     outside: u64,
     split_gap_s: f64,
+    /// Length of the last dwell: room reserved for the next (dwells of a cyclogram are alike).
+    capacity: usize,
 }
 
 impl LabelSegmenter {
@@ -24,11 +26,13 @@ impl LabelSegmenter {
             current: None,
             outside: 0,
             split_gap_s,
+            capacity: 0,
         }
     }
 
     fn close(&mut self, out: &mut Vec<FoundDwell>) {
         if let Some(dwell) = self.current.take() {
+            self.capacity = dwell.len();
             out.push(FoundDwell {
                 dwell,
                 mode: SegmentationMode::Label,
@@ -55,8 +59,9 @@ impl Segmenter for LabelSegmenter {
                 if split {
                     self.close(out);
                 }
+                let capacity = self.capacity;
                 self.current
-                    .get_or_insert_with(|| RawDwell::new(p))
+                    .get_or_insert_with(|| RawDwell::with_capacity(p, capacity))
                     .push(sample);
             }
         }

@@ -64,7 +64,19 @@ impl RawDwell {
         }
     }
 
+    /// An empty dwell at a position with room for `capacity` samples.
+    pub fn with_capacity(position: usize, capacity: usize) -> Self {
+        Self {
+            position,
+            times_s: Vec::with_capacity(capacity),
+            rates_dph: Vec::with_capacity(capacity),
+            lines: Vec::with_capacity(capacity),
+            ..Self::default()
+        }
+    }
+
     /// Adds a sample.
+    #[inline]
     pub fn push(&mut self, s: &Sample) {
         if self.times_s.is_empty() {
             self.run = s.run;

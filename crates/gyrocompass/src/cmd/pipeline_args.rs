@@ -15,6 +15,7 @@ use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoic
 use gyrocompass_io::segment::inferred::InferredOptions;
 use gyrocompass_io::segment::table::TableOptions;
 use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::session::Session;
 
 use crate::exit::usage;
 
@@ -263,7 +264,7 @@ impl PipelineArgs {
             EstimatorArg::LsqConstHv => Estimator::Lsq(BiasModel::ConstHv),
             EstimatorArg::LsqLinear => Estimator::Lsq(BiasModel::Linear),
             EstimatorArg::LsqQuadratic => Estimator::Lsq(BiasModel::Quadratic),
-            // The pipeline runs with const-hv; `run` then replaces the headline by GLS.
+            // The built-in block runs with const-hv; the session's headline is GLS (`run`).
             EstimatorArg::Gls => Estimator::Lsq(BiasModel::ConstHv),
         };
         match (self.estimator == EstimatorArg::Gls, self.noise.is_some()) {
@@ -347,15 +348,18 @@ impl PipelineArgs {
                 return Err(usage(format!("{}: no such file", log.display())));
             }
         }
-        let noise = self
+        let gls = self
             .noise
             .as_ref()
             .map(|p| gyrocompass_accuracy::noise::NoiseModel::from_path(p))
-            .transpose()?;
-        let mut report = gyrocompass_io::pipeline::process_paths(&self.logs, &options)?;
-        if let Some(noise) = &noise {
-            gyrocompass_accuracy::process_gls::apply(&mut report, &options, noise);
+            .transpose()?
+            .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
+        let mut session = Session::new(&options);
+        if let Some(gls) = &gls {
+            session = session.with_estimator(gls);
         }
-        Ok(report)
+        Ok(gyrocompass_io::pipeline::process_paths_with(
+            &self.logs, session,
+        )?)
     }
 }

@@ -1,0 +1,832 @@
+//! The measurement session: pushed samples one at a time, it emits an [`Event`] as each dwell is
+//! reduced, each cycle estimated and each series ended, holds the campaign so far
+//! ([`Session::snapshot`]) and gives the [`ProcessReport`] at the end ([`Session::finish`]).
+//!
+//! Every caller drives the same session: the log files of `process` (a reader per file, one
+//! source each), the simulator's rows in Monte Carlo, a live instrument. A source is opened with
+//! [`Session::begin_source`] and closed with [`Session::end_source`]; within it, a change of the
+//! `run` identifier or a gap longer than `--series-gap` starts a new series, the segmenter is
+//! chosen from the source's columns, and lenient mode turns rejected dwells into warnings.
+//!
+//! The hot path ([`Session::push`]) allocates nothing per sample: events go into the caller's
+//! vector, which is touched only when a dwell ends.
+
+use std::fmt;
+
+use gyrocompass_core::estimate::least_squares::BiasModel;
+
+use crate::campaign::{CampaignStats, StatsAccumulator};
+use crate::cycle::{
+    estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator, Headline,
+    PaperRoles,
+};
+use crate::cyclogram::Cyclogram;
+use crate::dwell::{reduce_dwell, DwellOptions, DwellReport};
+use crate::error::{InputError, InputErrorKind};
+use crate::pipeline::{
+    make_segmenter, FileReport, InputReport, OptionsEcho, ProcessOptions, ProcessReport,
+    SegmentOptions, SegmentationChoice,
+};
+use crate::segment::{FoundDwell, Segmenter};
+use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog};
+
+/// How the position of a sample ([`Sample::line`]) is counted in a source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PositionKind {
+    /// A 1-based line of a file: errors name `file:line:column`.
+    #[default]
+    Line,
+    /// A sequence number of a device's samples: errors name `device:seq`.
+    Sequence,
+}
+
+/// What is known about a source when it is opened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceInfo {
+    /// The file as given, or the device's name; every message about its samples starts with it.
+    pub name: String,
+    /// The columns the source has (they choose the segmenter in `--segmentation auto`).
+    pub layout: LogLayout,
+    /// How its samples' positions are counted.
+    pub position: PositionKind,
+}
+
+/// Where a sample came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Position {
+    /// A line of a file.
+    Line(u64),
+    /// A device's sequence number.
+    Sequence(u64),
+}
+
+/// A sample's origin: the source and the position in it (`file:line`, `device:seq`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Source {
+    /// The source's name.
+    pub name: String,
+    /// The position in it.
+    pub position: Position,
+}
+
+impl fmt::Display for Source {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.position {
+            Position::Line(n) | Position::Sequence(n) => write!(f, "{}:{n}", self.name),
+        }
+    }
+}
+
+/// What the source's reader counted, given when it is closed.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SourceEnd<'a> {
+    /// Data rows read, used and skipped (`None`: the samples pushed).
+    pub rows: Option<u64>,
+    /// Rows skipped in lenient mode.
+    pub skipped: Option<&'a SkipLog>,
+}
+
+/// A quality warning that is not an error.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Warning {
+    /// A dwell rejected in lenient mode (too short, a gap in time), with the error.
+    DwellRejected(InputError),
+    /// A dwell out of the cyclogram's order, in lenient mode: the message.
+    OutOfOrder(String),
+    /// A cycle that closed without every step of the cyclogram.
+    IncompleteCycle {
+        /// Series number, from 1.
+        series: usize,
+        /// Cycle number within the series, from 1.
+        cycle: usize,
+        /// The labels of the missing steps.
+        missing: Vec<String>,
+    },
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::DwellRejected(e) => write!(f, "{e}"),
+            Warning::OutOfOrder(m) => f.write_str(m),
+            Warning::IncompleteCycle {
+                series,
+                cycle,
+                missing,
+            } => write!(
+                f,
+                "series {series} cycle {cycle} is incomplete (missing {})",
+                missing.join(" ")
+            ),
+        }
+    }
+}
+
+/// What the session tells as it goes.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Event {
+    /// A dwell was reduced (before it is placed in a cycle: `step` is 0).
+    DwellReduced(DwellReport),
+    /// A cycle was closed and estimated.
+    CycleEstimated(Box<CycleReport>),
+    /// A series ended (a new run, a gap, the end of a source): its statistics (not told by a
+    /// [`Session::dwells_only`] session).
+    SeriesEnded(CampaignStats),
+    /// A warning.
+    Warning(Warning),
+}
+
+/// A headline estimator beyond the built-in ones of [`crate::cycle::Estimator`], solved per cycle
+/// from the cycle's reduced dwells (e.g. generalised least squares with a noise model).
+pub trait CycleEstimator: Send + Sync {
+    /// The name in the report (`estimator`, `headline.estimator`, `input.options.estimator`).
+    fn name(&self) -> &'static str;
+
+    /// The headline numbers of one estimated cycle.
+    ///
+    /// # Errors
+    /// A message for the cycle's warnings when the cycle cannot be solved.
+    fn headline(&self, cycle: &CycleReport, options: &ProcessOptions) -> Result<Headline, String>;
+}
+
+/// The state of the source being read.
+struct Open {
+    name: String,
+    segmenter: Box<dyn Segmenter>,
+    report: FileReport,
+    last: Option<(f64, Option<usize>)>,
+    pushed: u64,
+}
+
+/// A measurement session (see the module documentation).
+pub struct Session<'a> {
+    options: &'a ProcessOptions,
+    headline: Option<&'a dyn CycleEstimator>,
+    cycles_too: bool,
+    roles: PaperRoles,
+    assembler: CycleAssembler,
+    parts: Parts,
+    runs: Vec<String>,
+    open: Option<Open>,
+    found: Vec<FoundDwell>,
+    done: Vec<CycleDwells>,
+}
+
+impl<'a> Session<'a> {
+    /// A new session with the options of `process`.
+    pub fn new(options: &'a ProcessOptions) -> Self {
+        Self {
+            options,
+            headline: None,
+            cycles_too: true,
+            roles: PaperRoles::of(&options.cyclogram),
+            assembler: CycleAssembler::new(&options.cyclogram, options.log.lenient),
+            parts: Parts::default(),
+            runs: Vec::new(),
+            open: None,
+            found: Vec::new(),
+            done: Vec::new(),
+        }
+    }
+
+    /// The same session with another headline estimator than the options' built-in one.
+    pub fn with_estimator(mut self, estimator: &'a dyn CycleEstimator) -> Self {
+        self.headline = Some(estimator);
+        self
+    }
+
+    /// The same session stopping at the reduced dwells: no cycles are assembled or estimated
+    /// (for callers that solve the dwells themselves, as Monte Carlo does with every estimator).
+    pub fn dwells_only(mut self) -> Self {
+        self.cycles_too = false;
+        self
+    }
+
+    /// The options.
+    pub fn options(&self) -> &'a ProcessOptions {
+        self.options
+    }
+
+    /// The name of the headline estimator.
+    pub fn estimator_name(&self) -> &'static str {
+        self.headline
+            .map_or(self.options.estimate.estimator.name(), |e| e.name())
+    }
+
+    /// The origin of a sample of the open source.
+    pub fn origin(&self, sample: &Sample, kind: PositionKind) -> Source {
+        Source {
+            name: self.open.as_ref().map_or(String::new(), |o| o.name.clone()),
+            position: match kind {
+                PositionKind::Line => Position::Line(sample.line),
+                PositionKind::Sequence => Position::Sequence(sample.line),
+            },
+        }
+    }
+
+    /// Names a run identifier for [`Sample::run`] (files do it as they read the `run` column);
+    /// returns its index.
+    pub fn name_run(&mut self, run: &str) -> usize {
+        match self.runs.iter().position(|r| r == run) {
+            Some(i) => i,
+            None => {
+                self.runs.push(run.to_string());
+                self.runs.len() - 1
+            }
+        }
+    }
+
+    /// Opens a source: a new series, and the segmenter for its columns. A source still open is
+    /// closed first.
+    ///
+    /// # Errors
+    /// A segmentation the columns cannot support ([`InputErrorKind::MissingColumn`]) or invalid
+    /// segmenter options.
+    pub fn begin_source(
+        &mut self,
+        info: SourceInfo,
+        out: &mut Vec<Event>,
+    ) -> Result<(), InputError> {
+        if self.open.is_some() {
+            self.end_source(SourceEnd::default(), out)?;
+        }
+        let (segmenter, mode) = make_segmenter(self.options, &info.layout, &info.name)?;
+        if !self.parts.modes.contains(&mode) {
+            self.parts.modes.push(mode);
+        }
+        let report = FileReport {
+            path: info.name.clone(),
+            rows: 0,
+            rows_in_dwells: 0,
+            rows_outside_dwells: 0,
+            rows_settle_cut: 0,
+            rows_skipped: 0,
+            layout: info.layout,
+            segmentation: mode,
+            sample_interval_s: None,
+            series: Vec::new(),
+        };
+        self.runs.clear();
+        self.open = Some(Open {
+            name: info.name,
+            segmenter,
+            report,
+            last: None,
+            pushed: 0,
+        });
+        self.new_series(None, out);
+        Ok(())
+    }
+
+    /// Feeds one sample of the open source, in time order; the events it causes go to `out`.
+    ///
+    /// # Errors
+    /// No open source ([`InputErrorKind::Invalid`]), a segmentation error, a dwell error or a
+    /// cycle out of order (not in lenient mode).
+    #[inline]
+    pub fn push(&mut self, sample: &Sample, out: &mut Vec<Event>) -> Result<(), InputError> {
+        let gap_s = self.options.series_gap_h.map(|h| h * 3600.0);
+        let Some(open) = self.open.as_mut() else {
+            return Err(InputError::file(
+                "",
+                InputErrorKind::Invalid("a sample was pushed before begin_source".into()),
+            ));
+        };
+        open.pushed += 1;
+        match open.last {
+            Some((time_s, run)) => {
+                let run_changed = sample.run != run;
+                let gap = gap_s.is_some_and(|g| sample.time_s - time_s > g);
+                if run_changed || gap {
+                    self.end_series(out)?;
+                    self.new_series(sample.run, out);
+                }
+            }
+            None if sample.run.is_some() => {
+                // Name the first series after its run.
+                let src = self.series_source(sample.run);
+                if let Some(last) = self.parts.series_sources.last_mut() {
+                    *last = src;
+                }
+            }
+            None => {}
+        }
+        let Some(open) = self.open.as_mut() else {
+            return Ok(());
+        };
+        open.last = Some((sample.time_s, sample.run));
+        open.segmenter.push(sample, &mut self.found)?;
+        if !self.found.is_empty() {
+            self.dwells(out)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the open source: what its segmenter holds is reduced, the last cycle estimated and
+    /// the series ended. Without an open source it does nothing.
+    ///
+    /// # Errors
+    /// As [`Session::push`].
+    pub fn end_source(
+        &mut self,
+        end: SourceEnd<'_>,
+        out: &mut Vec<Event>,
+    ) -> Result<(), InputError> {
+        if self.open.is_none() {
+            return Ok(());
+        }
+        self.end_series(out)?;
+        let Some(open) = self.open.take() else {
+            return Ok(());
+        };
+        let mut report = open.report;
+        report.rows = end.rows.unwrap_or(open.pushed);
+        if let Some(skipped) = end.skipped {
+            report.rows_skipped = skipped.count;
+            self.parts.skipped.merge(skipped);
+        }
+        // As it always was: the segmenter's count (rows of rejected dwells are not added).
+        report.rows_outside_dwells = open.segmenter.rows_outside_dwells();
+        self.parts.files.push(report);
+        Ok(())
+    }
+
+    /// Reads a whole source through the session: `begin_source`, every sample, `end_source`.
+    /// `on_event` is called for each event as it happens.
+    ///
+    /// # Errors
+    /// The source's errors and those of [`Session::push`].
+    pub fn read_source(
+        &mut self,
+        source: &mut dyn SampleSource,
+        on_event: &mut dyn FnMut(Event),
+    ) -> Result<(), InputError> {
+        let mut events = Vec::new();
+        let info = SourceInfo {
+            name: source.name().to_string(),
+            layout: source.layout().clone(),
+            position: PositionKind::Line,
+        };
+        self.begin_source(info, &mut events)?;
+        while let Some(sample) = source.next_sample()? {
+            if sample.run.is_some_and(|r| r >= self.runs.len()) {
+                self.runs.clear();
+                self.runs.extend_from_slice(source.runs());
+            }
+            self.push(&sample, &mut events)?;
+            if !events.is_empty() {
+                events.drain(..).for_each(&mut *on_event);
+            }
+        }
+        let end = SourceEnd {
+            rows: Some(source.rows()),
+            skipped: Some(source.skipped()),
+        };
+        self.end_source(end, &mut events)?;
+        events.drain(..).for_each(on_event);
+        Ok(())
+    }
+
+    /// The cycles estimated so far.
+    pub fn cycles(&self) -> &[CycleReport] {
+        &self.parts.cycles
+    }
+
+    /// The campaign so far, as [`Session::finish`] would give it now (the open source counted
+    /// with the samples pushed so far, its last cycle not yet closed).
+    ///
+    /// # Errors
+    /// [`InputErrorKind::NoDwells`] before the first cycle.
+    pub fn snapshot(&self) -> Result<ProcessReport, InputError> {
+        let mut parts = self.parts.clone();
+        if let Some(open) = &self.open {
+            let mut r = open.report.clone();
+            r.rows = open.pushed;
+            r.rows_outside_dwells = open.segmenter.rows_outside_dwells();
+            parts.files.push(r);
+        }
+        build_report(self.options, self.estimator_name(), parts)
+    }
+
+    /// Ends the session (closing a source still open) and gives the report.
+    ///
+    /// # Errors
+    /// [`InputErrorKind::NoDwells`] if no cycle was found, else as [`Session::end_source`].
+    pub fn finish(mut self) -> Result<ProcessReport, InputError> {
+        let mut events = Vec::new();
+        self.end_source(SourceEnd::default(), &mut events)?;
+        let estimator = self.estimator_name();
+        build_report(self.options, estimator, self.parts)
+    }
+
+    fn series_source(&self, run: Option<usize>) -> String {
+        let name = self.open.as_ref().map_or("", |o| o.name.as_str());
+        series_source(
+            name,
+            run.map(|r| self.runs.get(r).map_or("?", String::as_str)),
+        )
+    }
+
+    fn new_series(&mut self, run: Option<usize>, out: &mut Vec<Event>) {
+        self.assembler.start_series(&mut self.done);
+        self.estimate(out);
+        let series = self.assembler.series();
+        let src = self.series_source(run);
+        if let Some(open) = self.open.as_mut() {
+            open.report.series.push(series);
+        }
+        self.parts.series_sources.push(src);
+    }
+
+    /// Flushes the segmenter and the assembler, and tells the series' statistics.
+    fn end_series(&mut self, out: &mut Vec<Event>) -> Result<(), InputError> {
+        if let Some(open) = self.open.as_mut() {
+            open.segmenter.finish(&mut self.found)?;
+        }
+        self.dwells(out)?;
+        if !self.cycles_too {
+            return Ok(());
+        }
+        self.assembler.finish(&mut self.done);
+        self.estimate(out);
+        let series = self.assembler.series();
+        let mut acc = StatsAccumulator::default();
+        for c in self
+            .parts
+            .cycles
+            .iter()
+            .rev()
+            .take_while(|c| c.series == series)
+        {
+            acc.push(c);
+        }
+        let mut stats = acc.finish(self.estimator_name(), self.options.estimate.latitude_deg);
+        stats.series = Some(series);
+        stats.source = self
+            .parts
+            .series_sources
+            .get(series.wrapping_sub(1))
+            .cloned();
+        out.push(Event::SeriesEnded(stats));
+        Ok(())
+    }
+
+    fn dwells(&mut self, out: &mut Vec<Event>) -> Result<(), InputError> {
+        let Some(open) = self.open.as_mut() else {
+            self.found.clear();
+            return Ok(());
+        };
+        for f in self.found.drain(..) {
+            let n = f.dwell.len() as u64;
+            match reduce_dwell(f, &self.options.cyclogram, &self.options.dwell, &open.name) {
+                Ok(d) => {
+                    let report = &mut open.report;
+                    report.rows_in_dwells += d.n as u64;
+                    report.rows_settle_cut += d.settle_cut as u64;
+                    report.sample_interval_s.get_or_insert(d.sample_interval_s);
+                    if self.cycles_too {
+                        out.push(Event::DwellReduced(d.clone()));
+                        self.assembler.push(d, &open.name, &mut self.done)?;
+                    } else {
+                        out.push(Event::DwellReduced(d));
+                    }
+                }
+                Err(e) if self.options.log.lenient => {
+                    open.report.rows_outside_dwells += n;
+                    self.parts.dwells_rejected.push(e.to_string());
+                    out.push(Event::Warning(Warning::DwellRejected(e)));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        for w in self.assembler.take_warnings() {
+            out.push(Event::Warning(Warning::OutOfOrder(w.clone())));
+            self.parts.warnings.push(w);
+        }
+        self.estimate(out);
+        Ok(())
+    }
+
+    fn estimate(&mut self, out: &mut Vec<Event>) {
+        for c in self.done.drain(..) {
+            let mut report = estimate_cycle(
+                c,
+                &self.options.cyclogram,
+                &self.roles,
+                &self.options.estimate,
+            );
+            if let Some(e) = self.headline {
+                report.headline = match e.headline(&report, self.options) {
+                    Ok(h) => h,
+                    Err(message) => {
+                        report.warnings.push(format!("{}: {message}", e.name()));
+                        Headline {
+                            estimator: e.name(),
+                            azimuth_deg: None,
+                            azimuth_sigma_deg: None,
+                            latitude_deg: None,
+                            latitude_corrected_deg: None,
+                            latitude_sigma_deg: None,
+                        }
+                    }
+                };
+            }
+            out.push(Event::CycleEstimated(Box::new(report.clone())));
+            if !report.complete {
+                out.push(Event::Warning(Warning::IncompleteCycle {
+                    series: report.series,
+                    cycle: report.index,
+                    missing: report.missing.clone(),
+                }));
+            }
+            self.parts.cycles.push(report);
+        }
+    }
+}
+
+impl ProcessOptions {
+    /// The options of a session over labelled samples: label segmentation, the given dwell
+    /// reduction, the paper's closed forms with a const-hv `lsq` block, no latitude or scale
+    /// ratio, no series gap, not lenient.
+    pub fn labelled(cyclogram: Cyclogram, dwell: DwellOptions) -> Self {
+        Self {
+            log: LogOptions::default(),
+            cyclogram,
+            dwell,
+            estimate: EstimateOptions {
+                estimator: Estimator::Paper,
+                bias_model: BiasModel::ConstHv,
+                k_ratio: None,
+                latitude_deg: None,
+                dwell_sigma_dph: None,
+                typeset_latitude: false,
+            },
+            series_gap_h: None,
+            segmentation: SegmentationChoice::Label,
+            segment: SegmentOptions::default(),
+            k_ratio_source: None,
+        }
+    }
+}
+
+/// Where a series came from: the source, and its run identifier if the log has one.
+fn series_source(name: &str, run: Option<&str>) -> String {
+    match run {
+        Some(r) => format!("{name} run {r}"),
+        None => name.to_string(),
+    }
+}
+
+/// What the report is made of.
+#[derive(Clone, Default)]
+struct Parts {
+    cycles: Vec<CycleReport>,
+    files: Vec<FileReport>,
+    skipped: SkipLog,
+    dwells_rejected: Vec<String>,
+    warnings: Vec<String>,
+    series_sources: Vec<String>,
+    modes: Vec<&'static str>,
+}
+
+/// The report: campaign statistics per series and over all, computed once, and the echo.
+fn build_report(
+    opts: &ProcessOptions,
+    estimator: &'static str,
+    parts: Parts,
+) -> Result<ProcessReport, InputError> {
+    if parts.cycles.is_empty() {
+        let path = parts
+            .files
+            .first()
+            .map_or(String::new(), |f| f.path.clone());
+        return Err(InputError::file(&path, InputErrorKind::NoDwells));
+    }
+    let known = opts.estimate.latitude_deg;
+    let mut all = StatsAccumulator::default();
+    let mut per_series: Vec<(usize, StatsAccumulator)> = Vec::new();
+    let mut warnings = parts.warnings;
+    for c in &parts.cycles {
+        all.push(c);
+        match per_series.last_mut() {
+            Some((s, acc)) if *s == c.series => acc.push(c),
+            _ => {
+                let mut acc = StatsAccumulator::default();
+                acc.push(c);
+                per_series.push((c.series, acc));
+            }
+        }
+        if !c.complete {
+            warnings.push(
+                Warning::IncompleteCycle {
+                    series: c.series,
+                    cycle: c.index,
+                    missing: c.missing.clone(),
+                }
+                .to_string(),
+            );
+        }
+    }
+    let series = per_series
+        .into_iter()
+        .map(|(s, acc)| {
+            let mut st = acc.finish(estimator, known);
+            st.series = Some(s);
+            st.source = parts.series_sources.get(s - 1).cloned();
+            st
+        })
+        .collect();
+    let e = &opts.estimate;
+    let input = InputReport {
+        rows_read: parts.files.iter().map(|f| f.rows).sum(),
+        rows_skipped: parts.skipped.count,
+        skipped: parts.skipped,
+        dwells_rejected: parts.dwells_rejected,
+        sample_rate_hz: parts
+            .files
+            .first()
+            .and_then(|f| f.sample_interval_s)
+            .map(|dt| 1.0 / dt),
+        segmentation: parts.modes.join(","),
+        files: parts.files,
+        options: OptionsEcho {
+            cyclogram: opts.cyclogram.name.clone(),
+            sequence: opts
+                .cyclogram
+                .steps
+                .iter()
+                .map(|s| s.label.clone())
+                .collect(),
+            reduction: opts.dwell.reduction.name(),
+            preaverage_s: opts.dwell.preaverage_s,
+            settle_s: opts.dwell.settle_s,
+            min_dwell_s: opts.dwell.min_dwell_s,
+            latitude_deg: e.latitude_deg,
+            k_ratio: e.k_ratio,
+            k_ratio_source: opts.k_ratio_source.clone(),
+            bias_model: e.bias_model.name(),
+            estimator,
+            series_gap_h: opts.series_gap_h,
+            dwell_sigma_dph: e.dwell_sigma_dph,
+            lenient: opts.log.lenient,
+            segmentation: opts.segmentation,
+        },
+    };
+    Ok(ProcessReport {
+        estimator,
+        summary: all.finish(estimator, known),
+        series,
+        cycles: parts.cycles,
+        warnings,
+        input,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cycle::Estimator;
+    use crate::cyclogram::Cyclogram;
+    use crate::dwell::DwellOptions;
+    use gyrocompass_core::estimate::least_squares::BiasModel;
+
+    fn options() -> ProcessOptions {
+        let mut o = ProcessOptions::labelled(Cyclogram::paper(), DwellOptions::default());
+        o.estimate.estimator = Estimator::Lsq(BiasModel::ConstHv);
+        o
+    }
+
+    fn device() -> SourceInfo {
+        SourceInfo {
+            name: "gyro0".into(),
+            layout: LogLayout::labelled(),
+            position: PositionKind::Sequence,
+        }
+    }
+
+    /// One cycle of the paper's cyclogram at 1 Hz, 10 s moves, with the Earth rate of a site
+    /// (any values with a horizontal signal do: the test is about events, not numbers).
+    fn cycle_samples(t0: f64, seq0: u64) -> Vec<Sample> {
+        let c = Cyclogram::paper();
+        let mut out = Vec::new();
+        let mut t = t0;
+        for step in &c.steps {
+            let p = &c.positions[step.position];
+            let level =
+                10.0 * p.theta_deg.to_radians().cos() + 7.0 * p.elevation_deg.to_radians().sin();
+            for k in 0..(step.dwell_s as usize + 10) {
+                out.push(Sample {
+                    line: seq0 + out.len() as u64,
+                    time_s: t,
+                    rate_dph: level + 0.01 * (k % 3) as f64,
+                    position: (k < step.dwell_s as usize).then_some(step.position),
+                    table_azimuth_deg: None,
+                    table_elevation_deg: None,
+                    run: None,
+                    temperature_c: None,
+                });
+                t += 1.0;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn events_come_as_dwells_and_cycles_complete_and_the_snapshot_grows() {
+        let opts = options();
+        let mut s = Session::new(&opts);
+        let mut events = Vec::new();
+        s.begin_source(device(), &mut events).unwrap();
+        assert!(s.snapshot().is_err(), "no cycle yet");
+        let mut dwells = 0;
+        let mut cycles = 0;
+        for (i, sample) in cycle_samples(0.0, 1)
+            .iter()
+            .chain(&cycle_samples(1040.0, 1041))
+            .enumerate()
+        {
+            s.push(sample, &mut events).unwrap();
+            for e in events.drain(..) {
+                match e {
+                    Event::DwellReduced(_) => dwells += 1,
+                    Event::CycleEstimated(c) => {
+                        cycles += 1;
+                        assert!(c.complete);
+                        // The cycle is told as soon as its last dwell ends, not at the end.
+                        assert!(i < 2080, "{i}");
+                        assert_eq!(s.snapshot().unwrap().cycles.len(), cycles);
+                    }
+                    other => panic!("unexpected {other:?}"),
+                }
+            }
+        }
+        s.end_source(SourceEnd::default(), &mut events).unwrap();
+        assert!(matches!(events.last(), Some(Event::SeriesEnded(st)) if st.series == Some(1)));
+        assert_eq!(dwells, 16);
+        assert_eq!(cycles, 2);
+        let report = s.finish().unwrap();
+        assert_eq!(report.cycles.len(), 2);
+        assert_eq!(report.input.files[0].rows, 2080);
+        assert_eq!(report.input.options.estimator, "lsq-const-hv");
+    }
+
+    #[test]
+    fn errors_of_a_device_name_its_sequence_number() {
+        let opts = ProcessOptions {
+            dwell: DwellOptions {
+                min_dwell_s: 500.0,
+                ..DwellOptions::default()
+            },
+            ..options()
+        };
+        let mut s = Session::new(&opts);
+        let mut events = Vec::new();
+        s.begin_source(device(), &mut events).unwrap();
+        let samples = cycle_samples(0.0, 101);
+        let err = samples
+            .iter()
+            .try_for_each(|x| s.push(x, &mut events))
+            .unwrap_err();
+        assert!(err.to_string().starts_with("gyro0:101: dwell U1 "), "{err}");
+        let origin = s.origin(&samples[3], PositionKind::Sequence);
+        assert_eq!(origin.to_string(), "gyro0:104");
+    }
+
+    struct Fixed;
+
+    impl CycleEstimator for Fixed {
+        fn name(&self) -> &'static str {
+            "fixed"
+        }
+
+        fn headline(&self, _: &CycleReport, _: &ProcessOptions) -> Result<Headline, String> {
+            Ok(Headline {
+                estimator: "fixed",
+                azimuth_deg: Some(42.0),
+                azimuth_sigma_deg: None,
+                latitude_deg: None,
+                latitude_corrected_deg: None,
+                latitude_sigma_deg: None,
+            })
+        }
+    }
+
+    #[test]
+    fn a_cycle_estimator_gives_the_headline_the_statistics_and_the_echo() {
+        let opts = options();
+        let fixed = Fixed;
+        let mut s = Session::new(&opts).with_estimator(&fixed);
+        let mut events = Vec::new();
+        s.begin_source(device(), &mut events).unwrap();
+        for x in cycle_samples(0.0, 1) {
+            s.push(&x, &mut events).unwrap();
+        }
+        let report = s.finish().unwrap();
+        assert_eq!(report.estimator, "fixed");
+        assert_eq!(report.input.options.estimator, "fixed");
+        assert_eq!(report.summary.estimator, "fixed");
+        assert_eq!(report.summary.azimuth_mean_deg.map(f64::round), Some(42.0));
+    }
+}
