@@ -15,6 +15,7 @@ use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoic
 use gyrocompass_io::segment::inferred::InferredOptions;
 use gyrocompass_io::segment::table::TableOptions;
 use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::session::Session;
 
 use crate::exit::usage;
 use crate::files::Inputs;
@@ -307,7 +308,7 @@ impl PipelineArgs {
             EstimatorArg::LsqConstHv => Estimator::Lsq(BiasModel::ConstHv),
             EstimatorArg::LsqLinear => Estimator::Lsq(BiasModel::Linear),
             EstimatorArg::LsqQuadratic => Estimator::Lsq(BiasModel::Quadratic),
-            // The pipeline runs with const-hv; `run` then replaces the headline by GLS.
+            // The built-in block runs with const-hv; the session's headline is GLS (`run`).
             EstimatorArg::Gls => Estimator::Lsq(BiasModel::ConstHv),
         };
         match (self.estimator == EstimatorArg::Gls, self.noise.is_some()) {
@@ -399,14 +400,19 @@ impl PipelineArgs {
     ) -> anyhow::Result<(gyrocompass_io::pipeline::ProcessReport, Inputs)> {
         let options = self.to_options()?;
         let inputs = Inputs::prepare(&self.logs, reread)?;
-        let noise = self
+        let gls = self
             .noise
             .as_ref()
             .map(|p| gyrocompass_accuracy::noise::NoiseModel::from_path(p))
-            .transpose()?;
-        let mut report = if inputs.as_given() {
+            .transpose()?
+            .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
+        let mut session = Session::new(&options);
+        if let Some(gls) = &gls {
+            session = session.with_estimator(gls);
+        }
+        let report = if inputs.as_given() {
             // Files open one at a time, as the pipeline reaches them.
-            gyrocompass_io::pipeline::process_paths(&inputs.paths, &options)?
+            gyrocompass_io::pipeline::process_paths_with(&inputs.paths, session)?
         } else {
             let readers = (0..inputs.paths.len())
                 .map(|i| {
@@ -418,11 +424,8 @@ impl PipelineArgs {
                     )?)
                 })
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            gyrocompass_io::pipeline::process_readers(readers, &options)?
+            gyrocompass_io::pipeline::process_readers_with(readers, session)?
         };
-        if let Some(noise) = &noise {
-            gyrocompass_accuracy::process_gls::apply(&mut report, &options, noise);
-        }
         Ok((report, inputs))
     }
 }
