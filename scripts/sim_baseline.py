@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Baseline for the simulator benchmark (BENCHMARKS.md, issue 3 §7): NumPy generation of a log
+"""Baseline for the simulator benchmark (BENCHMARKS.md): NumPy generation of a log
 with the dominant terms of the cvg43-paper model (white rate noise, the 2 s square ripple, two
 Gauss-Markov bias terms stepped at 1 s and interpolated, a constant Earth-rate projection per
 dwell, 0.01 deg/h quantization) and pandas ``to_csv`` of the same columns as the simulator's default

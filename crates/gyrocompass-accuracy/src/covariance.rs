@@ -1,4 +1,4 @@
-//! The covariance of the dwell values of a schedule under a noise model (issue 5 §1).
+//! The covariance of the dwell values of a schedule under a noise model.
 //!
 //! A dwell value is v_i = Σ_k w_ik x(t_ik) over its used samples (the reduction's weights, see
 //! [`crate::schedule`]), so Cov(v_i, v_j) = Σ_k Σ_l w_ik w_jl R(t_ik, t_jl) with R the rate's

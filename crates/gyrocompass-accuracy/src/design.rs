@@ -1,4 +1,4 @@
-//! The schedule optimiser (issue 5 §5): a search over position orders, repeats and dwell
+//! The schedule optimiser: a search over position orders, repeats and dwell
 //! lengths for the smallest predicted σ_A of GLS (its Cramér–Rao bound) within a time budget.
 //!
 //! The budget is the time from the start of the first dwell to the end of the last: dwells,

@@ -8,7 +8,7 @@
 //! first order (Kay 1993, §4.6). The gain (Hᵀ C⁻¹ H)⁻¹ Hᵀ C⁻¹ is computed once per schedule.
 //!
 //! The bound's bias model is `const-hv` when the schedule has vertical dwells (the horizontal
-//! and vertical bias and scale of a real gyro differ, DOMAIN.md §1, so a bound that assumed
+//! and vertical bias and scale of a real gyro differ, docs/method.md §1, so a bound that assumed
 //! them equal would be one no honest estimator can reach) and `const` otherwise; slow bias
 //! motion is in C, not in extra unknowns.
 

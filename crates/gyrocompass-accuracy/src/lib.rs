@@ -1,7 +1,7 @@
 //! # gyrocompass-accuracy
 //!
 //! How accurate a north-finding schedule is before a day at the bench, how close that is to what
-//! physics allows, and which schedule would do better in the same time (issue 5, DOMAIN.md §6).
+//! physics allows, and which schedule would do better in the same time (docs/method.md §6).
 //!
 //! - [`noise`]: a noise description (white rate noise N, flicker B, rate random walk K,
 //!   Gauss–Markov terms, drift, quantization) from flags, a TOML file, the JSON of

@@ -1,4 +1,4 @@
-//! Monte Carlo of whole cycles (issue 5 §4): every run is one cycle of full time series from the
+//! Monte Carlo of whole cycles: every run is one cycle of full time series from the
 //! simulator (`gyrocompass_sim::simulate` into a [`Sink`]), fed into the same
 //! [`Session`] as `process`'s logs (segmented by their labels, dwells reduced as `process` reduces them), and
 //! solved by every estimator.

@@ -1,5 +1,5 @@
 //! The analytic 1σ of azimuth and latitude of every estimator for a schedule, a site and a
-//! noise model, and the Cramér–Rao bound (issue 5 §2).
+//! noise model, and the Cramér–Rao bound.
 //!
 //! Every estimator is a smooth function of the dwell values, so to first order its error is
 //! a·e with a its gradient at the noise-free dwell values and e the dwell errors, and its

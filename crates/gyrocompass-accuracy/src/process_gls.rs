@@ -1,4 +1,4 @@
-//! GLS as the headline estimator of `process` (`--estimator gls --noise FILE`, issue 5 §3).
+//! GLS as the headline estimator of `process` (`--estimator gls --noise FILE`).
 //!
 //! [`GlsEstimator`] is a [`CycleEstimator`] of the session: every cycle is solved by GLS with the
 //! covariance of *its own* dwells (their actual start, length, sampling interval and the

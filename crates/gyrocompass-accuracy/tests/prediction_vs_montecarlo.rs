@@ -1,5 +1,5 @@
 //! The analytic prediction against Monte Carlo of full simulated cycles, for white, flicker and
-//! random-walk noise separately (issue 5 §6), and the thread-count independence of the Monte
+//! random-walk noise separately, and the thread-count independence of the Monte
 //! Carlo.
 //!
 //! Tolerances come from the number of runs: the sample standard deviation of n normal values

@@ -37,7 +37,7 @@ impl Site {
     }
 
     /// The Earth-rate vector in the table frame (x = U1 axis, y = 90° clockwise, z = up), rad/s:
-    /// Ω·(cos φ cos A, −cos φ sin A, sin φ). DOMAIN.md §6.
+    /// Ω·(cos φ cos A, −cos φ sin A, sin φ). docs/method.md §6.
     pub fn earth_rate_table_rad_s(&self) -> [f64; 3] {
         let (cl, sl) = (math::cos(self.latitude_rad), math::sin(self.latitude_rad));
         let (ca, sa) = (math::cos(self.azimuth_rad), math::sin(self.azimuth_rad));
@@ -63,7 +63,7 @@ pub fn site_projection_dph(site: &Site, axis: &Axis) -> f64 {
 mod tests {
     use super::*;
 
-    /// The DOMAIN.md value 15.041067 is printed to 8 significant digits.
+    /// The value 15.041067 of docs/method.md §1 is printed to 8 significant digits.
     const PRINTED_DIGITS_DPH: f64 = 5e-7;
 
     #[test]

@@ -6,7 +6,7 @@
 //! of Zamorskyi et al. 2022 and a general weighted least squares), their error propagation, and
 //! streaming statistics over cycles.
 //!
-//! Conventions (see `DOMAIN.md`): the *table frame* has x along the sensitive axis in the starting
+//! Conventions (see `docs/method.md` §2): the *table frame* has x along the sensitive axis in the starting
 //! position U1, y 90° clockwise of x (seen from above), z up. Angles are radians and rates rad/s
 //! inside, unless a name says otherwise (`_deg`, `_dph`); the interfaces of the other crates use
 //! degrees and °/h.

@@ -19,7 +19,7 @@ const LATITUDE_TOL_DEG: f64 = 0.2;
 const HEADING_DEG: f64 = 90.6;
 /// The acceptance band for heading.
 const HEADING_TOL_DEG: f64 = 1.0;
-/// Sidereal Earth rate, °/h (DOMAIN.md).
+/// Sidereal Earth rate, °/h (docs/method.md §1).
 const EARTH_RATE_DPH: f64 = 15.041;
 /// The acceptance band for the Earth-rate magnitude, relative.
 const EARTH_RATE_TOL_REL: f64 = 0.02;

@@ -26,7 +26,7 @@ use std::path::Path;
 use gyrocompass_core::geometry::Axis;
 use serde::{Deserialize, Serialize};
 
-/// The paper's cyclogram as TOML (DOMAIN.md §2).
+/// The paper's cyclogram as TOML (docs/method.md §2).
 pub const PAPER_CYCLOGRAM_TOML: &str = include_str!("../../../examples/paper.cyclogram.toml");
 
 /// A named table position.

@@ -9,7 +9,7 @@ use gyrocompass_pipeline::{Cyclogram, InputErrorKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Earth rate, °/h (sidereal; DOMAIN.md §1).
+/// Earth rate, °/h (sidereal; docs/method.md §1).
 const EARTH_RATE_DPH: f64 = 15.041067;
 
 /// Largest error of a found boundary against the truth where moves show a transient, s: 1 s

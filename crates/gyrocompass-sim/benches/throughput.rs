@@ -1,4 +1,4 @@
-//! Throughput of the simulator (issue 3 §7): rows generated per second with no output, and the
+//! Throughput of the simulator: rows generated per second with no output, and the
 //! time to write a 24-hour 1 kHz log (8.64·10⁷ rows) as CSV.
 //!
 //! `cargo bench -p gyrocompass-sim --bench throughput` — environment:

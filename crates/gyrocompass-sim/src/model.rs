@@ -444,7 +444,7 @@ impl Model {
 /// correlation times of several steps.
 pub const MIN_CORRELATION_TIME_S: f64 = 5.0;
 
-/// Highest output rate, Hz (the log contract's upper end, DOMAIN.md §1).
+/// Highest output rate, Hz (the log contract's upper end, docs/method.md §1).
 pub const MAX_RATE_HZ: f64 = 1000.0;
 
 /// Recursive merge of TOML tables: tables merge key by key, everything else is replaced.

@@ -10,7 +10,7 @@ use crate::SimError;
 /// The preset names, in the order `--help` lists them.
 pub const NAMES: [&str; 5] = ["cvg43-paper", "ideal", "tactical-cvg", "mems", "fog-nav"];
 
-/// The paper's site latitude, degrees (Zamorskyi et al. 2022; DOMAIN.md §5).
+/// The paper's site latitude, degrees (Zamorskyi et al. 2022; docs/method.md §5).
 pub const PAPER_LATITUDE_DEG: f64 = 50.429;
 
 /// The paper's all-cycles mean azimuth, degrees (eq. 5), used as the simulated true azimuth.
@@ -112,7 +112,7 @@ pub fn ideal() -> Model {
 }
 
 /// The CVG-43 of Zamorskyi et al. 2022 on its table, tuned so that the paper's campaign
-/// reproduces the paper's table (DOMAIN.md §5); see `docs/simulator.md`.
+/// reproduces the paper's table (docs/method.md §5); see `docs/simulator.md`.
 pub fn cvg43_paper() -> Model {
     let base = ideal();
     Model {

@@ -1,6 +1,6 @@
 //! The truth file (`truth.json`) written beside every simulated campaign.
 //!
-//! Field names are a contract (issue 3 §2): `azimuth_deg`, `latitude_deg`, `k_ratio`, `seed`,
+//! Field names are a contract: `azimuth_deg`, `latitude_deg`, `k_ratio`, `seed`,
 //! `preset`, `power_ons[]` {`bias_dph`, `scale_h`, `scale_v`, `files`}, `dwells[]` {`label`,
 //! `start_s`, `end_s`, `true_rate_dph`, `true_bias_dph`}; the others are additions.
 

@@ -1,5 +1,5 @@
 //! Same seed, same bytes; independent streams: adding cycles or power-ons leaves earlier rows
-//! alone (issue 3 §6).
+//! alone.
 
 mod common;
 

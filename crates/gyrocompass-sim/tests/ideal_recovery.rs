@@ -1,5 +1,5 @@
 //! The `ideal` preset processed by the real pipeline recovers A, φ, k_h, k_v and U0 to 1e-9
-//! for any A and φ in (−89°, 89°) (issue 3 §6).
+//! for any A and φ in (−89°, 89°).
 
 mod common;
 

@@ -1,5 +1,5 @@
-//! Monte Carlo check of the error theory (DOMAIN.md §6): with white noise only, the `tactical-cvg`
-//! preset's azimuth scatter is σ_A = σ_d / (√2 k_h Ω cos φ), σ_d = 60 N/√T (issue 3 §6).
+//! Monte Carlo check of the error theory (docs/method.md §6): with white noise only, the `tactical-cvg`
+//! preset's azimuth scatter is σ_A = σ_d / (√2 k_h Ω cos φ), σ_d = 60 N/√T.
 
 mod common;
 

@@ -1,5 +1,5 @@
 //! Each noise term against its specification, on long static records, with tolerances from
-//! the sample size (issue 3 §6): the Allan deviation's confidence interval from Greenhall's
+//! the sample size: the Allan deviation's confidence interval from Greenhall's
 //! equivalent degrees of freedom (`gyrocompass-allan`), or the standard error of a variance.
 
 mod common;

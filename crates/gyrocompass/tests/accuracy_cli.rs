@@ -1,5 +1,5 @@
 //! CLI tests of `predict`, `montecarlo` and `design`: JSON fields decoded into test-owned
-//! types, DOMAIN.md §6's closed forms, exit codes, and a designed cyclogram that `simulate`
+//! types, docs/method.md §6's closed forms, exit codes, and a designed cyclogram that `simulate`
 //! and `process` accept.
 
 mod common;
@@ -47,7 +47,7 @@ struct McJson {
     crlb: Option<Crlb>,
 }
 
-/// Earth rate, °/h (sidereal, DOMAIN.md §1).
+/// Earth rate, °/h (sidereal, docs/method.md §1).
 const OMEGA_DPH: f64 = 15.041_067;
 
 /// The closed forms against central differences (see the library's tests).

@@ -1,5 +1,5 @@
 //! `gyrocompass process` on logs as real loggers write them: a MEMS gyro at ~930 Hz that records
-//! in bursts, with gaps of 0.02–6 s inside every position (issue 10 §2).
+//! in bursts, with gaps of 0.02–6 s inside every position.
 //!
 //! The log is generated here by its own forward model (Earth rate projected on the axis, a bias,
 //! a scale factor and seeded noise), so the azimuth is checked against a truth the pipeline did

@@ -274,7 +274,7 @@ fn demo_is_deterministic_and_covers_every_row_of_the_paper_table() {
     for (x, y) in da.logs.iter().zip(&db.logs) {
         assert_eq!(std::fs::read(x).unwrap(), std::fs::read(y).unwrap());
     }
-    // Every row of DOMAIN.md §5 by its equation number, each with a paper value, a run value
+    // Every row of docs/method.md §5 by its equation number, each with a paper value, a run value
     // and a truth.
     for eq in [
         "eq. 4", "eq. 5", "eq. 6", "eq. 7", "eq. 9", "eq. 10", "eq. 11", "eq. 13", "eq. 14",

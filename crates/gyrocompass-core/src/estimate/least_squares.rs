@@ -1,4 +1,4 @@
-//! General weighted least squares over the dwells of a cycle (DOMAIN.md §6).
+//! General weighted least squares over the dwells of a cycle (docs/method.md §6).
 //!
 //! Every dwell i gives U_i = b(t_i) + s_i·(d_i · g) + e_i, with d_i the axis in the table frame,
 //! g = k_h·Ω in the table frame (°/h), s_i = 1 for horizontal dwells and 1/κ for vertical ones

@@ -3,7 +3,7 @@
 //! - [`paper`]: the closed forms of Zamorskyi et al. 2022 (eqs. 2, 3, 10, 12) on the six
 //!   positions U1…U6, invariant to bias and scale.
 //! - [`least_squares`]: weighted least squares over any set of dwells in the table frame, with a
-//!   choice of bias model, giving a covariance for every output (DOMAIN.md §6).
+//!   choice of bias model, giving a covariance for every output (docs/method.md §6).
 //! - [`propagation`]: error propagation from the Earth-rate vector to azimuth and latitude.
 
 pub mod least_squares;

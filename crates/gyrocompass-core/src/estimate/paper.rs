@@ -2,7 +2,7 @@
 //!
 //! - Azimuth, eq. 2: A = atan2(U4 − U2, U1 − U3), in [0°, 360°).
 //! - Latitude, eq. 3, and with the scale-ratio correction, eq. 12, in the stable form of
-//!   DOMAIN.md §6: tan φ = κ·(U5 − U6)/h with h = √((U1 − U3)² + (U4 − U2)²), κ = k_h/k_v (1 for
+//!   docs/method.md §6: tan φ = κ·(U5 − U6)/h with h = √((U1 − U3)² + (U4 − U2)²), κ = k_h/k_v (1 for
 //!   eq. 3). It equals atan(κ cos A (U5 − U6)/(U1 − U3)) with cos A inside the arctangent, and has
 //!   no 0/0 at A = ±90°.
 //! - Bias and scale with a known latitude, eq. 10.
@@ -73,7 +73,7 @@ impl PaperSolution {
 
     /// Latitude "as typeset" in the paper, φ = cos A · atan(κ (U5 − U6)/(U1 − U3)), with cos A
     /// outside the arctangent. Only for reproducing the paper's published latitudes; it is not
-    /// physical (DOMAIN.md §4). `None` without U5/U6 or when U1 − U3 = 0.
+    /// physical (docs/method.md §4). `None` without U5/U6 or when U1 − U3 = 0.
     pub fn latitude_as_typeset_rad(&self, k_ratio: f64) -> Option<f64> {
         let v = self.vertical_signal_dph?;
         let ca = math::cos(self.azimuth_rad);
@@ -215,8 +215,8 @@ mod tests {
         }
     }
 
-    /// The hand-computed case of the pipeline issue from the paper's eq. 10 numbers.
-    /// DOMAIN.md §5 prints U1 = −28.89 and U6 = −52.71 to two decimals.
+    /// The hand-computed case from the paper's eq. 10 numbers.
+    /// docs/method.md §5 prints U1 = −28.89 and U6 = −52.71 to two decimals.
     #[test]
     fn paper_eq10_numbers_by_hand() {
         let site = Site::from_deg(50.429, 18.887);

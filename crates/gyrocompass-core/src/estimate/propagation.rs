@@ -1,5 +1,5 @@
 //! From the Earth-rate vector g = k·Ω in the table frame to azimuth and latitude, with
-//! first-order error propagation (DOMAIN.md §6):
+//! first-order error propagation (docs/method.md §6):
 //! A = atan2(−g_y, g_x), φ = atan2(g_z, √(g_x² + g_y²)), k = |g| / Ω.
 
 use crate::math;
