@@ -1,5 +1,6 @@
-//! The `cvg43-paper` preset reproduces the paper's table (docs/method.md §5) in the places the simulator's
-//! specification names (docs/simulator.md), for several seeds, processed with the paper's method by the real pipeline.
+//! The `cvg43-paper` preset reproduces the paper's table (docs/method.md §5) in the places
+//! docs/simulator.md names, for several seeds, processed with the paper's method by the real
+//! pipeline.
 //!
 //! Every band below is "the same place as the paper" and says where its width comes from: the
 //! paper's own scatter for the statistics of 12 cycles, the preset's turn-on repeatabilities for
