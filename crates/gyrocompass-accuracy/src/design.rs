@@ -2,7 +2,7 @@
 //! lengths for the smallest predicted σ_A of GLS (its Cramér–Rao bound) within a time budget.
 //!
 //! The budget is the time from the start of the first dwell to the end of the last: dwells,
-//! moves (the simulator's rule, [`crate::schedule::move_time_s`]) and settling. The families
+//! moves (the simulator's rule, [`gyrocompass_sim::timeline::move_time_s`]) and settling. The families
 //! searched, with H the horizontal positions in order and V = up, down:
 //!
 //! - `paper`: H, then the first position again, V, the first position again (the paper's);
@@ -16,13 +16,15 @@
 
 use std::collections::BTreeMap;
 
+use gyrocompass_core::geometry::is_vertical_deg;
 use gyrocompass_pipeline::cyclogram::{CyclogramFile, MoveTime, PositionSpec, StepSpec};
 use gyrocompass_pipeline::Cyclogram;
+use gyrocompass_sim::timeline::move_time_s;
 use serde::Serialize;
 
 use crate::noise::NoiseModel;
 use crate::predict::{Geometry, Setup};
-use crate::schedule::{move_time_s, ScheduleOptions};
+use crate::schedule::ScheduleOptions;
 use crate::AccuracyError;
 
 /// What the table can do and what to minimise.
@@ -114,7 +116,7 @@ fn cyclogram(
         sequence: sequence
             .iter()
             .map(|l| {
-                if positions[l].elevation_deg.abs() > 45.0 && dwell_v_s != dwell_h_s {
+                if is_vertical_deg(positions[l].elevation_deg) && dwell_v_s != dwell_h_s {
                     StepSpec::Detailed {
                         label: l.clone(),
                         dwell_s: Some(dwell_v_s),
@@ -302,7 +304,7 @@ fn evaluate(
     geometry: &Geometry,
     options: &DesignOptions,
 ) -> Result<Option<Candidate>, AccuracyError> {
-    let is_v = |l: &String| positions[l].elevation_deg.abs() > 45.0;
+    let is_v = |l: &String| is_vertical_deg(positions[l].elevation_deg);
     let n_v = sequence.iter().filter(|l| is_v(l)).count() as f64;
     let n_h = sequence.len() as f64 - n_v;
     // Span with unit dwells gives the move and settling overhead.

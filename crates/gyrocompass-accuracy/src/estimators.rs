@@ -121,11 +121,5 @@ pub fn estimate(
 
 /// The error of an azimuth against the truth, wrapped to (−π, π].
 pub fn azimuth_error_rad(estimate_rad: f64, truth_rad: f64) -> f64 {
-    let tau = core::f64::consts::TAU;
-    let d = (estimate_rad - truth_rad).rem_euclid(tau);
-    if d > core::f64::consts::PI {
-        d - tau
-    } else {
-        d
-    }
+    gyrocompass_core::math::wrap_pi(estimate_rad - truth_rad)
 }

@@ -29,8 +29,10 @@ fn solve_cycle(
         .dwells
         .iter()
         .map(|d| {
-            let window =
-                ((options.dwell.preaverage_s / d.sample_interval_s).round() as usize).max(1);
+            let window = gyrocompass_core::reduction::preaverage_window(
+                options.dwell.preaverage_s,
+                d.sample_interval_s,
+            );
             DwellTiming {
                 position: d.position,
                 axis: options.cyclogram.positions[d.position].axis(),

@@ -1,18 +1,17 @@
 //! The timeline of one cycle as the simulator runs it, and the weight that the dwell reduction
 //! gives each sample.
 //!
-//! A cycle starts with a re-homing move (`max(rehome_s, move_s.max)`), then each step moves
-//! (`move_s.min + (move_s.max − move_s.min)·min(1, angle/180°)`, the simulator's rule without
-//! its jitter), settles for `table_settle_s` and dwells. Every duration is rounded to whole
-//! output samples and sample k of the campaign is stamped (k + ½)/f, as in
-//! `gyrocompass_sim::engine`. The processing cuts `settle_cut_s` at the start of each dwell and
+//! The cycle is laid out by the simulator's own timeline (`gyrocompass_sim::timeline`, without
+//! the move jitter): re-homing, then for each step a move, `table_settle_s` of settling and the
+//! dwell, every duration in whole output samples, sample k stamped (k + ½)/f. The processing cuts `settle_cut_s` at the start of each dwell and
 //! reduces the rest: the plain mean weighs every sample 1/n; the paper's reduction (w-sample
 //! moving average, then the mean of the n − w + 1 averages) weighs sample k by
 //! min(k + 1, w, n − k, n − w + 1)/(w (n − w + 1)), a trapezoid.
 
 use gyrocompass_core::geometry::Axis;
-use gyrocompass_core::reduction::Reduction;
+use gyrocompass_core::reduction::{preaverage_window, Reduction};
 use gyrocompass_pipeline::Cyclogram;
+use gyrocompass_sim::timeline::{self, CycleTiming};
 
 use crate::AccuracyError;
 
@@ -123,23 +122,6 @@ pub struct Schedule {
 /// is refused before anything is allocated.
 pub const MAX_CYCLE_SAMPLES: f64 = 1.0e7;
 
-/// Whole samples in `duration_s` (the simulator's rounding).
-fn samples(duration_s: f64, rate_hz: f64) -> u64 {
-    (duration_s * rate_hz).round().max(0.0) as u64
-}
-
-/// Move time between two positions by the simulator's rule (no jitter), s.
-pub fn move_time_s(cyclogram: &Cyclogram, from: usize, to: usize) -> f64 {
-    let a = &cyclogram.positions[from];
-    let b = &cyclogram.positions[to];
-    let mut d_theta = b.theta_deg - a.theta_deg;
-    d_theta -= 360.0 * (d_theta / 360.0).round();
-    let d_elev = b.elevation_deg - a.elevation_deg;
-    let size = (d_theta.abs().max(d_elev.abs()) / 180.0).min(1.0);
-    let r = cyclogram.move_s;
-    r.min + (r.max - r.min) * size
-}
-
 impl Schedule {
     /// The schedule of `cyclogram` under `options`.
     ///
@@ -162,12 +144,8 @@ impl Schedule {
             }
         }
         // The cycle's length in samples, counted in f64 so that no input overflows.
-        let (move_rows, other_rows) = gyrocompass_sim::engine::cycle_rows(
-            cyclogram,
-            f,
-            options.rehome_s,
-            options.table_settle_s,
-        );
+        let (move_rows, other_rows) =
+            timeline::cycle_rows(cyclogram, f, options.rehome_s, options.table_settle_s);
         let total = move_rows + other_rows;
         if total.is_nan() || total > MAX_CYCLE_SAMPLES {
             return Err(AccuracyError::invalid(
@@ -177,26 +155,23 @@ impl Schedule {
                 ),
             ));
         }
-        let mut row: u64 = 0;
+        let timing = CycleTiming {
+            rate_hz: f,
+            rehome_s: options.rehome_s,
+            settle_s: options.table_settle_s,
+        };
+        let mut end_row: u64 = 0;
         let mut dwells = Vec::with_capacity(cyclogram.steps.len());
-        let mut previous = cyclogram.steps[0].position;
-        for (i, step) in cyclogram.steps.iter().enumerate() {
-            let move_s = if i == 0 {
-                options.rehome_s.max(cyclogram.move_s.max)
-            } else {
-                move_time_s(cyclogram, previous, step.position)
-            };
-            previous = step.position;
-            row += samples(move_s, f).max(1);
-            row += samples(options.table_settle_s, f);
-            let n = samples(step.dwell_s, f).max(1);
-            let t0 = (row as f64 + 0.5) / f;
+        for slot in timeline::nominal_steps(cyclogram, &timing) {
+            let step = &cyclogram.steps[slot.step];
+            let n = slot.dwell_rows;
+            let t0 = timeline::row_time_s(slot.dwell_first_row, f);
             // process cuts samples with t − t0 < settle.
             let cut = ((options.settle_cut_s * f).ceil() as u64).min(n);
             let used = (n - cut) as usize;
             if used < 2 {
                 return Err(AccuracyError::invalid(
-                    &format!("sequence[{i}]"),
+                    &format!("sequence[{}]", slot.step),
                     "the dwell has fewer than two samples after the settling cut",
                 ));
             }
@@ -207,11 +182,11 @@ impl Schedule {
                 interval_s: 1.0 / f,
                 weights: weights(used, options, f),
             });
-            row += n;
+            end_row = slot.end_row();
         }
         Ok(Self {
             dwells,
-            cycle_s: row as f64 / f,
+            cycle_s: end_row as f64 / f,
             measurement_s: cyclogram.dwell_total_s(),
         })
     }
@@ -219,7 +194,7 @@ impl Schedule {
 
 /// Reduction weights of `n` samples.
 fn weights(n: usize, options: &ScheduleOptions, rate_hz: f64) -> Vec<f64> {
-    let window = ((options.preaverage_s * rate_hz).round() as usize).max(1);
+    let window = preaverage_window(options.preaverage_s, 1.0 / rate_hz);
     reduction_weights(n, options.reduction, window)
 }
 

@@ -12,6 +12,15 @@ use crate::units::deg_to_rad;
 /// *horizontal* (k_h, U0_h). Tilted positions go to whichever they are closer to.
 pub const VERTICAL_ELEVATION_THRESHOLD_RAD: f64 = core::f64::consts::FRAC_PI_4;
 
+/// [`VERTICAL_ELEVATION_THRESHOLD_RAD`] in degrees, for positions given in degrees.
+pub const VERTICAL_ELEVATION_THRESHOLD_DEG: f64 = 45.0;
+
+/// Whether an elevation in degrees is a vertical dwell's (|ε| > 45°), as [`Axis::orientation`]
+/// decides for an axis.
+pub fn is_vertical_deg(elevation_deg: f64) -> bool {
+    elevation_deg.abs() > VERTICAL_ELEVATION_THRESHOLD_DEG
+}
+
 /// Whether a dwell counts as horizontal or vertical for the scale and bias split (paper eq. 10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

@@ -98,6 +98,33 @@ pub fn wrap_pi(x: f64) -> f64 {
     }
 }
 
+/// Wraps an angle in degrees into [0, 360): `x.rem_euclid(360.0)`, except that the value
+/// 360.0, which `rem_euclid` returns for tiny negative `x` (−1e−15 % 360 + 360 rounds up), is
+/// 0.0.
+#[inline]
+pub fn wrap_360_deg(x: f64) -> f64 {
+    let mut r = x % 360.0;
+    if r < 0.0 {
+        r += 360.0;
+    }
+    if r >= 360.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// Wraps an angle in degrees into (−180, 180].
+#[inline]
+pub fn wrap_180_deg(x: f64) -> f64 {
+    let r = wrap_360_deg(x);
+    if r > 180.0 {
+        r - 360.0
+    } else {
+        r
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +139,31 @@ mod tests {
             assert!(p > -PI && p <= PI, "{x} -> {p}");
         }
         assert_eq!(wrap_pi(-PI), PI);
+    }
+
+    #[test]
+    fn degree_wrapping_is_rem_euclid_in_range() {
+        for x in [
+            -725.5,
+            -360.0,
+            -180.0,
+            -1e-3,
+            0.0,
+            12.25,
+            180.0,
+            359.5,
+            360.0,
+            1e6 + 0.5,
+        ] {
+            let w = wrap_360_deg(x);
+            assert_eq!(w, x.rem_euclid(360.0), "{x}");
+            let h = wrap_180_deg(x);
+            assert!(h > -180.0 && h <= 180.0, "{x} -> {h}");
+        }
+        // rem_euclid rounds up to the excluded end here.
+        assert_eq!((-1e-15f64).rem_euclid(360.0), 360.0);
+        assert_eq!(wrap_360_deg(-1e-15), 0.0);
+        assert_eq!(wrap_180_deg(-180.0), 180.0);
+        assert_eq!(wrap_180_deg(190.0), -170.0);
     }
 }

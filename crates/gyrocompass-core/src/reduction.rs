@@ -69,6 +69,12 @@ pub struct ReducedDwell {
     pub value_sigma: Option<f64>,
 }
 
+/// The pre-averaging window of the paper's reduction in samples: `window_s` at the sampling
+/// interval `interval_s`, rounded, at least one.
+pub fn preaverage_window(window_s: f64, interval_s: f64) -> usize {
+    (math::round(window_s / interval_s) as usize).max(1)
+}
+
 /// Reduces `samples` (in time order, evenly spaced) with `reduction`, pre-averaging window
 /// `window` samples (the paper's 1 min; clamped to n).
 ///
@@ -295,6 +301,14 @@ fn batch_means_sigma(xs: &[f64], slot: &dyn Fn(usize) -> u64, w: u64, mean: f64)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn preaverage_window_rounds_to_whole_samples() {
+        assert_eq!(preaverage_window(60.0, 1.0), 60);
+        assert_eq!(preaverage_window(60.0, 0.001), 60_000);
+        assert_eq!(preaverage_window(0.2, 1.0), 1);
+        assert_eq!(preaverage_window(2.5, 1.0), 3);
+    }
 
     #[test]
     fn paper_reduction_by_hand() {

@@ -3,6 +3,45 @@
 
 use crate::math;
 
+/// The factor that turns a median absolute deviation into the standard deviation of a normal
+/// distribution: 1/Φ⁻¹(3/4) = 1.482 602 218 505 602.
+///
+/// # References
+/// P. J. Rousseeuw and C. Croux, "Alternatives to the median absolute deviation", JASA 88
+/// (1993), 1273–1283.
+pub const MAD_TO_SIGMA: f64 = 1.482_602_218_505_602;
+
+/// The median of `values` (the mean of the two middle values for an even count), reordering
+/// them in place without allocating; `None` for an empty slice. Values are ordered by
+/// [`f64::total_cmp`], so a NaN sorts to an end instead of panicking.
+pub fn median(values: &mut [f64]) -> Option<f64> {
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    let mid = n / 2;
+    let (lower, m, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
+    let m = *m;
+    if n % 2 == 1 {
+        return Some(m);
+    }
+    // The largest of the lower half is the other middle value.
+    let below = lower.iter().copied().max_by(f64::total_cmp).unwrap_or(m);
+    Some((below + m) / 2.0)
+}
+
+/// The upper median of `values` (the value at index n/2 in order: an element, never a mean),
+/// reordering them in place; `None` for an empty slice. This is the median of sampling
+/// intervals: an interval that occurs, so that a logger's grid is recovered exactly.
+pub fn upper_median(values: &mut [f64]) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mid = values.len() / 2;
+    let (_, m, _) = values.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
+}
+
 /// A Neumaier (improved Kahan–Babuška) compensated sum: the error does not grow with the number
 /// of terms, so a month of 1 kHz samples with a 1000 °/h bias sums to the last digit.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -130,6 +169,20 @@ impl AngleStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn medians_of_odd_even_and_empty_slices() {
+        assert_eq!(median(&mut []), None);
+        assert_eq!(median(&mut [3.0]), Some(3.0));
+        assert_eq!(median(&mut [5.0, 1.0, 3.0]), Some(3.0));
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), Some(2.5));
+        assert_eq!(upper_median(&mut []), None);
+        assert_eq!(upper_median(&mut [4.0, 1.0, 3.0, 2.0]), Some(3.0));
+        assert_eq!(upper_median(&mut [0.5, 0.5, 0.7]), Some(0.5));
+        // A NaN is ordered, not a panic.
+        assert!(median(&mut [f64::NAN, 1.0, 2.0]).is_some());
+        assert!((MAD_TO_SIGMA - 1.0 / 0.674_489_750_196_081_7).abs() < 1e-12);
+    }
     use crate::units::{deg_to_rad, rad_to_deg};
 
     #[test]

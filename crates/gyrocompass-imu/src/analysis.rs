@@ -27,7 +27,7 @@
 //! - IEEE Std 952-2020, annex C (Allan variance; the batch-means view of the noise of a mean).
 //! - G. Yan, PSINS toolbox `alignsb.m`; D. H. Titterton, J. L. Weston, §10.3.
 
-use gyrocompass_core::stats::{AngleStats, RunningStats};
+use gyrocompass_core::stats::{self, AngleStats, RunningStats, MAD_TO_SIGMA};
 use gyrocompass_core::units::{rad_per_s_to_dph, rad_to_deg};
 use nalgebra::{Matrix6, Vector3, Vector6};
 use serde::Serialize;
@@ -37,10 +37,6 @@ use crate::axes::AxisConvention;
 use crate::bias::{BiasReport, SensorCorrection};
 use crate::error::ImuError;
 use crate::record::ImuRecord;
-
-/// The 1.4826 factor that turns a median absolute deviation into a standard deviation for
-/// Gaussian data (1/Φ⁻¹(3/4)).
-const MAD_TO_SIGMA: f64 = 1.482_602_218_505_602;
 
 /// Relative noise floor for the detection statistics: a noise-free record has zero variances, and
 /// its block means differ only by rounding (~1e-16 relative); 1e-9 of the signal keeps such a
@@ -286,17 +282,9 @@ impl Block {
     }
 }
 
+/// The median of `v`, 0 for none (a record without full blocks has no noise to report).
 fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
+    stats::median(&mut v).unwrap_or(0.0)
 }
 
 /// Analyses a static record.

@@ -73,10 +73,6 @@ impl ImuRecord {
     /// The median interval between samples, seconds, `None` with fewer than two samples.
     pub fn median_interval_s(&self) -> Option<f64> {
         let mut dt: Vec<f64> = self.time_s.windows(2).map(|w| w[1] - w[0]).collect();
-        if dt.is_empty() {
-            return None;
-        }
-        dt.sort_by(f64::total_cmp);
-        Some(dt[dt.len() / 2])
+        gyrocompass_core::stats::upper_median(&mut dt)
     }
 }

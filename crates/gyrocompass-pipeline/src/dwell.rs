@@ -9,6 +9,7 @@
 //! and the time its samples cover.
 
 use gyrocompass_core::reduction::{self, Reduction};
+use gyrocompass_core::stats;
 
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
@@ -174,7 +175,7 @@ pub fn reduce_dwell(
             },
         ));
     }
-    let window = ((options.preaverage_s / interval_s).round() as usize).max(1);
+    let window = reduction::preaverage_window(options.preaverage_s, interval_s);
     let mut rates = dwell.rates_dph[cut..].to_vec();
     let r = if gap_count == 0 {
         reduction::reduce(&mut rates, options.reduction, window)
@@ -232,15 +233,11 @@ fn grid_slots(times: &[f64], interval_s: f64, gap_threshold_s: f64) -> Vec<u64> 
     slots
 }
 
-/// Median of the positive sampling intervals (1 s for a single sample).
+/// Median of the sampling intervals (1 s for a single sample: a dwell of one sample has no
+/// interval, and 1 s only sizes its pre-averaging window, which one sample fills anyway).
 fn median_interval(times: &[f64]) -> f64 {
     let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    if dts.is_empty() {
-        return 1.0;
-    }
-    let mid = dts.len() / 2;
-    let (_, m, _) = dts.select_nth_unstable_by(mid, f64::total_cmp);
-    *m
+    stats::upper_median(&mut dts).unwrap_or(1.0)
 }
 
 #[cfg(test)]

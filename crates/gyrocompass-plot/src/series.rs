@@ -18,11 +18,7 @@ pub fn median_interval_s(points: &[(f64, f64)]) -> Option<f64> {
         .map(|w| w[1].0 - w[0].0)
         .filter(|dt| dt.is_finite() && *dt > 0.0)
         .collect();
-    if dts.is_empty() {
-        return None;
-    }
-    dts.sort_by(f64::total_cmp);
-    Some(dts[dts.len() / 2])
+    gyrocompass_core::stats::upper_median(&mut dts)
 }
 
 /// Moving average over full windows of `window_s` seconds (as many samples as the window holds
@@ -35,7 +31,7 @@ pub fn moving_average(points: &[(f64, f64)], window_s: f64) -> Vec<(f64, f64)> {
     if !(window_s.is_finite() && window_s > 0.0) {
         return Vec::new();
     }
-    let n = ((window_s / dt).round() as usize).max(1);
+    let n = gyrocompass_core::reduction::preaverage_window(window_s, dt);
     if points.len() < n {
         return Vec::new();
     }

@@ -19,6 +19,7 @@
 
 use gyrocompass_core::earth::{site_projection_dph, Site};
 use gyrocompass_core::geometry::Axis;
+use gyrocompass_core::math::wrap_360_deg;
 use gyrocompass_core::units::{deg_to_rad, rad_per_s_to_dph};
 use gyrocompass_pipeline::Cyclogram;
 use rand::Rng;
@@ -26,8 +27,13 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::model::{Model, RippleShape};
 use crate::noise::{self, normal, stream, GaussMarkovProcess, Source};
+use crate::timeline::{self, rows, trapezoid, Move};
 use crate::truth::{DwellTruth, PowerOnTruth, Truth};
 use crate::SimError;
+
+pub use crate::timeline::{
+    campaign_size, check_size, cycle_rows, MAX_MOVE_SUBSTEPS, MAX_ROWS, MAX_SPAN_S,
+};
 
 /// One output row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,85 +121,6 @@ pub fn simulate<S: Sink>(
         n_next = end + rows(model.campaign.power_on_gap_s, rate_hz);
     }
     Ok(truth)
-}
-
-/// Most rows one simulation writes (a 24 h log at 1 kHz is 8.64·10⁷ rows): a bigger request is
-/// refused before the first row, instead of filling the disk.
-pub const MAX_ROWS: f64 = 1.0e8;
-
-/// Longest simulated campaign, from the first row to the last, s (about 3.2 years): the slow
-/// processes step through every second of it, gaps included.
-pub const MAX_SPAN_S: f64 = 1.0e8;
-
-/// Most integration sub-steps of the table moves in one simulation (rows of moves times
-/// `internal_rate_hz / rate_hz`).
-pub const MAX_MOVE_SUBSTEPS: f64 = 1.0e9;
-
-/// Rows of one cycle at `rate_hz`, counted in `f64` so that no input overflows: (rows of the
-/// moves at their longest, `move_s.max`, and of the first re-homing; rows of settling and
-/// dwells), with the simulator's rounding and at least one row per move and dwell.
-pub fn cycle_rows(cyclogram: &Cyclogram, rate_hz: f64, rehome_s: f64, settle_s: f64) -> (f64, f64) {
-    let count = |duration_s: f64| (duration_s * rate_hz).round().max(0.0);
-    let mut move_rows = 0.0;
-    let mut other_rows = 0.0;
-    for (i, step) in cyclogram.steps.iter().enumerate() {
-        let move_s = if i == 0 {
-            rehome_s.max(cyclogram.move_s.max)
-        } else {
-            cyclogram.move_s.max
-        };
-        move_rows += count(move_s).max(1.0);
-        other_rows += count(settle_s) + count(step.dwell_s).max(1.0);
-    }
-    (move_rows, other_rows)
-}
-
-/// What a simulation of `model` through `cyclogram` costs, counted in `f64` so that no input
-/// overflows: (rows written, campaign span in s, move sub-steps). Moves are counted at their
-/// longest (`move_s.max`), an upper bound of the jittered moves.
-pub fn campaign_size(model: &Model, cyclogram: &Cyclogram) -> (f64, f64, f64) {
-    let f = model.output.rate_hz;
-    let t = &model.table;
-    let c = &model.campaign;
-    let (move_rows, other_rows) = cycle_rows(cyclogram, f, t.rehome_s, t.settle_s);
-    let cycles = f64::from(c.power_ons) * f64::from(c.cycles_per_power_on);
-    let rows = cycles * (move_rows + other_rows);
-    let runs_per_power_on = f64::from(c.cycles_per_power_on.div_ceil(c.cycles_per_run));
-    let gaps_s = f64::from(c.power_ons) * (c.warmup_s + (runs_per_power_on - 1.0) * c.run_gap_s)
-        + f64::from(c.power_ons - 1) * c.power_on_gap_s;
-    let span_s = rows / f + gaps_s;
-    let substeps = (model.output.internal_rate_hz / f).round().max(1.0);
-    (rows, span_s, cycles * move_rows * substeps)
-}
-
-/// Refuses a simulation larger than [`MAX_ROWS`], [`MAX_SPAN_S`] or [`MAX_MOVE_SUBSTEPS`].
-///
-/// # Errors
-/// [`SimError::TooLarge`] saying which limit and by how much.
-pub fn check_size(model: &Model, cyclogram: &Cyclogram) -> Result<(), SimError> {
-    let (rows, span_s, substeps) = campaign_size(model, cyclogram);
-    let too_large = |what: String| Err(SimError::TooLarge { what });
-    if rows.is_nan() || rows > MAX_ROWS {
-        return too_large(format!(
-            "{rows:.3e} rows, more than the limit of {MAX_ROWS:.0e} (fewer cycles or power-ons, shorter dwells or settling, or a lower rate)"
-        ));
-    }
-    if span_s.is_nan() || span_s > MAX_SPAN_S {
-        return too_large(format!(
-            "a campaign of {span_s:.3e} s, longer than the limit of {MAX_SPAN_S:.0e} s (shorter gaps, fewer cycles, or a higher rate)"
-        ));
-    }
-    if substeps.is_nan() || substeps > MAX_MOVE_SUBSTEPS {
-        return too_large(format!(
-            "{substeps:.3e} move integration sub-steps, more than the limit of {MAX_MOVE_SUBSTEPS:.0e} (a lower output.internal_rate_hz or fewer cycles)"
-        ));
-    }
-    Ok(())
-}
-
-/// Whole rows in `duration_s` at `rate_hz`.
-fn rows(duration_s: f64, rate_hz: f64) -> u64 {
-    (duration_s * rate_hz).round().max(0.0) as u64
 }
 
 /// A table pose in degrees.
@@ -395,7 +322,7 @@ impl<'a> PowerOn<'a> {
             let rehome = step_index == 0;
             self.move_to(sink, nominal, actual, rehome)?;
             self.stationary(sink, None, rows(t.settle_s, self.rate_hz), None)?;
-            let n_dwell = rows(step.dwell_s, self.rate_hz).max(1);
+            let n_dwell = timeline::dwell_rows(step.dwell_s, self.rate_hz);
             let mut acc = DwellTruth {
                 power_on: self.index + 1,
                 cycle: cycle + 1,
@@ -407,7 +334,7 @@ impl<'a> PowerOn<'a> {
                 elevation_deg: nominal.elevation_deg,
                 actual_theta_deg: actual.theta_deg,
                 actual_elevation_deg: actual.elevation_deg,
-                start_s: (self.n as f64 + 0.5) / self.rate_hz,
+                start_s: timeline::row_time_s(self.n, self.rate_hz),
                 end_s: ((self.n + n_dwell) as f64 - 0.5) / self.rate_hz,
                 n: n_dwell,
                 nominal_rate_dph: site_projection_dph(
@@ -619,19 +546,21 @@ impl<'a> PowerOn<'a> {
         rehome: bool,
     ) -> Result<(), SimError> {
         let t = &self.model.table;
-        let mut d_theta = nominal.theta_deg - self.nominal.theta_deg;
-        d_theta -= 360.0 * exact_round(d_theta / 360.0);
-        let d_elev = nominal.elevation_deg - self.nominal.elevation_deg;
+        let mv = Move::between(
+            (self.nominal.theta_deg, self.nominal.elevation_deg),
+            (nominal.theta_deg, nominal.elevation_deg),
+        );
+        let mut d_theta = mv.d_theta_deg;
+        let d_elev = mv.d_elevation_deg;
         let range = self.cyclogram.move_s;
         let duration_s = if rehome {
             d_theta += 360.0;
-            t.rehome_s.max(range.max)
+            timeline::rehome_move_s(range, t.rehome_s)
         } else {
-            let size = (d_theta.abs().max(d_elev.abs()) / 180.0).min(1.0);
             let jitter = t.move_jitter_s * normal(&mut self.table_rng);
-            (range.min + (range.max - range.min) * size + jitter).clamp(range.min, range.max)
+            (mv.nominal_s(range) + jitter).clamp(range.min, range.max)
         };
-        let count = rows(duration_s, self.rate_hz).max(1);
+        let count = timeline::move_rows(duration_s, self.rate_hz);
         let dt = 1.0 / self.rate_hz;
         let total_s = count as f64 * dt;
         let t_start = self.n as f64 * dt;
@@ -676,13 +605,13 @@ impl<'a> PowerOn<'a> {
             let tau = (t_mid - t_start) / total_s;
             let (pos, _) = trapezoid(tau, f);
             let reading = Pose {
-                theta_deg: (from_nominal.theta_deg + d_theta * pos).rem_euclid(360.0),
+                theta_deg: wrap_360_deg(from_nominal.theta_deg + d_theta * pos),
                 elevation_deg: from_nominal.elevation_deg + d_elev * pos,
             };
             self.emit(sink, t_mid, value, None, reading, temperature_c)?;
         }
         self.nominal = Pose {
-            theta_deg: nominal.theta_deg.rem_euclid(360.0),
+            theta_deg: wrap_360_deg(nominal.theta_deg),
             elevation_deg: nominal.elevation_deg,
         };
         self.actual = actual;
@@ -718,7 +647,7 @@ impl<'a> PowerOn<'a> {
             rate_dph,
             counts,
             label,
-            table_azimuth_deg: reading.theta_deg.rem_euclid(360.0),
+            table_azimuth_deg: wrap_360_deg(reading.theta_deg),
             table_elevation_deg: reading.elevation_deg,
             temperature_c,
             power_on: self.index + 1,
@@ -809,25 +738,6 @@ impl Quantizer {
 /// result is computed as n/(1/step), the double nearest the decimal, so that it prints short.
 pub fn quantize(x: f64, step: f64) -> f64 {
     Quantizer::new(step).apply(x)
-}
-
-/// Trapezoidal move profile at normalised time τ ∈ [0, 1] with acceleration fraction `f`:
-/// (fraction of the angle done, rate in angle per unit τ).
-fn trapezoid(tau: f64, f: f64) -> (f64, f64) {
-    let tau = tau.clamp(0.0, 1.0);
-    let v = 1.0 / (1.0 - f);
-    if f <= 0.0 {
-        return (tau, 1.0);
-    }
-    let acc = v / f;
-    if tau < f {
-        (0.5 * acc * tau * tau, acc * tau)
-    } else if tau <= 1.0 - f {
-        (0.5 * v * f + v * (tau - f), v)
-    } else {
-        let r = 1.0 - tau;
-        (1.0 - 0.5 * acc * r * r, acc * r)
-    }
 }
 
 /// The slow random processes, stepped every [`SLOW_STEP_S`] and interpolated linearly.
@@ -961,21 +871,6 @@ impl Slow {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn trapezoid_covers_the_angle_with_zero_end_rates() {
-        for f in [0.0, 0.1, 0.25, 0.5] {
-            assert!((trapezoid(1.0, f).0 - 1.0).abs() < 1e-12);
-            assert_eq!(trapezoid(0.0, f).0, 0.0);
-            // The mean rate over τ ∈ [0, 1] is the whole angle.
-            let n = 10_000;
-            let mean: f64 = (0..n)
-                .map(|i| trapezoid((i as f64 + 0.5) / n as f64, f).1)
-                .sum::<f64>()
-                / n as f64;
-            assert!((mean - 1.0).abs() < 1e-6, "f {f}: {mean}");
-        }
-    }
 
     #[test]
     fn quantize_gives_short_decimals() {

@@ -6,9 +6,11 @@
 //! hardware. `docs/simulator.md` describes every model term and justifies the `cvg43-paper`
 //! preset's numbers.
 //!
+//! - [`timeline`]: the row grid and the durations of moves, settling and dwells (shared with the
+//!   accuracy crate's schedule).
 //! - [`model`]: every parameter, with units in the names, and TOML overrides.
 //! - [`preset`]: `cvg43-paper`, `ideal`, `tactical-cvg`, `mems`, `fog-nav`.
-//! - [`engine`]: the timeline and the signal, row by row, into any [`engine::Sink`].
+//! - [`engine`]: walks the timeline and makes the signal, row by row,, into any [`engine::Sink`].
 //! - [`noise`]: Gauss–Markov, flicker bank, random walks; seeded portable streams.
 //! - [`writer`]: CSV logs and `truth.json` into a directory.
 //! - [`truth`]: the truth file's types.
@@ -44,6 +46,7 @@ pub mod engine;
 pub mod model;
 pub mod noise;
 pub mod preset;
+pub mod timeline;
 pub mod truth;
 pub mod writer;
 

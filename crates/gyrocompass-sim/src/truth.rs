@@ -119,7 +119,7 @@ impl Truth {
         Self {
             preset: model.preset.clone(),
             seed,
-            azimuth_deg: model.site.azimuth_deg.rem_euclid(360.0),
+            azimuth_deg: gyrocompass_core::math::wrap_360_deg(model.site.azimuth_deg),
             latitude_deg: model.site.latitude_deg,
             k_ratio: model.sensor.scale_h / model.sensor.scale_v,
             scale_h: model.sensor.scale_h,

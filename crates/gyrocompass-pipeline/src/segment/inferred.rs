@@ -71,12 +71,10 @@ use std::collections::VecDeque;
 
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::cyclogram::Cyclogram;
+use gyrocompass_core::stats::{median, MAD_TO_SIGMA};
+
 use crate::error::{InputError, InputErrorKind};
 use crate::source::Sample;
-
-/// Scale from the median absolute deviation to the standard deviation of a normal distribution
-/// (1 / Φ⁻¹(3/4) = 1.4826).
-const MAD_TO_SIGMA: f64 = 1.482_602_218_505_602;
 
 /// How many recent level differences and spreads are pooled for the noise scales (about eight
 /// dwells' worth: enough for a median that one odd dwell does not move, few enough to follow a
@@ -500,20 +498,6 @@ fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
         x[r] = (b[r] - s) / a[r][r];
     }
     Some(x)
-}
-
-/// Median of finite values (reorders them).
-fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    })
 }
 
 /// Places `elems` on `w` by dynamic programming: every bin belongs to one element, each element's

@@ -14,6 +14,8 @@
 
 use std::collections::VecDeque;
 
+use gyrocompass_core::math::wrap_180_deg;
+
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::cyclogram::{Cyclogram, PositionSpec};
 use crate::error::{InputError, InputErrorKind};
@@ -143,16 +145,6 @@ fn axis_angle_rad(theta1: f64, el1: f64, theta2: f64, el2: f64) -> f64 {
     let s_th = ((theta2 - theta1) / 2.0).sin();
     let h = (s_el * s_el + el1.cos() * el2.cos() * s_th * s_th).clamp(0.0, 1.0);
     2.0 * h.sqrt().asin()
-}
-
-/// `x` reduced to (−180°, 180°].
-fn wrap_180_deg(x: f64) -> f64 {
-    let r = x.rem_euclid(360.0);
-    if r > 180.0 {
-        r - 360.0
-    } else {
-        r
-    }
 }
 
 impl TableSegmenter {

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use gyrocompass_core::geometry::is_vertical_deg;
 use gyrocompass_io::campaign::CampaignStats;
 use gyrocompass_io::cycle::CycleReport;
 use gyrocompass_io::log::LogReader;
@@ -14,9 +15,6 @@ use gyrocompass_plot::{
     CampaignChart, CampaignPoint, CampaignSet, CycleSeries, DwellDetail, DwellSpan, Plot,
     Reference, SeriesBand,
 };
-
-/// Elevation above which a dwell counts as vertical, degrees (as the pipeline splits them).
-const VERTICAL_ABOVE_DEG: f64 = 45.0;
 
 /// Options of the plots of a run.
 #[derive(Debug, Clone, Args)]
@@ -197,7 +195,7 @@ fn cycle_series(c: &CycleReport, samples: &[(f64, f64)], preaverage_s: f64) -> C
                 end_s: d.end_s - t0,
                 value_dph: d.value_dph,
                 repeat: d.repeat,
-                vertical: d.elevation_deg.abs() > VERTICAL_ABOVE_DEG,
+                vertical: is_vertical_deg(d.elevation_deg),
             })
             .collect(),
         preaverage_s,

@@ -1,0 +1,319 @@
+//! The timeline of a simulated campaign: the row grid, how long a move, the settling and a dwell
+//! take, the trapezoidal move profile, and what a campaign costs. The simulator walks it
+//! ([`crate::engine`], with the move jitter drawn there), and the prediction, Monte Carlo and the
+//! schedule design lay out a cycle with it (`gyrocompass_accuracy::schedule`), so the two cannot
+//! drift apart.
+//!
+//! # Time
+//! All rows of a campaign sit on one grid: row n covers [n/f, (n+1)/f) of campaign time (f the
+//! output rate) and is stamped at its middle, (n + ½)/f. Every duration (dwell, move, settling,
+//! gaps) is rounded to whole rows, so that a dwell of 120 s at 1 Hz is exactly 120 labelled rows;
+//! a move and a dwell have at least one row.
+//!
+//! # Moves
+//! A cycle starts with a re-homing move of `max(rehome_s, move_s.max)` (a full turn and the way
+//! back). Every other move takes `move_s.min + (move_s.max − move_s.min)·min(1, size/180°)`, size
+//! the larger of the azimuth change (the shorter way round) and the elevation change; the
+//! simulator adds its `move_jitter_s` and clamps to the range. The table follows a trapezoidal
+//! rate profile ([`trapezoid`]). After each move it settles for `settle_s`, then dwells.
+
+use gyrocompass_pipeline::cyclogram::MoveTime;
+use gyrocompass_pipeline::Cyclogram;
+
+use crate::model::Model;
+use crate::SimError;
+
+/// Whole rows in `duration_s` at `rate_hz` (negative durations are no rows).
+pub fn rows(duration_s: f64, rate_hz: f64) -> u64 {
+    (duration_s * rate_hz).round().max(0.0) as u64
+}
+
+/// [`rows`] counted in `f64`, so that no input overflows (for the size checks).
+pub fn rows_f64(duration_s: f64, rate_hz: f64) -> f64 {
+    (duration_s * rate_hz).round().max(0.0)
+}
+
+/// Rows of a move of `duration_s` (at least one).
+pub fn move_rows(duration_s: f64, rate_hz: f64) -> u64 {
+    rows(duration_s, rate_hz).max(1)
+}
+
+/// Rows of a dwell of `dwell_s` (at least one).
+pub fn dwell_rows(dwell_s: f64, rate_hz: f64) -> u64 {
+    rows(dwell_s, rate_hz).max(1)
+}
+
+/// The stamp of row `n`: the middle of its interval, s.
+pub fn row_time_s(n: u64, rate_hz: f64) -> f64 {
+    (n as f64 + 0.5) / rate_hz
+}
+
+/// The angles a move turns through, degrees: θ the shorter way round (in [−180, 180]), the
+/// elevation as it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Move {
+    /// Change of θ, degrees.
+    pub d_theta_deg: f64,
+    /// Change of elevation, degrees.
+    pub d_elevation_deg: f64,
+}
+
+impl Move {
+    /// The move from (θ, elevation) `from` to `to`, degrees.
+    pub fn between(from_deg: (f64, f64), to_deg: (f64, f64)) -> Self {
+        let mut d_theta_deg = to_deg.0 - from_deg.0;
+        d_theta_deg -= 360.0 * (d_theta_deg / 360.0).round();
+        Self {
+            d_theta_deg,
+            d_elevation_deg: to_deg.1 - from_deg.1,
+        }
+    }
+
+    /// The move's size as a fraction of a half turn, in [0, 1].
+    pub fn size(&self) -> f64 {
+        (self.d_theta_deg.abs().max(self.d_elevation_deg.abs()) / 180.0).min(1.0)
+    }
+
+    /// The move's duration without jitter, s (may leave the range by an ulp: the simulator
+    /// clamps after adding its jitter).
+    pub fn nominal_s(&self, range: MoveTime) -> f64 {
+        range.min + (range.max - range.min) * self.size()
+    }
+}
+
+/// Duration of the re-homing move that starts every cycle, s.
+pub fn rehome_move_s(range: MoveTime, rehome_s: f64) -> f64 {
+    rehome_s.max(range.max)
+}
+
+/// Move time between two positions of `cyclogram` (indices into its positions) by the
+/// simulator's rule without jitter, s.
+pub fn move_time_s(cyclogram: &Cyclogram, from: usize, to: usize) -> f64 {
+    let a = &cyclogram.positions[from];
+    let b = &cyclogram.positions[to];
+    Move::between(
+        (a.theta_deg, a.elevation_deg),
+        (b.theta_deg, b.elevation_deg),
+    )
+    .nominal_s(cyclogram.move_s)
+}
+
+/// The timing of a table that a cycle is laid out with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleTiming {
+    /// Output rate, Hz.
+    pub rate_hz: f64,
+    /// Re-homing time at the start of a cycle, s.
+    pub rehome_s: f64,
+    /// Settling after each move, s.
+    pub settle_s: f64,
+}
+
+impl CycleTiming {
+    /// The timing of a simulator model.
+    pub fn of_model(model: &Model) -> Self {
+        Self {
+            rate_hz: model.output.rate_hz,
+            rehome_s: model.table.rehome_s,
+            settle_s: model.table.settle_s,
+        }
+    }
+}
+
+/// One step of a cycle laid out without jitter, rows counted from the start of the cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalStep {
+    /// Index of the step in the cyclogram's sequence.
+    pub step: usize,
+    /// First row of the dwell.
+    pub dwell_first_row: u64,
+    /// Rows of the dwell.
+    pub dwell_rows: u64,
+}
+
+impl NominalStep {
+    /// The row after the dwell's last.
+    pub fn end_row(&self) -> u64 {
+        self.dwell_first_row + self.dwell_rows
+    }
+}
+
+/// The steps of one cycle of `cyclogram` with nominal moves (no jitter): re-homing, then for
+/// each step its move, settling and dwell.
+pub fn nominal_steps<'a>(
+    cyclogram: &'a Cyclogram,
+    timing: &'a CycleTiming,
+) -> impl Iterator<Item = NominalStep> + 'a {
+    let f = timing.rate_hz;
+    let mut row: u64 = 0;
+    let mut previous = cyclogram.steps.first().map_or(0, |s| s.position);
+    cyclogram.steps.iter().enumerate().map(move |(i, step)| {
+        let move_s = if i == 0 {
+            rehome_move_s(cyclogram.move_s, timing.rehome_s)
+        } else {
+            move_time_s(cyclogram, previous, step.position)
+        };
+        previous = step.position;
+        row += move_rows(move_s, f);
+        row += rows(timing.settle_s, f);
+        let n = dwell_rows(step.dwell_s, f);
+        let out = NominalStep {
+            step: i,
+            dwell_first_row: row,
+            dwell_rows: n,
+        };
+        row += n;
+        out
+    })
+}
+
+/// Rows of one cycle at `rate_hz`, counted in `f64` so that no input overflows: (rows of the
+/// moves at their longest, `move_s.max`, and of the first re-homing; rows of settling and
+/// dwells), with the simulator's rounding and at least one row per move and dwell.
+pub fn cycle_rows(cyclogram: &Cyclogram, rate_hz: f64, rehome_s: f64, settle_s: f64) -> (f64, f64) {
+    let mut move_rows = 0.0;
+    let mut other_rows = 0.0;
+    for (i, step) in cyclogram.steps.iter().enumerate() {
+        let move_s = if i == 0 {
+            rehome_move_s(cyclogram.move_s, rehome_s)
+        } else {
+            cyclogram.move_s.max
+        };
+        move_rows += rows_f64(move_s, rate_hz).max(1.0);
+        other_rows += rows_f64(settle_s, rate_hz) + rows_f64(step.dwell_s, rate_hz).max(1.0);
+    }
+    (move_rows, other_rows)
+}
+
+/// Trapezoidal move profile at normalised time τ ∈ [0, 1] with acceleration fraction `f`:
+/// (fraction of the angle done, rate in angle per unit τ).
+pub fn trapezoid(tau: f64, f: f64) -> (f64, f64) {
+    let tau = tau.clamp(0.0, 1.0);
+    let v = 1.0 / (1.0 - f);
+    if f <= 0.0 {
+        return (tau, 1.0);
+    }
+    let acc = v / f;
+    if tau < f {
+        (0.5 * acc * tau * tau, acc * tau)
+    } else if tau <= 1.0 - f {
+        (0.5 * v * f + v * (tau - f), v)
+    } else {
+        let r = 1.0 - tau;
+        (1.0 - 0.5 * acc * r * r, acc * r)
+    }
+}
+
+/// Most rows one simulation writes (a 24 h log at 1 kHz is 8.64·10⁷ rows): a bigger request is
+/// refused before the first row, instead of filling the disk.
+pub const MAX_ROWS: f64 = 1.0e8;
+
+/// Longest simulated campaign, from the first row to the last, s (about 3.2 years): the slow
+/// processes step through every second of it, gaps included.
+pub const MAX_SPAN_S: f64 = 1.0e8;
+
+/// Most integration sub-steps of the table moves in one simulation (rows of moves times
+/// `internal_rate_hz / rate_hz`).
+pub const MAX_MOVE_SUBSTEPS: f64 = 1.0e9;
+
+/// What a simulation of `model` through `cyclogram` costs, counted in `f64` so that no input
+/// overflows: (rows written, campaign span in s, move sub-steps). Moves are counted at their
+/// longest (`move_s.max`), an upper bound of the jittered moves.
+pub fn campaign_size(model: &Model, cyclogram: &Cyclogram) -> (f64, f64, f64) {
+    let f = model.output.rate_hz;
+    let t = &model.table;
+    let c = &model.campaign;
+    let (move_rows, other_rows) = cycle_rows(cyclogram, f, t.rehome_s, t.settle_s);
+    let cycles = f64::from(c.power_ons) * f64::from(c.cycles_per_power_on);
+    let rows = cycles * (move_rows + other_rows);
+    let runs_per_power_on = f64::from(c.cycles_per_power_on.div_ceil(c.cycles_per_run));
+    let gaps_s = f64::from(c.power_ons) * (c.warmup_s + (runs_per_power_on - 1.0) * c.run_gap_s)
+        + f64::from(c.power_ons - 1) * c.power_on_gap_s;
+    let span_s = rows / f + gaps_s;
+    let substeps = (model.output.internal_rate_hz / f).round().max(1.0);
+    (rows, span_s, cycles * move_rows * substeps)
+}
+
+/// Refuses a simulation larger than [`MAX_ROWS`], [`MAX_SPAN_S`] or [`MAX_MOVE_SUBSTEPS`].
+///
+/// # Errors
+/// [`SimError::TooLarge`] saying which limit and by how much.
+pub fn check_size(model: &Model, cyclogram: &Cyclogram) -> Result<(), SimError> {
+    let (rows, span_s, substeps) = campaign_size(model, cyclogram);
+    let too_large = |what: String| Err(SimError::TooLarge { what });
+    if rows.is_nan() || rows > MAX_ROWS {
+        return too_large(format!(
+            "{rows:.3e} rows, more than the limit of {MAX_ROWS:.0e} (fewer cycles or power-ons, shorter dwells or settling, or a lower rate)"
+        ));
+    }
+    if span_s.is_nan() || span_s > MAX_SPAN_S {
+        return too_large(format!(
+            "a campaign of {span_s:.3e} s, longer than the limit of {MAX_SPAN_S:.0e} s (shorter gaps, fewer cycles, or a higher rate)"
+        ));
+    }
+    if substeps.is_nan() || substeps > MAX_MOVE_SUBSTEPS {
+        return too_large(format!(
+            "{substeps:.3e} move integration sub-steps, more than the limit of {MAX_MOVE_SUBSTEPS:.0e} (a lower output.internal_rate_hz or fewer cycles)"
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trapezoid_covers_the_angle_with_zero_end_rates() {
+        for f in [0.0, 0.1, 0.25, 0.5] {
+            assert!((trapezoid(1.0, f).0 - 1.0).abs() < 1e-12);
+            assert_eq!(trapezoid(0.0, f).0, 0.0);
+            // The mean rate over τ ∈ [0, 1] is the whole angle.
+            let n = 10_000;
+            let mean: f64 = (0..n)
+                .map(|i| trapezoid((i as f64 + 0.5) / n as f64, f).1)
+                .sum::<f64>()
+                / n as f64;
+            assert!((mean - 1.0).abs() < 1e-6, "f {f}: {mean}");
+        }
+    }
+
+    #[test]
+    fn moves_go_the_shorter_way_round() {
+        let m = Move::between((0.0, 0.0), (270.0, 0.0));
+        assert_eq!(m.d_theta_deg, -90.0);
+        assert_eq!(m.size(), 0.5);
+        let range = MoveTime {
+            min: 5.0,
+            max: 15.0,
+        };
+        assert_eq!(m.nominal_s(range), 10.0);
+        assert_eq!(
+            Move::between((0.0, 0.0), (0.0, 90.0)).nominal_s(range),
+            10.0
+        );
+        assert_eq!(
+            Move::between((0.0, 0.0), (180.0, 0.0)).nominal_s(range),
+            15.0
+        );
+        assert_eq!(rehome_move_s(range, 20.0), 20.0);
+    }
+
+    #[test]
+    fn paper_cycle_rows() {
+        let c = Cyclogram::paper();
+        let timing = CycleTiming {
+            rate_hz: 1.0,
+            rehome_s: 20.0,
+            settle_s: 3.0,
+        };
+        let steps: Vec<_> = nominal_steps(&c, &timing).collect();
+        assert_eq!(steps.len(), 8);
+        // Re-home 20 s, settle 3 s: U1 starts at row 23; a 90° move is 10 s.
+        assert_eq!(steps[0].dwell_first_row, 23);
+        assert_eq!(steps[1].dwell_first_row, 23 + 120 + 13);
+        assert_eq!(row_time_s(steps[0].dwell_first_row, 1.0), 23.5);
+        assert_eq!(rows(-1.0, 1.0), 0);
+        assert_eq!(dwell_rows(0.1, 1.0), 1);
+    }
+}
