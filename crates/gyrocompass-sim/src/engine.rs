@@ -26,11 +26,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::model::{Model, RippleShape};
-use crate::noise::{self, normal, stream, GaussMarkovProcess, Source};
+use crate::noise::{self, normal, stream, Source};
+use crate::signal::{exact_round, exact_sqrt, Quantizer, Ripple, Slow};
 use crate::timeline::{self, rows, trapezoid, Move};
 use crate::truth::{DwellTruth, PowerOnTruth, Truth};
 use crate::SimError;
 
+pub use crate::signal::{quantize, SLOW_STEP_S};
 pub use crate::timeline::{
     campaign_size, check_size, cycle_rows, MAX_MOVE_SUBSTEPS, MAX_ROWS, MAX_SPAN_S,
 };
@@ -68,9 +70,6 @@ pub trait Sink {
 
 /// Extent of the ringing after a move, in decay times (e^−8 ≈ 3·10⁻⁴ of the amplitude).
 const RING_WINDOW_DECAYS: f64 = 8.0;
-
-/// Step of the slow processes (bias instability, Gauss–Markov, random walk, temperature), s.
-pub const SLOW_STEP_S: f64 = 1.0;
 
 /// Runs the whole campaign of `model` through `cyclogram` with `seed`, sending rows to `sink`,
 /// and returns the truth.
@@ -652,230 +651,5 @@ impl<'a> PowerOn<'a> {
             temperature_c,
             power_on: self.index + 1,
         })
-    }
-}
-
-/// The fast output ripple with its constants worked out once.
-#[derive(Debug, Clone, Copy)]
-struct Ripple {
-    amplitude_dph: f64,
-    period_s: f64,
-    inv_period: f64,
-    shape: RippleShape,
-    phase_rad: f64,
-}
-
-impl Ripple {
-    /// ∫₀ᵗ ripple: a triangle for the square wave, a cosine for the sine.
-    #[inline]
-    fn antiderivative(&self, t: f64) -> f64 {
-        let p = self.period_s;
-        match self.shape {
-            RippleShape::Square => {
-                let u = t - p * exact_floor(t * self.inv_period);
-                self.amplitude_dph * if u < 0.5 * p { u } else { p - u }
-            }
-            RippleShape::Sine => {
-                let w = core::f64::consts::TAU * self.inv_period;
-                -self.amplitude_dph / w * libm::cos(w * t + self.phase_rad)
-            }
-        }
-    }
-}
-
-/// Correctly rounded IEEE operations: the same on every platform (unlike the transcendental
-/// functions, which go through `libm`), and the hardware's instructions.
-#[inline]
-fn exact_round(x: f64) -> f64 {
-    x.round()
-}
-
-#[inline]
-fn exact_floor(x: f64) -> f64 {
-    x.floor()
-}
-
-#[inline]
-fn exact_sqrt(x: f64) -> f64 {
-    x.sqrt()
-}
-
-/// [`quantize`] with its step's inverse worked out once.
-#[derive(Debug, Clone, Copy)]
-enum Quantizer {
-    None,
-    /// Round to n/inv (1/step whole).
-    Inverse(f64),
-    /// Round to n·step.
-    Step(f64),
-}
-
-impl Quantizer {
-    fn new(step: f64) -> Self {
-        if step <= 0.0 {
-            return Quantizer::None;
-        }
-        let inv = 1.0 / step;
-        let inv_round = exact_round(inv);
-        if (inv - inv_round).abs() < 1e-9 * inv {
-            Quantizer::Inverse(inv_round)
-        } else {
-            Quantizer::Step(step)
-        }
-    }
-
-    #[inline]
-    fn apply(self, x: f64) -> f64 {
-        match self {
-            Quantizer::None => x,
-            Quantizer::Inverse(inv) => exact_round(x * inv) / inv,
-            Quantizer::Step(step) => exact_round(x / step) * step,
-        }
-    }
-}
-
-/// Rounds `x` to a multiple of `step` (no rounding for 0). When 1/step is a whole number the
-/// result is computed as n/(1/step), the double nearest the decimal, so that it prints short.
-pub fn quantize(x: f64, step: f64) -> f64 {
-    Quantizer::new(step).apply(x)
-}
-
-/// The slow random processes, stepped every [`SLOW_STEP_S`] and interpolated linearly.
-struct Slow {
-    model_temperature: crate::model::TemperatureModel,
-    start_s: f64,
-    offset_c: f64,
-    h: f64,
-    t0: f64,
-    t1: f64,
-    v0: [f64; 2],
-    v1: [f64; 2],
-    /// 1/(t1 − t0), or 0 when the knots coincide.
-    inv_span: f64,
-    bank: Vec<GaussMarkovProcess>,
-    extra: Vec<GaussMarkovProcess>,
-    rrw_per_rt_s: f64,
-    rrw: f64,
-    temp: GaussMarkovProcess,
-    flicker_rng: ChaCha8Rng,
-    gm_rng: ChaCha8Rng,
-    rrw_rng: ChaCha8Rng,
-    temp_rng: ChaCha8Rng,
-}
-
-impl Slow {
-    fn new(model: &Model, seed: u64, index: u32, start_s: f64, offset_c: f64) -> Self {
-        let s = &model.sensor;
-        let h = SLOW_STEP_S.max(1.0 / model.output.rate_hz);
-        let mut flicker_rng = stream(seed, index, Source::Flicker);
-        let mut gm_rng = stream(seed, index, Source::GaussMarkov);
-        let mut temp_rng = stream(seed, index, Source::Temperature);
-        let bank = if s.bias_instability_dph > 0.0 {
-            let (taus, sigma) = noise::flicker_bank(
-                s.bias_instability_dph,
-                s.flicker_tau_min_s,
-                s.flicker_tau_max_s,
-            );
-            taus.iter()
-                .map(|&tau| GaussMarkovProcess::new(sigma, tau, h, &mut flicker_rng))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let extra = s
-            .gauss_markov
-            .iter()
-            .map(|gm| GaussMarkovProcess::new(gm.sigma_dph, gm.tau_s, h, &mut gm_rng))
-            .collect();
-        let tm = &model.temperature;
-        let temp = GaussMarkovProcess::new(tm.random_sigma_c, tm.random_tau_s, h, &mut temp_rng);
-        let mut slow = Self {
-            model_temperature: tm.clone(),
-            start_s,
-            offset_c,
-            h,
-            t0: start_s,
-            t1: start_s,
-            v0: [0.0; 2],
-            v1: [0.0; 2],
-            inv_span: 0.0,
-            bank,
-            extra,
-            rrw_per_rt_s: s.rrw_dph_per_rt_h / 60.0,
-            rrw: 0.0,
-            temp,
-            flicker_rng,
-            gm_rng,
-            rrw_rng: stream(seed, index, Source::RateRandomWalk),
-            temp_rng,
-        };
-        slow.v1 = slow.current(start_s);
-        slow.v0 = slow.v1;
-        slow
-    }
-
-    fn current(&self, t_s: f64) -> [f64; 2] {
-        let bias = self.bank.iter().map(|g| g.value).sum::<f64>()
-            + self.extra.iter().map(|g| g.value).sum::<f64>()
-            + self.rrw;
-        let tm = &self.model_temperature;
-        let day_phase = core::f64::consts::TAU * (t_s / 3600.0 - tm.daily_peak_h) / 24.0;
-        let temperature = tm.mean_c
-            + self.offset_c
-            + tm.daily_amplitude_c * libm::cos(day_phase)
-            + tm.warmup_c * (1.0 - libm::exp(-(t_s - self.start_s) / tm.warmup_tau_s))
-            + self.temp.value;
-        [bias, temperature]
-    }
-
-    fn step(&mut self, dt_s: f64) {
-        for g in &mut self.bank {
-            g.advance(dt_s, &mut self.flicker_rng);
-        }
-        for g in &mut self.extra {
-            g.advance(dt_s, &mut self.gm_rng);
-        }
-        if self.rrw_per_rt_s > 0.0 {
-            self.rrw += self.rrw_per_rt_s * exact_sqrt(dt_s) * normal(&mut self.rrw_rng);
-        }
-        self.temp.advance(dt_s, &mut self.temp_rng);
-    }
-
-    #[inline]
-    fn value(&mut self, t_s: f64) -> [f64; 2] {
-        while t_s > self.t1 {
-            let dt = if t_s - self.t1 > 2.0 * self.h {
-                t_s - self.t1
-            } else {
-                self.h
-            };
-            self.t0 = self.t1;
-            self.v0 = self.v1;
-            self.t1 += dt;
-            self.step(dt);
-            self.v1 = self.current(self.t1);
-            self.inv_span = 1.0 / dt;
-        }
-        let w = if self.inv_span > 0.0 {
-            (t_s - self.t0) * self.inv_span
-        } else {
-            1.0
-        };
-        [
-            self.v0[0] + w * (self.v1[0] - self.v0[0]),
-            self.v0[1] + w * (self.v1[1] - self.v0[1]),
-        ]
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn quantize_gives_short_decimals() {
-        assert_eq!(quantize(-28.781_234, 0.01), -28.78);
-        assert_eq!(quantize(1.234_567, 0.0), 1.234_567);
-        assert_eq!(quantize(7.0, 2.5), 7.5);
     }
 }

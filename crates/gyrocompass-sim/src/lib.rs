@@ -46,6 +46,7 @@ pub mod engine;
 pub mod model;
 pub mod noise;
 pub mod preset;
+pub mod signal;
 pub mod timeline;
 pub mod truth;
 pub mod writer;
