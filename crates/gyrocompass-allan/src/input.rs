@@ -61,11 +61,86 @@ pub enum ReadError {
         size: usize,
     },
     /// No values at all.
-    #[error("{path}: no values")]
+    #[error("{path}: the file is empty (no values)")]
     Empty {
         /// The file.
         path: String,
     },
+    /// Fewer samples than a deviation needs.
+    #[error("{path}: {count} sample(s): an Allan deviation needs at least {MIN_SAMPLES}")]
+    TooFew {
+        /// The file.
+        path: String,
+        /// Samples found.
+        count: usize,
+    },
+    /// A value so large that its squared differences overflow.
+    #[error("{path}{at}: |value| above {MAX_ABS_VALUE:e} overflows the statistics")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// Where: `:L` (text line) or `: sample I at byte offset B` (raw).
+        at: String,
+    },
+    /// More samples than [`MAX_SAMPLES`].
+    #[error("{path}: more than {limit} samples, the most one analysis holds")]
+    TooManySamples {
+        /// The file.
+        path: String,
+        /// The limit, [`MAX_SAMPLES`].
+        limit: usize,
+    },
+    /// A line longer than [`MAX_LINE_BYTES`] or a NUL byte: not a text file of values.
+    #[error("{path}:{line}: {what} (not a text file of values)")]
+    NotText {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// What was found.
+        what: String,
+    },
+}
+
+/// The most samples read from one file: 10⁹ (8 GB as `f64`, the capacity the analysis is built
+/// for). A longer record, or a compressed file that expands past it, is refused before its
+/// samples exhaust the memory.
+pub const MAX_SAMPLES: usize = 1_000_000_000;
+
+/// The fewest samples analysed: two rates make one difference, the shortest Allan variance.
+pub const MIN_SAMPLES: usize = 2;
+
+/// The largest magnitude of a value (after the unit factor): the analysis integrates, squares
+/// and sums differences, which overflow `f64` (about 1.8e308) above roughly 1e150.
+pub const MAX_ABS_VALUE: f64 = 1e150;
+
+/// Checks the sample count of a finished read.
+fn enough(values: Vec<f64>, path: &Path) -> Result<Vec<f64>, ReadError> {
+    match values.len() {
+        0 => Err(ReadError::Empty {
+            path: path.display().to_string(),
+        }),
+        n if n < MIN_SAMPLES => Err(ReadError::TooFew {
+            path: path.display().to_string(),
+            count: n,
+        }),
+        _ => Ok(values),
+    }
+}
+
+/// The longest line of a text file, bytes; a file without line ends (a device, binary data) is
+/// refused after reading this much.
+pub const MAX_LINE_BYTES: usize = 1 << 16;
+
+/// The most characters of a bad value quoted in a message.
+const EXCERPT_CHARS: usize = 40;
+
+/// `text` cut to [`EXCERPT_CHARS`] characters, with "…" when cut.
+fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(EXCERPT_CHARS) {
+        None => text.to_string(),
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+    }
 }
 
 /// The element type of a raw file.
@@ -110,56 +185,126 @@ pub fn open_maybe_gzip(path: &Path) -> Result<Box<dyn BufRead + Send>, ReadError
 }
 
 /// Whether the first data line (not blank, not `#`) in the buffered head is a single number:
-/// plain values rather than a CSV header. Consumes nothing.
+/// plain values rather than a CSV header. Consumes nothing. A short head (the whole of a small
+/// file) without any data line is an empty file, [`ReadError::Empty`].
 pub fn looks_like_plain_values(reader: &mut dyn BufRead, path: &Path) -> Result<bool, ReadError> {
     let head = reader.fill_buf().map_err(|e| io_error(path, &e))?;
+    let head = head.strip_prefix(UTF8_BOM).unwrap_or(head);
+    if let Some(at) = head.iter().position(|&b| b == 0) {
+        return Err(ReadError::NotText {
+            path: path.display().to_string(),
+            line: 1 + head[..at].iter().filter(|&&b| b == b'\n').count(),
+            what: "a NUL byte".into(),
+        });
+    }
     let text = String::from_utf8_lossy(head);
     let first = text
-        .lines()
+        .split(['\n', '\r'])
         .map(str::trim)
         .find(|l| !l.is_empty() && !l.starts_with('#'));
-    Ok(first.is_some_and(|line| line.parse::<f64>().is_ok()))
+    match first {
+        None if head.len() < SMALL_HEAD_BYTES => Err(ReadError::Empty {
+            path: path.display().to_string(),
+        }),
+        None => Ok(false),
+        Some(line) => Ok(line.parse::<f64>().is_ok()),
+    }
 }
 
+/// A head shorter than this that holds no data line is taken as the whole file.
+const SMALL_HEAD_BYTES: usize = 1 << 16;
+
+/// The UTF-8 byte order mark some editors write first; it is skipped.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
 /// Reads one value per line, multiplied by `factor`; `progress` gets the count now and then.
+/// Lines end with LF, CRLF or CR; at most [`MAX_SAMPLES`] values and lines of at most
+/// [`MAX_LINE_BYTES`] are read.
 pub fn read_text(
-    reader: impl BufRead,
+    mut reader: impl BufRead,
     path: &Path,
     factor: f64,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<f64>, ReadError> {
     let name = || path.display().to_string();
     let mut buf = SampleBuffer::new();
-    for (i, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| io_error(path, &e))?;
-        let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
-            continue;
+    let mut chunk = Vec::with_capacity(256);
+    let mut line_no = 0usize;
+    let mut first = true;
+    loop {
+        chunk.clear();
+        let got = (&mut reader)
+            .take(MAX_LINE_BYTES as u64 + 1)
+            .read_until(b'\n', &mut chunk)
+            .map_err(|e| io_error(path, &e))?;
+        if got == 0 {
+            break;
         }
-        let column = line.len() - line.trim_start().len() + 1;
-        let value: f64 = trimmed.parse().map_err(|_| ReadError::NotANumber {
-            path: name(),
-            line: i + 1,
-            column,
-            text: trimmed.to_string(),
-        })?;
-        if !value.is_finite() {
-            return Err(ReadError::NonFinite {
+        let mut bytes = &chunk[..];
+        if first {
+            first = false;
+            bytes = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
+        }
+        let ended = bytes.last() == Some(&b'\n');
+        let at_line = line_no + 1 + bytes.iter().filter(|&&b| b == b'\r').count();
+        if !ended && chunk.len() > MAX_LINE_BYTES {
+            return Err(ReadError::NotText {
                 path: name(),
-                line: i + 1,
-                column,
-                text: trimmed.to_string(),
+                line: at_line,
+                what: format!("a line longer than {MAX_LINE_BYTES} bytes"),
             });
         }
-        buf.push(value * factor);
-        if buf.len() % (1 << 20) == 0 {
-            progress(buf.len());
+        if bytes.contains(&0) {
+            return Err(ReadError::NotText {
+                path: name(),
+                line: at_line,
+                what: "a NUL byte".into(),
+            });
+        }
+        let bytes = bytes.strip_suffix(b"\n").unwrap_or(bytes);
+        let bytes = bytes.strip_suffix(b"\r").unwrap_or(bytes);
+        // CR alone also ends a line (classic Mac files).
+        for piece in bytes.split(|&b| b == b'\r') {
+            line_no += 1;
+            let line = String::from_utf8_lossy(piece);
+            let trimmed = line.trim();
+            if trimmed.is_empty() || trimmed.starts_with('#') {
+                continue;
+            }
+            let column = line.len() - line.trim_start().len() + 1;
+            let value: f64 = trimmed.parse().map_err(|_| ReadError::NotANumber {
+                path: name(),
+                line: line_no,
+                column,
+                text: excerpt(trimmed),
+            })?;
+            if !value.is_finite() {
+                return Err(ReadError::NonFinite {
+                    path: name(),
+                    line: line_no,
+                    column,
+                    text: excerpt(trimmed),
+                });
+            }
+            if (value * factor).abs() > MAX_ABS_VALUE {
+                return Err(ReadError::TooLarge {
+                    path: name(),
+                    at: format!(":{line_no}"),
+                });
+            }
+            if buf.len() == MAX_SAMPLES {
+                return Err(ReadError::TooManySamples {
+                    path: name(),
+                    limit: MAX_SAMPLES,
+                });
+            }
+            buf.push(value * factor);
+            if buf.len() % (1 << 20) == 0 {
+                progress(buf.len());
+            }
         }
     }
-    if buf.is_empty() {
-        return Err(ReadError::Empty { path: name() });
-    }
-    Ok(buf.into_vec(1))
+    enough(buf.into_vec(1), path)
 }
 
 /// Reads a raw little-endian file, multiplied by `factor`, into a vector of exactly its sample
@@ -178,6 +323,12 @@ pub fn read_raw(
             path: path.display().to_string(),
             len,
             size,
+        });
+    }
+    if len / size as u64 > MAX_SAMPLES as u64 {
+        return Err(ReadError::TooManySamples {
+            path: path.display().to_string(),
+            limit: MAX_SAMPLES,
         });
     }
     let count = (len / size as u64) as usize;
@@ -212,9 +363,19 @@ pub fn read_raw(
                 text: format!("sample {index} at byte offset {}", index * size),
             });
         }
+        if let Some(big) = values[start..]
+            .iter()
+            .position(|v: &f64| v.abs() > MAX_ABS_VALUE)
+        {
+            let index = start + big;
+            return Err(ReadError::TooLarge {
+                path: path.display().to_string(),
+                at: format!(": sample {index} at byte offset {}", index * size),
+            });
+        }
         progress(values.len());
     }
-    Ok(values)
+    enough(values, path)
 }
 
 #[cfg(test)]

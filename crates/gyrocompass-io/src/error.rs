@@ -27,6 +27,22 @@ impl fmt::Display for Location {
     }
 }
 
+/// A number in a message: the shortest text that reads back to the same `f64`, with an exponent
+/// when the plain form would be long (`1e300`, not 301 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e16).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
+}
+
 /// What is wrong with the input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -64,13 +80,13 @@ pub enum InputErrorKind {
     #[error("column {0}: NaN or infinite value")]
     NonFinite(String),
     /// Time equal to the previous row's.
-    #[error("duplicate time {time_s} s (same as the previous row)")]
+    #[error("duplicate time {} s (same as the previous row)", Num(*time_s))]
     DuplicateTime {
         /// The repeated time.
         time_s: f64,
     },
     /// Time smaller than the previous row's.
-    #[error("time goes backwards: {time_s} s after {previous_s} s")]
+    #[error("time goes backwards: {} s after {} s", Num(*time_s), Num(*previous_s))]
     TimeNotIncreasing {
         /// This row's time.
         time_s: f64,

@@ -164,6 +164,13 @@ pub struct LogLayout {
 const BLOCK_BYTES: usize = 1 << 20;
 /// Parsed blocks that may wait for the consumer.
 const BLOCKS_IN_FLIGHT: usize = 2;
+/// The longest line accepted, bytes: far above any log row, small enough that a file without
+/// line ends (a device such as `/dev/zero`, binary data) is refused after reading 1 MiB.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+/// The most header columns accepted (a log has seven known columns and a few extra ones).
+pub const MAX_COLUMNS: usize = 1024;
+/// The UTF-8 byte order mark some editors write at the start of a file; it is skipped.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
 
 /// A streaming reader of one log file.
 pub struct LogReader {
@@ -202,15 +209,21 @@ impl LogReader {
         options: &LogOptions,
     ) -> Result<Self, InputError> {
         let io_err = |e: std::io::Error| InputError::file(name, InputErrorKind::Io(e.to_string()));
-        // Find the header: the first line that is neither a comment nor blank.
+        // Find the header: the first line that is neither a comment nor blank. Each byte is
+        // scanned once (`scan`), so a long header line costs linear time, and no line may grow
+        // past MAX_LINE_BYTES: a file without line ends (a device, binary data) ends here.
         let mut buf: Vec<u8> = Vec::with_capacity(1 << 16);
         let mut line_no: u64 = 0;
         let mut start = 0;
+        let mut scan = 0;
+        let mut bom_checked = false;
+        let mut line_ends_known = false;
         let header_fields = loop {
-            if let Some(rel) = memchr::memchr(b'\n', &buf[start..]) {
-                let line = &buf[start..start + rel];
+            if let Some(rel) = memchr::memchr(b'\n', &buf[scan..]) {
+                let end = scan + rel;
+                let line = &buf[start..end];
                 line_no += 1;
-                let next = start + rel + 1;
+                let next = end + 1;
                 if !parse::is_skipped_line(line) {
                     let fields = parse::split_owned(line, options.delimiter)
                         .map_err(|kind| InputError::at(name, line_no, None, kind))?;
@@ -218,10 +231,48 @@ impl LogReader {
                     break fields;
                 }
                 start = next;
+                scan = next;
                 continue;
             }
-            let before = buf.len();
+            scan = buf.len();
+            if buf.len() - start > MAX_LINE_BYTES {
+                return Err(InputError::at(
+                    name,
+                    line_no + 1,
+                    None,
+                    parse::long_line_error(),
+                ));
+            }
+            let mut before = buf.len();
             let got = read_more(&mut input, &mut buf, 1 << 16).map_err(io_err)?;
+            if !bom_checked && (buf.len() >= UTF8_BOM.len() || got == 0) {
+                bom_checked = true;
+                if buf.starts_with(UTF8_BOM) {
+                    buf.drain(..UTF8_BOM.len());
+                    before = 0;
+                    scan = 0;
+                }
+            }
+            if !line_ends_known {
+                if let Some(cr_only) = parse::cr_only_line_ends(&buf, got == 0) {
+                    line_ends_known = true;
+                    if cr_only {
+                        // Classic Mac line ends: every CR is a line end from here on.
+                        parse::cr_to_lf(&mut buf);
+                        input = Box::new(parse::CrToLf(input));
+                        scan = start;
+                    }
+                }
+            }
+            if let Some(at) = memchr::memchr(0, &buf[before..]) {
+                let lines = memchr::memchr_iter(b'\n', &buf[start..before + at]).count();
+                return Err(InputError::at(
+                    name,
+                    line_no + 1 + lines as u64,
+                    None,
+                    parse::binary_error(),
+                ));
+            }
             if got == 0 {
                 // No newline at the end: the rest is the last line.
                 let line = &buf[start..before];
@@ -235,6 +286,17 @@ impl LogReader {
                 return Err(InputError::file(name, InputErrorKind::Empty));
             }
         };
+        if header_fields.len() > MAX_COLUMNS {
+            return Err(InputError::at(
+                name,
+                line_no,
+                None,
+                InputErrorKind::Csv(format!(
+                    "the header has {} columns, more than the limit of {MAX_COLUMNS}",
+                    header_fields.len()
+                )),
+            ));
+        }
         let header: Vec<String> = header_fields
             .iter()
             .map(|f| String::from_utf8_lossy(f).trim().to_string())
@@ -242,7 +304,7 @@ impl LogReader {
         if header.is_empty() || header.len() == 1 && header[0].is_empty() {
             return Err(InputError::file(name, InputErrorKind::Empty));
         }
-        let (columns, layout, rate_factor) = resolve_columns(name, &header, options)?;
+        let (columns, layout, rate_factor) = resolve_columns(name, line_no, &header, options)?;
         let time_column = columns.time;
         let parser = RowParser::new(
             columns,
@@ -321,6 +383,10 @@ impl LogReader {
             if self.next == self.batch.items.len() {
                 if let Some(e) = self.batch.io_error.take() {
                     return Err(InputError::file(&self.path, InputErrorKind::Io(e)));
+                }
+                if let Some((line, kind)) = self.batch.fatal.take() {
+                    self.finished = true;
+                    return Err(InputError::at(&self.path, line, None, kind));
                 }
                 if self.finished {
                     return Ok(None);
@@ -465,16 +531,18 @@ const RATE_COLUMNS: [(&str, RateUnit); 3] = [
 
 fn resolve_columns(
     path: &str,
+    header_line: u64,
     header: &[String],
     options: &LogOptions,
 ) -> Result<(Columns, LogLayout, f64), InputError> {
+    let mut seen = std::collections::HashSet::with_capacity(header.len());
     for (i, name) in header.iter().enumerate() {
-        if !name.is_empty() && header[..i].contains(name) {
+        if !name.is_empty() && !seen.insert(name.as_str()) {
             return Err(InputError::at(
                 path,
-                1,
+                header_line,
                 Some(i + 1),
-                InputErrorKind::DuplicateColumn(name.clone()),
+                InputErrorKind::DuplicateColumn(parse::excerpt_escaped(name)),
             ));
         }
     }
@@ -483,6 +551,7 @@ fn resolve_columns(
         let mut what = options.time_column.clone();
         if let [only] = header {
             if only.contains([';', '\t', ',']) {
+                let only = parse::excerpt(only);
                 what = format!("{what} (the header is one field {only:?}: wrong --delimiter?)");
             }
         }

@@ -132,6 +132,91 @@ pub(crate) struct Batch {
     /// The 1-based file line of the batch's first line; item lines are relative to it.
     pub first_line: u64,
     pub io_error: Option<String>,
+    /// An error that ends the reading even in lenient mode, at a file line.
+    pub fatal: Option<(u64, InputErrorKind)>,
+}
+
+/// The most characters of an input text quoted in a message; longer texts are cut with "…", so
+/// that a huge bad field does not become a huge message.
+pub(crate) const EXCERPT_CHARS: usize = 40;
+
+/// `text` cut to [`EXCERPT_CHARS`] characters (with "…" when cut), for quoting with `{:?}`.
+pub(crate) fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(EXCERPT_CHARS) {
+        None => text.to_string(),
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+    }
+}
+
+/// [`excerpt`] of raw bytes (invalid UTF-8 replaced).
+pub(crate) fn excerpt_bytes(bytes: &[u8]) -> String {
+    let head = &bytes[..bytes.len().min(4 * EXCERPT_CHARS + 4)];
+    let text = String::from_utf8_lossy(head);
+    let cut = excerpt(&text);
+    if head.len() < bytes.len() && !cut.ends_with('…') {
+        format!("{cut}…")
+    } else {
+        cut
+    }
+}
+
+/// [`excerpt`] with control characters escaped (`\u{1b}`), for texts printed without quotes.
+pub(crate) fn excerpt_escaped(text: &str) -> String {
+    excerpt(text)
+        .chars()
+        .flat_map(|c| {
+            let escaped: Vec<char> = if c.is_control() {
+                c.escape_debug().collect()
+            } else {
+                vec![c]
+            };
+            escaped
+        })
+        .collect()
+}
+
+/// The error of a line longer than [`super::MAX_LINE_BYTES`].
+pub(crate) fn long_line_error() -> InputErrorKind {
+    InputErrorKind::Csv(format!(
+        "a line longer than {} MiB (not a text log?)",
+        super::MAX_LINE_BYTES >> 20
+    ))
+}
+
+/// The error of a NUL byte before the header.
+pub(crate) fn binary_error() -> InputErrorKind {
+    InputErrorKind::Csv("a NUL byte: binary data, not a text log".into())
+}
+
+/// Whether the line ends are CR only (classic Mac): the first line end is a CR not followed by
+/// LF. `None` while `buf` holds no line end yet that decides it (and more is to come).
+pub(crate) fn cr_only_line_ends(buf: &[u8], at_end: bool) -> Option<bool> {
+    match memchr::memchr2(b'\r', b'\n', buf) {
+        None => at_end.then_some(false),
+        Some(i) if buf[i] == b'\n' => Some(false),
+        Some(i) => match buf.get(i + 1) {
+            Some(&next) => Some(next != b'\n'),
+            None => at_end.then_some(true),
+        },
+    }
+}
+
+/// Replaces every CR by LF.
+pub(crate) fn cr_to_lf(bytes: &mut [u8]) {
+    for b in bytes.iter_mut().filter(|b| **b == b'\r') {
+        *b = b'\n';
+    }
+}
+
+/// A reader that turns CR line ends into LF.
+pub(crate) struct CrToLf(pub Box<dyn Read + Send>);
+
+impl Read for CrToLf {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.0.read(buf)?;
+        cr_to_lf(&mut buf[..n]);
+        Ok(n)
+    }
 }
 
 /// Whether a line is a comment (`#` first) or blank; such lines are skipped but counted.
@@ -323,7 +408,7 @@ impl RowParser {
             Some(_) => Num::Bad(InputErrorKind::NonFinite(self.names[col].clone())),
             None => Num::Bad(InputErrorKind::NotANumber {
                 column: self.names[col].clone(),
-                text: String::from_utf8_lossy(bytes).into_owned(),
+                text: excerpt_bytes(bytes),
             }),
         }
     }
@@ -496,7 +581,7 @@ impl RowParser {
                                 return Err((
                                     col,
                                     InputErrorKind::UnknownLabel {
-                                        label: String::from_utf8_lossy(bytes).into_owned(),
+                                        label: excerpt_bytes(bytes),
                                         known: self
                                             .labels
                                             .iter()
@@ -586,6 +671,13 @@ pub(crate) fn produce(
         } else {
             match memchr::memrchr(b'\n', &carry) {
                 Some(i) => i + 1,
+                None if carry.len() > super::MAX_LINE_BYTES => {
+                    let _ = tx.send(Batch {
+                        fatal: Some((line_no, long_line_error())),
+                        ..Batch::default()
+                    });
+                    return;
+                }
                 // A line longer than a block: read on until it ends.
                 None => {
                     let more = carry.len();
@@ -622,6 +714,7 @@ pub(crate) fn produce(
                 extra,
                 first_line,
                 io_error: None,
+                fatal: None,
             };
             if tx.send(batch).is_err() {
                 return;
