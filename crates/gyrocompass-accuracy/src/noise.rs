@@ -174,7 +174,10 @@ impl NoiseModel {
                 ..Self::default()
             }
         } else {
-            toml::from_str(text).map_err(|e| parse(e.to_string()))?
+            toml::from_str(text).map_err(|e| {
+                let (path, message) = gyrocompass_io::cyclogram::toml_error(origin, text, &e);
+                AccuracyError::Parse { path, message }
+            })?
         };
         model.validate().map_err(|e| match e {
             AccuracyError::Invalid { name, reason } => AccuracyError::Invalid {

@@ -132,15 +132,14 @@ fn enough(values: Vec<f64>, path: &Path) -> Result<Vec<f64>, ReadError> {
 /// refused after reading this much.
 pub const MAX_LINE_BYTES: usize = 1 << 16;
 
-/// The most characters of a bad value quoted in a message.
-const EXCERPT_CHARS: usize = 40;
-
-/// `text` cut to [`EXCERPT_CHARS`] characters, with "…" when cut.
+/// A bad value as quoted in a message with `{:?}` (which escapes control characters): its
+/// first characters.
 fn excerpt(text: &str) -> String {
-    match text.char_indices().nth(EXCERPT_CHARS) {
-        None => text.to_string(),
-        Some((cut, _)) => format!("{}…", &text[..cut]),
+    gyrocompass_core::text::Excerpt {
+        escape: false,
+        ..gyrocompass_core::text::Excerpt::new(text)
     }
+    .to_string()
 }
 
 /// The element type of a raw file.
@@ -172,7 +171,15 @@ fn io_error(path: &Path, e: &std::io::Error) -> ReadError {
 /// Opens a file for reading, decompressing it when it starts with the gzip magic bytes.
 pub fn open_maybe_gzip(path: &Path) -> Result<Box<dyn BufRead + Send>, ReadError> {
     let file = File::open(path).map_err(|e| io_error(path, &e))?;
-    let mut reader = BufReader::with_capacity(1 << 20, file);
+    maybe_gzip(BufReader::with_capacity(1 << 20, file), path)
+}
+
+/// `reader`, decompressed when it starts with the gzip magic bytes; `path` only names the
+/// source in errors.
+pub fn maybe_gzip<R: BufRead + Send + 'static>(
+    mut reader: R,
+    path: &Path,
+) -> Result<Box<dyn BufRead + Send>, ReadError> {
     let magic = reader.fill_buf().map_err(|e| io_error(path, &e))?;
     if magic.starts_with(&[0x1f, 0x8b]) {
         Ok(Box::new(BufReader::with_capacity(
@@ -315,8 +322,20 @@ pub fn read_raw(
     factor: f64,
     progress: &mut dyn FnMut(usize),
 ) -> Result<Vec<f64>, ReadError> {
-    let mut file = File::open(path).map_err(|e| io_error(path, &e))?;
+    let file = File::open(path).map_err(|e| io_error(path, &e))?;
     let len = file.metadata().map_err(|e| io_error(path, &e))?.len();
+    read_raw_from(file, len, path, raw, factor, progress)
+}
+
+/// [`read_raw`] from any reader that holds `len` bytes; `path` only names the source in errors.
+pub fn read_raw_from(
+    mut file: impl Read,
+    len: u64,
+    path: &Path,
+    raw: RawType,
+    factor: f64,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<f64>, ReadError> {
     let size = raw.size();
     if len % size as u64 != 0 {
         return Err(ReadError::RawLength {
@@ -338,7 +357,7 @@ pub fn read_raw(
         });
     }
     let mut values = Vec::with_capacity(count + 1);
-    let mut chunk = vec![0u8; size << 20];
+    let mut chunk = vec![0u8; (size << 20).min(len as usize)];
     while values.len() < count {
         let want = ((count - values.len()) * size).min(chunk.len());
         file.read_exact(&mut chunk[..want])

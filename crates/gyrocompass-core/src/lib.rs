@@ -58,6 +58,7 @@ pub mod geometry;
 pub mod math;
 pub mod reduction;
 pub mod stats;
+pub mod text;
 pub mod units;
 
 pub use error::CoreError;

@@ -15,12 +15,73 @@
 
 use std::path::Path;
 
+use gyrocompass_core::text::Excerpt;
 use gyrocompass_core::units::RateUnit;
 use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::error::ImuError;
 use crate::record::{ImuRecord, RecordSource};
+
+/// The longest line of a CSV IMU log, bytes: a file without line ends (a device such as
+/// `/dev/zero`, binary data) is refused after this much, not read into memory whole.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// Why [`TextGuard`] stopped the reading, at a 1-based line.
+#[derive(Debug)]
+struct NotText {
+    line: u64,
+    what: &'static str,
+}
+
+impl std::fmt::Display for NotText {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line {}: {}", self.line, self.what)
+    }
+}
+
+impl std::error::Error for NotText {}
+
+/// A reader that fails on a NUL byte or a line longer than [`MAX_LINE_BYTES`].
+struct TextGuard<R> {
+    inner: R,
+    line: u64,
+    since_newline: usize,
+}
+
+impl<R: std::io::Read> std::io::Read for TextGuard<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            let what = match b {
+                b'\n' => {
+                    self.line += 1;
+                    self.since_newline = 0;
+                    continue;
+                }
+                0 => "a NUL byte: binary data, not a CSV log",
+                _ if self.since_newline >= MAX_LINE_BYTES => {
+                    "a line longer than 1 MiB (not a CSV log?)"
+                }
+                _ => {
+                    self.since_newline += 1;
+                    continue;
+                }
+            };
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                NotText {
+                    line: self.line,
+                    what,
+                },
+            ));
+        }
+        Ok(n)
+    }
+}
+
+/// The most characters of the header quoted in a message.
+const HEADER_EXCERPT_CHARS: usize = 200;
 
 /// Standard gravity, m/s² (CGPM 1901), for accelerometer columns in g.
 pub const STANDARD_GRAVITY_MPS2: f64 = 9.806_65;
@@ -178,6 +239,18 @@ pub fn read_from<R: std::io::Read>(
             message,
         };
         match e.into_kind() {
+            csv::ErrorKind::Io(source)
+                if source.get_ref().is_some_and(|inner| inner.is::<NotText>()) =>
+            {
+                let inner = source.into_inner().expect("checked above");
+                let not_text = inner.downcast::<NotText>().expect("checked above");
+                ImuError::Parse {
+                    path: path.to_path_buf(),
+                    line: not_text.line,
+                    column: 1,
+                    message: not_text.what.to_owned(),
+                }
+            }
             csv::ErrorKind::Io(source) => ImuError::Io {
                 path: path.to_path_buf(),
                 source,
@@ -198,14 +271,23 @@ pub fn read_from<R: std::io::Read>(
         .delimiter(options.delimiter)
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
-        .from_reader(reader);
+        .from_reader(TextGuard {
+            inner: reader,
+            line: 1,
+            since_newline: 0,
+        });
     let headers: Vec<String> = rdr
         .headers()
         .map_err(csv_error)?
         .iter()
         .map(str::to_owned)
         .collect();
-    let available = headers.join(",");
+    let available = Excerpt {
+        text: &headers.join(","),
+        chars: HEADER_EXCERPT_CHARS,
+        escape: true,
+    }
+    .to_string();
     let index_of = |name: &str| -> Result<usize, ImuError> {
         headers
             .iter()

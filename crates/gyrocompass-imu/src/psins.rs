@@ -23,6 +23,8 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use gyrocompass_core::text::{Excerpt, Num};
+
 use crate::error::ImuError;
 use crate::record::{ImuRecord, RecordSource};
 
@@ -75,12 +77,54 @@ impl PsinsHeader {
 
 /// Reads a PSINS `.imu` file.
 pub fn read(path: &Path) -> Result<ImuRecord, ImuError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ImuError::Io {
+    let io = |source| ImuError::Io {
         path: path.to_path_buf(),
         source,
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let refuse = |line: usize, message: String| ImuError::Parse {
+        path: path.to_path_buf(),
+        line: line as u64,
+        column: 1,
+        message,
+    };
+    // Read in blocks, checking each as it comes: a device or binary file ends at its first block.
+    let mut bytes = Vec::new();
+    let mut block = vec![0u8; 1 << 20];
+    loop {
+        let n = match std::io::Read::read(&mut file, &mut block) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io(e)),
+        };
+        if let Some(at) = block[..n].iter().position(|&b| b == 0) {
+            bytes.extend_from_slice(&block[..at]);
+            let line = 1 + bytes.iter().filter(|&&b| b == b'\n').count();
+            return Err(refuse(
+                line,
+                "a NUL byte: binary data, not a PSINS text file".into(),
+            ));
+        }
+        if (bytes.len() + n) as u64 > MAX_FILE_BYTES {
+            return Err(refuse(
+                1,
+                format!("the file is larger than {} GiB", MAX_FILE_BYTES >> 30),
+            ));
+        }
+        bytes.extend_from_slice(&block[..n]);
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+        refuse(line, "invalid UTF-8".into())
     })?;
     parse(&text, path)
 }
+
+/// The largest PSINS file read, bytes (1 GiB: some 17 million samples, two days at 100 Hz); a
+/// larger file or a device is refused before it fills the memory.
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
 
 /// Parses the text of a PSINS `.imu` file; `path` only names the file in errors.
 pub fn parse(text: &str, path: &Path) -> Result<ImuRecord, ImuError> {
@@ -110,11 +154,12 @@ pub fn parse(text: &str, path: &Path) -> Result<ImuRecord, ImuError> {
         let mut count = 0;
         for token in raw.split_ascii_whitespace() {
             let column = || column_of(raw, token);
+            let quoted = Excerpt::new(token);
             if count == 6 {
                 return Err(err(
                     line_no,
                     column(),
-                    format!("more than 6 fields (`{token}`)"),
+                    format!("more than 6 fields (`{quoted}`)"),
                 ));
             }
             // Pulse counts are integers: the integer parse is the fast path, decimals still work.
@@ -122,10 +167,10 @@ pub fn parse(text: &str, path: &Path) -> Result<ImuRecord, ImuError> {
                 Ok(v) => v as f64,
                 Err(_) => token
                     .parse::<f64>()
-                    .map_err(|_| err(line_no, column(), format!("`{token}` is not a number")))?,
+                    .map_err(|_| err(line_no, column(), format!("`{quoted}` is not a number")))?,
             };
             if !value.is_finite() {
-                return Err(err(line_no, column(), format!("`{token}` is not finite")));
+                return Err(err(line_no, column(), format!("`{quoted}` is not finite")));
             }
             row[count] = value;
             count += 1;
@@ -163,7 +208,17 @@ pub fn parse(text: &str, path: &Path) -> Result<ImuRecord, ImuError> {
                         1,
                         format!(
                             "sampling interval {} ms must be positive",
-                            h.sampling_interval_ms
+                            Num(h.sampling_interval_ms)
+                        ),
+                    ));
+                }
+                if h.g_mps2 <= 0.0 {
+                    return Err(err(
+                        line_no - 1,
+                        1,
+                        format!(
+                            "gravity g = {} m/s² must be positive (the sixth value of header line 2)",
+                            Num(h.g_mps2)
                         ),
                     ));
                 }

@@ -101,9 +101,9 @@ impl Calibration {
 
     /// Parses and validates calibration TOML.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CalibrationError> {
-        let cal: Calibration = toml::from_str(text).map_err(|e| CalibrationError::Parse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        let cal: Calibration = toml::from_str(text).map_err(|e| {
+            let (path, message) = crate::cyclogram::toml_error(origin, text, &e);
+            CalibrationError::Parse { path, message }
         })?;
         cal.validate(origin)?;
         Ok(cal)

@@ -58,9 +58,10 @@ pub struct MoveTime {
     pub max: f64,
 }
 
-/// One step of the sequence as written in the file.
+/// One step of the sequence as written in the file. A step table holds `label` and `dwell_s`
+/// and nothing else: a misspelt key is refused, not ignored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, try_from = "RawStep")]
 pub enum StepSpec {
     /// Just a label: the default dwell time.
     Label(String),
@@ -71,6 +72,63 @@ pub enum StepSpec {
         /// The dwell time of this step, s.
         dwell_s: Option<f64>,
     },
+}
+
+/// A TOML error in `file:line:column` form: the location (`origin:line:column`, 1-based, the
+/// column in characters) and toml's one-line message with control characters escaped, so that
+/// input text cannot reach the terminal raw.
+pub fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> (String, String) {
+    let location = match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            format!("{origin}:{line}:{column}")
+        }
+        None => origin.to_string(),
+    };
+    let message = e.message().trim().replace('\n', " ");
+    (
+        location,
+        crate::log::escape_controls(&crate::log::cut(&message, 200)),
+    )
+}
+
+/// A step as TOML gives it, before its keys are checked.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawStep {
+    Label(String),
+    Table(BTreeMap<String, toml::Value>),
+}
+
+impl TryFrom<RawStep> for StepSpec {
+    type Error = String;
+
+    fn try_from(raw: RawStep) -> Result<Self, String> {
+        let mut table = match raw {
+            RawStep::Label(label) => return Ok(StepSpec::Label(label)),
+            RawStep::Table(table) => table,
+        };
+        let label = match table.remove("label") {
+            Some(toml::Value::String(label)) => label,
+            Some(_) => return Err("a step's `label` must be a string".into()),
+            None => return Err("a step table needs a `label`".into()),
+        };
+        let dwell_s = match table.remove("dwell_s") {
+            None => None,
+            Some(toml::Value::Float(v)) => Some(v),
+            Some(toml::Value::Integer(v)) => Some(v as f64),
+            Some(_) => return Err("a step's `dwell_s` must be a number of seconds".into()),
+        };
+        if let Some(key) = table.keys().next() {
+            return Err(format!(
+                "unknown field `{}` in a sequence step, expected `label` or `dwell_s`",
+                crate::log::excerpt_escaped(key)
+            ));
+        }
+        Ok(StepSpec::Detailed { label, dwell_s })
+    }
 }
 
 /// The cyclogram file as written.
@@ -176,9 +234,9 @@ impl Cyclogram {
 
     /// Parses and validates cyclogram TOML; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CyclogramError> {
-        let file: CyclogramFile = toml::from_str(text).map_err(|e| CyclogramError::Parse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        let file: CyclogramFile = toml::from_str(text).map_err(|e| {
+            let (path, message) = toml_error(origin, text, &e);
+            CyclogramError::Parse { path, message }
         })?;
         Self::from_file(file, origin)
     }

@@ -27,21 +27,7 @@ impl fmt::Display for Location {
     }
 }
 
-/// A number in a message: the shortest text that reads back to the same `f64`, with an exponent
-/// when the plain form would be long (`1e300`, not 301 digits).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Num(pub f64);
-
-impl fmt::Display for Num {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let v = self.0;
-        if v == 0.0 || !v.is_finite() || (1e-4..1e16).contains(&v.abs()) {
-            write!(f, "{v}")
-        } else {
-            write!(f, "{v:e}")
-        }
-    }
-}
+pub use gyrocompass_core::text::Num;
 
 /// What is wrong with the input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

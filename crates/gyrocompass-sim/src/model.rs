@@ -267,13 +267,13 @@ impl Model {
     /// range (naming the field).
     pub fn with_overrides(&self, text: &str, origin: &str) -> Result<Model, SimError> {
         // First pass: the text alone against the schema, for positioned errors.
-        toml::from_str::<Model>(text).map_err(|e| SimError::ModelParse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        toml::from_str::<Model>(text).map_err(|e| {
+            let (path, message) = gyrocompass_io::cyclogram::toml_error(origin, text, &e);
+            SimError::ModelParse { path, message }
         })?;
-        let patch: toml::Table = toml::from_str(text).map_err(|e| SimError::ModelParse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        let patch: toml::Table = toml::from_str(text).map_err(|e| {
+            let (path, message) = gyrocompass_io::cyclogram::toml_error(origin, text, &e);
+            SimError::ModelParse { path, message }
         })?;
         let mut base = toml::Table::try_from(self).map_err(|e| SimError::ModelParse {
             path: origin.to_string(),

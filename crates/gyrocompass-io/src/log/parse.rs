@@ -136,43 +136,51 @@ pub(crate) struct Batch {
     pub fatal: Option<(u64, InputErrorKind)>,
 }
 
-/// The most characters of an input text quoted in a message; longer texts are cut with "…", so
-/// that a huge bad field does not become a huge message.
-pub(crate) const EXCERPT_CHARS: usize = 40;
+use gyrocompass_core::text::Excerpt;
+pub use gyrocompass_core::text::EXCERPT_CHARS;
 
-/// `text` cut to [`EXCERPT_CHARS`] characters (with "…" when cut), for quoting with `{:?}`.
-pub(crate) fn excerpt(text: &str) -> String {
-    match text.char_indices().nth(EXCERPT_CHARS) {
-        None => text.to_string(),
-        Some((cut, _)) => format!("{}…", &text[..cut]),
+/// `text` cut to [`EXCERPT_CHARS`] characters (with "…" when cut), for quoting with `{:?}`
+/// (which escapes control characters itself), so that a huge bad field does not become a huge
+/// message.
+pub fn excerpt(text: &str) -> String {
+    cut(text, EXCERPT_CHARS)
+}
+
+/// `text` cut to `chars` characters, with "…" when cut.
+pub fn cut(text: &str, chars: usize) -> String {
+    Excerpt {
+        text,
+        chars,
+        escape: false,
     }
+    .to_string()
 }
 
 /// [`excerpt`] of raw bytes (invalid UTF-8 replaced).
 pub(crate) fn excerpt_bytes(bytes: &[u8]) -> String {
     let head = &bytes[..bytes.len().min(4 * EXCERPT_CHARS + 4)];
     let text = String::from_utf8_lossy(head);
-    let cut = excerpt(&text);
-    if head.len() < bytes.len() && !cut.ends_with('…') {
-        format!("{cut}…")
+    let short = excerpt(&text);
+    if head.len() < bytes.len() && !short.ends_with('…') {
+        format!("{short}…")
     } else {
-        cut
+        short
     }
 }
 
-/// [`excerpt`] with control characters escaped (`\u{1b}`), for texts printed without quotes.
-pub(crate) fn excerpt_escaped(text: &str) -> String {
-    excerpt(text)
-        .chars()
-        .flat_map(|c| {
-            let escaped: Vec<char> = if c.is_control() {
-                c.escape_debug().collect()
-            } else {
-                vec![c]
-            };
-            escaped
-        })
-        .collect()
+/// `text` with control characters escaped (`\u{1b}`, `\r`), for texts printed without quotes.
+pub fn escape_controls(text: &str) -> String {
+    Excerpt {
+        text,
+        chars: usize::MAX,
+        escape: true,
+    }
+    .to_string()
+}
+
+/// [`excerpt`] with control characters escaped.
+pub fn excerpt_escaped(text: &str) -> String {
+    Excerpt::new(text).to_string()
 }
 
 /// The error of a line longer than [`super::MAX_LINE_BYTES`].
