@@ -30,7 +30,114 @@ const CASES: &[(&str, &[&str], &str)] = &[
     ("semicolon-decimal-comma.csv", &[], ": missing column time_s (the header is one field \"time_s;rate_dph;position\": wrong --delimiter?)"),
     ("semicolon-decimal-comma.csv", &["--delimiter", ";"], ":2:2: column rate_dph: \"1,5\" is not a number"),
     ("unknown-unit.csv", &["--rate-column", "counts"], ": unknown unit of rate column \"counts\": name it rate_dph/rate_dps/rate_radps or give --rate-unit dph|dps|radps"),
+    ("wide-header.csv", &[], ":1: malformed CSV: the header has 1102 columns, more than the limit of 1024"),
+    ("binary.csv", &[], ":3: malformed CSV: a NUL byte: binary data, not a text log"),
+    ("long-field.csv", &[], ":3:2: column rate_dph: \"9999999999999999999999999999999999999999…\" is not a number"),
+    ("escape-in-field.csv", &[], ":3:2: column rate_dph: \"\\u{1b}[31mred\" is not a number"),
+    ("huge-time-backwards.csv", &[], ":3:1: time goes backwards: 1e299 s after 1e300 s"),
 ];
+
+/// Bad files of the other readers: (arguments with `{bad}` for tests/bad, the exact stderr after
+/// `gyrocompass: `). All exit 1.
+const OTHER_CASES: &[(&[&str], &str)] = &[
+    (&["process", "examples/paper-campaign.csv", "--cyclogram", "{bad}/misspelt-step-key.cyclogram.toml"],
+     "{bad}/misspelt-step-key.cyclogram.toml:2:12: unknown field `dwel_s` in a sequence step, expected `label` or `dwell_s`"),
+    (&["process", "examples/paper-campaign.csv", "--calibration", "{bad}/control-chars.calibration.toml"],
+     "{bad}/control-chars.calibration.toml:1:12: invalid basic string"),
+    (&["allan", "{bad}/allan-empty.txt", "--rate-hz", "1"], "{bad}/allan-empty.txt: the file is empty (no values)"),
+    (&["allan", "{bad}/allan-comments.txt", "--rate-hz", "1"], "{bad}/allan-comments.txt: the file is empty (no values)"),
+    (&["allan", "{bad}/allan-comments.txt"], "{bad}/allan-comments.txt: the file is empty (no values)"),
+    (&["allan", "{bad}/allan-one-sample.txt", "--rate-hz", "1"],
+     "{bad}/allan-one-sample.txt: 1 sample(s): an Allan deviation needs at least 2"),
+    (&["allan", "{bad}/allan-huge.txt", "--rate-hz", "1"], "{bad}/allan-huge.txt:2: |value| above 1e150 overflows the statistics"),
+    (&["imu", "{bad}/psins-negative-g.imu"],
+     "{bad}/psins-negative-g.imu:2:1: gravity g = -9.78 m/s² must be positive (the sixth value of header line 2)"),
+    (&["imu", "{bad}/psins-binary.imu"], "{bad}/psins-binary.imu:2:1: a NUL byte: binary data, not a PSINS text file"),
+    (&["imu", "/dev/zero"], "/dev/zero:1:1: a NUL byte: binary data, not a CSV log"),
+    (&["allan", "/dev/zero", "--rate-hz", "1"], "/dev/zero:1: a NUL byte (not a text file of values)"),
+    (&["process", "/dev/zero"], "/dev/zero:1: malformed CSV: a NUL byte: binary data, not a text log"),
+];
+
+#[test]
+fn bad_files_of_the_other_readers_give_their_exact_message() {
+    let bad = "crates/gyrocompass/tests/bad";
+    for (args, expected) in OTHER_CASES {
+        let args: Vec<String> = args.iter().map(|a| a.replace("{bad}", bad)).collect();
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = common::run(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert_eq!(
+            stderr,
+            format!("gyrocompass: {}\n", expected.replace("{bad}", bad)),
+            "{args:?}"
+        );
+    }
+}
+
+/// The example log as written, with a UTF-8 BOM, with CRLF and with CR-only line ends: the
+/// same campaign.
+#[test]
+fn bom_and_every_line_end_give_the_same_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let text =
+        std::fs::read_to_string(common::repo_root().join("examples/paper-campaign.csv")).unwrap();
+    let plain = text.replace("\r\n", "\n");
+    let variants = [
+        ("bom.csv", format!("\u{feff}{plain}")),
+        ("crlf.csv", plain.replace('\n', "\r\n")),
+        ("cr.csv", plain.replace('\n', "\r")),
+    ];
+    let summary = |p: &str| {
+        let v = common::run_json(&["process", p, "--latitude", "50.429", "--format", "json"]);
+        v["summary"].to_string()
+    };
+    let reference = summary("examples/paper-campaign.csv");
+    for (name, body) in variants {
+        let path = dir.path().join(name);
+        std::fs::write(&path, body).unwrap();
+        assert_eq!(summary(path.to_str().unwrap()), reference, "{name}");
+    }
+}
+
+/// A 10⁵-column header and a line without an end are refused at once (linear scan, capped).
+#[test]
+fn huge_headers_and_endless_lines_end_quickly() {
+    let dir = tempfile::tempdir().unwrap();
+    let wide = dir.path().join("wide.csv");
+    let mut header = String::from("time_s,rate_dph");
+    for i in 0..100_000 {
+        header.push_str(&format!(",c{i}"));
+    }
+    std::fs::write(&wide, header + "\n0,1\n").unwrap();
+    let endless = dir.path().join("endless.csv");
+    std::fs::write(
+        &endless,
+        "time_s,rate_dph\n0,1\n1,".to_string() + &"1".repeat(3 << 20),
+    )
+    .unwrap();
+    for (path, expected) in [
+        (
+            &wide,
+            ":1: malformed CSV: the header has 100002 columns, more than the limit of 1024",
+        ),
+        (
+            &endless,
+            ":3: malformed CSV: a line longer than 1 MiB (not a text log?)",
+        ),
+    ] {
+        let p = path.to_str().unwrap();
+        let start = std::time::Instant::now();
+        let out = common::run(&["process", p]);
+        // Generous: the quadratic header scan took 9 s here; the linear one takes milliseconds.
+        assert!(start.elapsed().as_secs_f64() < 5.0, "{p}");
+        assert_eq!(out.status.code(), Some(1));
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr),
+            format!("gyrocompass: {p}{expected}\n")
+        );
+    }
+}
 
 #[test]
 fn every_bad_file_gives_its_exact_message() {
