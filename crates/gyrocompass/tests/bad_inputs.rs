@@ -35,6 +35,7 @@ const CASES: &[(&str, &[&str], &str)] = &[
     ("long-field.csv", &[], ":3:2: column rate_dph: \"9999999999999999999999999999999999999999…\" is not a number"),
     ("escape-in-field.csv", &[], ":3:2: column rate_dph: \"\\u{1b}[31mred\" is not a number"),
     ("huge-time-backwards.csv", &[], ":3:1: time goes backwards: 1e299 s after 1e300 s"),
+    ("huge-rate.csv", &[], ":103:2: column rate_dph: 1e308 °/h is beyond ±1e150 °/h, where the reduction's sums of squares overflow"),
 ];
 
 /// Bad files of the other readers: (arguments with `{bad}` for tests/bad, the exact stderr after

@@ -15,7 +15,7 @@ use std::io::Read;
 use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
-pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS};
+pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS, MAX_ABS_RATE_DPH};
 use parse::{Batch, Item, RowParser, RunField};
 
 use gyrocompass_core::units::RateUnit;

@@ -316,6 +316,11 @@ fn split_quoted(
     }
 }
 
+/// The largest rate magnitude accepted, °/h: finite rates above about 1e154 overflow the squares
+/// and sums of the dwell reduction and the estimators into infinities and NaN, which would give a
+/// result built on garbage. Real gyros stay below 1e7 °/h.
+pub const MAX_ABS_RATE_DPH: f64 = 1e150;
+
 /// Parses the lines of blocks.
 #[derive(Debug, Clone)]
 pub(crate) struct RowParser {
@@ -574,6 +579,17 @@ impl RowParser {
                 return Err((
                     c.rate,
                     InputErrorKind::NonFinite(self.names[c.rate].clone()),
+                ));
+            }
+            if rate_dph.abs() > MAX_ABS_RATE_DPH {
+                return Err((
+                    c.rate,
+                    InputErrorKind::Invalid(format!(
+                        "column {}: {} °/h is beyond ±{} °/h, where the reduction's sums of squares overflow",
+                        excerpt(&self.names[c.rate]),
+                        gyrocompass_core::text::Num(rate_dph),
+                        gyrocompass_core::text::Num(MAX_ABS_RATE_DPH)
+                    )),
                 ));
             }
             let position = match c.position {
