@@ -18,6 +18,7 @@
 
 use std::path::Path;
 
+use gyrocompass_io::log::{cut, escape_controls};
 use gyrocompass_sim::Model;
 use serde::{Deserialize, Serialize};
 
@@ -159,7 +160,15 @@ impl NoiseModel {
             message: message.trim().replace('\n', " "),
         };
         let model = if text.trim_start().starts_with('{') {
-            let json: AllanJson = serde_json::from_str(text).map_err(|e| parse(e.to_string()))?;
+            let json: AllanJson = serde_json::from_str(text).map_err(|e| {
+                // serde_json ends its message with " at line L column C": moved to the front.
+                let full = e.to_string();
+                let message = full.rsplit_once(" at line ").map_or(&*full, |(m, _)| m);
+                AccuracyError::Parse {
+                    path: format!("{origin}:{}:{}", e.line(), e.column()),
+                    message: escape_controls(&cut(message, 200)),
+                }
+            })?;
             let fit = json.fit.ok_or_else(|| {
                 parse("the JSON has no \"fit\" object: write it with `gyrocompass allan --fit --format json`".into())
             })?;

@@ -316,6 +316,9 @@ fn split_quoted(
     }
 }
 
+/// Bytes asked of the input per read while a block fills.
+const READ_STEP_BYTES: usize = 1 << 16;
+
 /// The largest rate magnitude accepted, °/h: finite rates above about 1e154 overflow the squares
 /// and sums of the dwell reduction and the estimators into infinities and NaN, which would give a
 /// result built on garbage. Real gyros stay below 1e7 °/h.
@@ -680,7 +683,8 @@ pub(crate) fn produce(
     let mut eof = false;
     loop {
         while !eof && carry.len() < block_bytes {
-            let want = block_bytes - carry.len();
+            // In steps of 64 KiB: a small input does not pay for zeroing a whole block.
+            let want = (block_bytes - carry.len()).min(READ_STEP_BYTES);
             match read_more(&mut input, &mut carry, want) {
                 Ok(0) => eof = true,
                 Ok(_) => {}
