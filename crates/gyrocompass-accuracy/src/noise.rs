@@ -166,7 +166,7 @@ impl NoiseModel {
                 let message = full.rsplit_once(" at line ").map_or(&*full, |(m, _)| m);
                 AccuracyError::Parse {
                     path: format!("{origin}:{}:{}", e.line(), e.column()),
-                    message: escape_controls(&cut(message, 200)),
+                    message: cut(&escape_controls(message), 200),
                 }
             })?;
             let fit = json.fit.ok_or_else(|| {

@@ -282,10 +282,17 @@ pub fn read_from<R: std::io::Read>(
         .iter()
         .map(str::to_owned)
         .collect();
-    let available = Excerpt {
+    // Escaped first, then cut: an escape is up to six characters.
+    let escaped = Excerpt {
         text: &headers.join(","),
-        chars: HEADER_EXCERPT_CHARS,
+        chars: usize::MAX,
         escape: true,
+    }
+    .to_string();
+    let available = Excerpt {
+        text: &escaped,
+        chars: HEADER_EXCERPT_CHARS,
+        escape: false,
     }
     .to_string();
     let index_of = |name: &str| -> Result<usize, ImuError> {

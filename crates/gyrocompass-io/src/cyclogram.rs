@@ -90,7 +90,8 @@ pub fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> (String, Str
     let message = e.message().trim().replace('\n', " ");
     (
         location,
-        crate::log::escape_controls(&crate::log::cut(&message, 200)),
+        // Escaped first, then cut: an escape is up to six characters.
+        crate::log::cut(&crate::log::escape_controls(&message), 200),
     )
 }
 
