@@ -190,7 +190,7 @@ fn resolve_unit<U: Copy + PartialEq>(
             (None, _) => {
                 return Err(ImuError::UnknownUnit {
                     path: path.to_path_buf(),
-                    column: c.clone(),
+                    column: Excerpt::new(c).to_string(),
                     flag,
                     suffixes,
                 })
@@ -199,7 +199,7 @@ fn resolve_unit<U: Copy + PartialEq>(
             (Some(u), Some(prev)) if u != prev => {
                 return Err(ImuError::UnknownUnit {
                     path: path.to_path_buf(),
-                    column: c.clone(),
+                    column: Excerpt::new(c).to_string(),
                     flag,
                     suffixes,
                 })
@@ -209,7 +209,7 @@ fn resolve_unit<U: Copy + PartialEq>(
     }
     unit.ok_or_else(|| ImuError::UnknownUnit {
         path: path.to_path_buf(),
-        column: columns[0].clone(),
+        column: Excerpt::new(&columns[0]).to_string(),
         flag,
         suffixes,
     })
@@ -301,7 +301,7 @@ pub fn read_from<R: std::io::Read>(
             .position(|h| h == name)
             .ok_or_else(|| ImuError::MissingColumn {
                 path: path.to_path_buf(),
-                column: name.to_owned(),
+                column: Excerpt::new(name).to_string(),
                 available: available.clone(),
             })
     };
@@ -400,16 +400,18 @@ pub fn read_from<R: std::io::Read>(
             };
             let v: f64 = text.parse().map_err(|_| {
                 parse_err(format!(
-                    "`{text}` in column `{}` is not a number",
-                    headers[i]
+                    "`{}` in column `{}` is not a number",
+                    Excerpt::new(text),
+                    Excerpt::new(&headers[i])
                 ))
             })?;
             if v.is_finite() {
                 Ok(v)
             } else {
                 Err(parse_err(format!(
-                    "`{text}` in column `{}` is not finite",
-                    headers[i]
+                    "`{}` in column `{}` is not finite",
+                    Excerpt::new(text),
+                    Excerpt::new(&headers[i])
                 )))
             }
         };

@@ -49,7 +49,7 @@ pub enum ImuError {
         suffixes: &'static str,
     },
     /// Sample times must increase strictly.
-    #[error("{path}:{line}: time {time_s} s does not increase (previous {previous_s} s)")]
+    #[error("{path}:{line}: time {} s does not increase (previous {} s)", gyrocompass_core::text::Num(*time_s), gyrocompass_core::text::Num(*previous_s))]
     TimeNotIncreasing {
         /// The file.
         path: PathBuf,
