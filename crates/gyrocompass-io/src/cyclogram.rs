@@ -74,6 +74,10 @@ pub enum StepSpec {
     },
 }
 
+/// The most characters of a TOML error message: room for toml's list of expected keys, not for a
+/// huge quoted value.
+const TOML_MESSAGE_CHARS: usize = 480;
+
 /// A TOML error in `file:line:column` form: the location (`origin:line:column`, 1-based, the
 /// column in characters) and toml's one-line message with control characters escaped, so that
 /// input text cannot reach the terminal raw.
@@ -91,7 +95,7 @@ pub fn toml_error(origin: &str, text: &str, e: &toml::de::Error) -> (String, Str
     (
         location,
         // Escaped first, then cut: an escape is up to six characters.
-        crate::log::cut(&crate::log::escape_controls(&message), 200),
+        crate::log::cut(&crate::log::escape_controls(&message), TOML_MESSAGE_CHARS),
     )
 }
 

@@ -492,10 +492,7 @@ mod tests {
             .with_overrides("[sensor]\nbias_dph = 1.0\narw = 0.1\n", "m.toml")
             .unwrap_err()
             .to_string();
-        assert!(
-            err.starts_with("m.toml: TOML parse error at line 3, column 1"),
-            "{err}"
-        );
+        assert!(err.starts_with("m.toml:3:1: unknown field `arw`"), "{err}");
         assert!(err.contains("unknown field `arw`"), "{err}");
     }
 

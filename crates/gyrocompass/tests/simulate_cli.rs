@@ -182,7 +182,7 @@ fn bad_model_file_is_bad_data_naming_line_and_column() {
     let err = error_for("[sensor]\narw = 0.1\n");
     assert_eq!(err.lines().count(), 1, "{err}");
     let expected = format!(
-        "gyrocompass: {}: TOML parse error at line 2, column 1",
+        "gyrocompass: {}:2:1: unknown field `arw`, expected one of",
         file.display()
     );
     assert!(err.starts_with(&expected), "{err}");
