@@ -27,6 +27,8 @@ impl fmt::Display for Location {
     }
 }
 
+pub use gyrocompass_core::text::Num;
+
 /// What is wrong with the input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -64,13 +66,13 @@ pub enum InputErrorKind {
     #[error("column {0}: NaN or infinite value")]
     NonFinite(String),
     /// Time equal to the previous row's.
-    #[error("duplicate time {time_s} s (same as the previous row)")]
+    #[error("duplicate time {} s (same as the previous row)", Num(*time_s))]
     DuplicateTime {
         /// The repeated time.
         time_s: f64,
     },
     /// Time smaller than the previous row's.
-    #[error("time goes backwards: {time_s} s after {previous_s} s")]
+    #[error("time goes backwards: {} s after {} s", Num(*time_s), Num(*previous_s))]
     TimeNotIncreasing {
         /// This row's time.
         time_s: f64,

@@ -267,13 +267,13 @@ impl Model {
     /// range (naming the field).
     pub fn with_overrides(&self, text: &str, origin: &str) -> Result<Model, SimError> {
         // First pass: the text alone against the schema, for positioned errors.
-        toml::from_str::<Model>(text).map_err(|e| SimError::ModelParse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        toml::from_str::<Model>(text).map_err(|e| {
+            let (path, message) = gyrocompass_pipeline::cyclogram::toml_error(origin, text, &e);
+            SimError::ModelParse { path, message }
         })?;
-        let patch: toml::Table = toml::from_str(text).map_err(|e| SimError::ModelParse {
-            path: origin.to_string(),
-            message: e.to_string().trim().replace('\n', " "),
+        let patch: toml::Table = toml::from_str(text).map_err(|e| {
+            let (path, message) = gyrocompass_pipeline::cyclogram::toml_error(origin, text, &e);
+            SimError::ModelParse { path, message }
         })?;
         let mut base = toml::Table::try_from(self).map_err(|e| SimError::ModelParse {
             path: origin.to_string(),
@@ -492,10 +492,7 @@ mod tests {
             .with_overrides("[sensor]\nbias_dph = 1.0\narw = 0.1\n", "m.toml")
             .unwrap_err()
             .to_string();
-        assert!(
-            err.starts_with("m.toml: TOML parse error at line 3, column 1"),
-            "{err}"
-        );
+        assert!(err.starts_with("m.toml:3:1: unknown field `arw`"), "{err}");
         assert!(err.contains("unknown field `arw`"), "{err}");
     }
 

@@ -132,6 +132,67 @@ pub(crate) struct Batch {
     /// The 1-based file line of the batch's first line; item lines are relative to it.
     pub first_line: u64,
     pub io_error: Option<String>,
+    /// An error that ends the reading even in lenient mode, at a file line.
+    pub fatal: Option<(u64, InputErrorKind)>,
+}
+
+pub use gyrocompass_core::text::EXCERPT_CHARS;
+pub use gyrocompass_pipeline::text::{cut, escape_controls, excerpt, excerpt_escaped};
+
+/// [`excerpt`] of raw bytes (invalid UTF-8 replaced).
+pub(crate) fn excerpt_bytes(bytes: &[u8]) -> String {
+    let head = &bytes[..bytes.len().min(4 * EXCERPT_CHARS + 4)];
+    let text = String::from_utf8_lossy(head);
+    let short = excerpt(&text);
+    if head.len() < bytes.len() && !short.ends_with('…') {
+        format!("{short}…")
+    } else {
+        short
+    }
+}
+
+/// The error of a line longer than [`super::MAX_LINE_BYTES`].
+pub(crate) fn long_line_error() -> InputErrorKind {
+    InputErrorKind::Csv(format!(
+        "a line longer than {} MiB (not a text log?)",
+        super::MAX_LINE_BYTES >> 20
+    ))
+}
+
+/// The error of a NUL byte before the header.
+pub(crate) fn binary_error() -> InputErrorKind {
+    InputErrorKind::Csv("a NUL byte: binary data, not a text log".into())
+}
+
+/// Whether the line ends are CR only (classic Mac): the first line end is a CR not followed by
+/// LF. `None` while `buf` holds no line end yet that decides it (and more is to come).
+pub(crate) fn cr_only_line_ends(buf: &[u8], at_end: bool) -> Option<bool> {
+    match memchr::memchr2(b'\r', b'\n', buf) {
+        None => at_end.then_some(false),
+        Some(i) if buf[i] == b'\n' => Some(false),
+        Some(i) => match buf.get(i + 1) {
+            Some(&next) => Some(next != b'\n'),
+            None => at_end.then_some(true),
+        },
+    }
+}
+
+/// Replaces every CR by LF.
+pub(crate) fn cr_to_lf(bytes: &mut [u8]) {
+    for b in bytes.iter_mut().filter(|b| **b == b'\r') {
+        *b = b'\n';
+    }
+}
+
+/// A reader that turns CR line ends into LF.
+pub(crate) struct CrToLf(pub Box<dyn Read + Send>);
+
+impl Read for CrToLf {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.0.read(buf)?;
+        cr_to_lf(&mut buf[..n]);
+        Ok(n)
+    }
 }
 
 /// Whether a line is a comment (`#` first) or blank; such lines are skipped but counted.
@@ -222,6 +283,14 @@ fn split_quoted(
         i += 1;
     }
 }
+
+/// Bytes asked of the input per read while a block fills.
+const READ_STEP_BYTES: usize = 1 << 16;
+
+/// The largest rate magnitude accepted, °/h: finite rates above about 1e154 overflow the squares
+/// and sums of the dwell reduction and the estimators into infinities and NaN, which would give a
+/// result built on garbage. Real gyros stay below 1e7 °/h.
+pub const MAX_ABS_RATE_DPH: f64 = 1e150;
 
 /// Parses the lines of blocks.
 #[derive(Debug, Clone)]
@@ -323,7 +392,7 @@ impl RowParser {
             Some(_) => Num::Bad(InputErrorKind::NonFinite(self.names[col].clone())),
             None => Num::Bad(InputErrorKind::NotANumber {
                 column: self.names[col].clone(),
-                text: String::from_utf8_lossy(bytes).into_owned(),
+                text: excerpt_bytes(bytes),
             }),
         }
     }
@@ -483,6 +552,17 @@ impl RowParser {
                     InputErrorKind::NonFinite(self.names[c.rate].clone()),
                 ));
             }
+            if rate_dph.abs() > MAX_ABS_RATE_DPH {
+                return Err((
+                    c.rate,
+                    InputErrorKind::Invalid(format!(
+                        "column {}: {} °/h is beyond ±{} °/h, where the reduction's sums of squares overflow",
+                        excerpt(&self.names[c.rate]),
+                        gyrocompass_core::text::Num(rate_dph),
+                        gyrocompass_core::text::Num(MAX_ABS_RATE_DPH)
+                    )),
+                ));
+            }
             let position = match c.position {
                 None => None,
                 Some(col) => {
@@ -496,7 +576,7 @@ impl RowParser {
                                 return Err((
                                     col,
                                     InputErrorKind::UnknownLabel {
-                                        label: String::from_utf8_lossy(bytes).into_owned(),
+                                        label: excerpt_bytes(bytes),
                                         known: self
                                             .labels
                                             .iter()
@@ -571,7 +651,8 @@ pub(crate) fn produce(
     let mut eof = false;
     loop {
         while !eof && carry.len() < block_bytes {
-            let want = block_bytes - carry.len();
+            // In steps of 64 KiB: a small input does not pay for zeroing a whole block.
+            let want = (block_bytes - carry.len()).min(READ_STEP_BYTES);
             match read_more(&mut input, &mut carry, want) {
                 Ok(0) => eof = true,
                 Ok(_) => {}
@@ -586,6 +667,13 @@ pub(crate) fn produce(
         } else {
             match memchr::memrchr(b'\n', &carry) {
                 Some(i) => i + 1,
+                None if carry.len() > super::MAX_LINE_BYTES => {
+                    let _ = tx.send(Batch {
+                        fatal: Some((line_no, long_line_error())),
+                        ..Batch::default()
+                    });
+                    return;
+                }
                 // A line longer than a block: read on until it ends.
                 None => {
                     let more = carry.len();
@@ -622,6 +710,7 @@ pub(crate) fn produce(
                 extra,
                 first_line,
                 io_error: None,
+                fatal: None,
             };
             if tx.send(batch).is_err() {
                 return;
