@@ -328,7 +328,7 @@ fn evaluate(
     };
     let (a, p) = setup.bound_rad(geometry);
     let paper_sigma = setup
-        .sigmas_rad(crate::estimators::EstimatorKind::Paper, geometry)
+        .sigmas_rad(crate::estimators::Estimator::Paper, geometry)
         .map(|s| s.0.to_degrees());
     let a_deg = a.to_degrees();
     let p_deg = p.map(f64::to_degrees);

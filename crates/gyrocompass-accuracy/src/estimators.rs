@@ -1,9 +1,10 @@
-//! The estimators that prediction and Monte Carlo compare, by their `process` names: `paper`
+//! The estimators that prediction and Monte Carlo compare, the pipeline's registry
+//! ([`gyrocompass_pipeline::estimator::REGISTRY`], the names of `process --estimator`): `paper`
 //! (eqs. 2, 3), `lsq-const`, `lsq-const-hv`, `lsq-linear`, `lsq-quadratic`
 //! (`gyrocompass_core::estimate::least_squares`, unweighted as `process` runs them) and `gls`
-//! ([`crate::gls`]). Latitudes are uncorrected (κ = 1, eq. 3).
+//! ([`crate::gls`], with the schedule's covariance). Latitudes are uncorrected (κ = 1, eq. 3).
 
-use gyrocompass_core::estimate::least_squares::{self, BiasModel, LsqOptions};
+use gyrocompass_core::estimate::least_squares::{self, LsqOptions};
 use gyrocompass_core::estimate::paper::{self, PaperRates};
 use gyrocompass_core::estimate::Observation;
 use gyrocompass_pipeline::cycle::PaperRoles;
@@ -11,45 +12,7 @@ use gyrocompass_pipeline::Cyclogram;
 
 use crate::gls::Gls;
 
-/// One estimator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum EstimatorKind {
-    /// The paper's closed forms on the first occurrence of each of U1…U6.
-    Paper,
-    /// Unweighted least squares with a bias model.
-    Lsq(BiasModel),
-    /// Generalised least squares with the noise covariance.
-    Gls,
-}
-
-impl EstimatorKind {
-    /// Every estimator, in report order.
-    pub const ALL: [EstimatorKind; 6] = [
-        EstimatorKind::Paper,
-        EstimatorKind::Lsq(BiasModel::Const),
-        EstimatorKind::Lsq(BiasModel::ConstHv),
-        EstimatorKind::Lsq(BiasModel::Linear),
-        EstimatorKind::Lsq(BiasModel::Quadratic),
-        EstimatorKind::Gls,
-    ];
-
-    /// The name as in `process --estimator`.
-    pub fn name(self) -> &'static str {
-        match self {
-            EstimatorKind::Paper => "paper",
-            EstimatorKind::Lsq(BiasModel::Const) => "lsq-const",
-            EstimatorKind::Lsq(BiasModel::ConstHv) => "lsq-const-hv",
-            EstimatorKind::Lsq(BiasModel::Linear) => "lsq-linear",
-            EstimatorKind::Lsq(BiasModel::Quadratic) => "lsq-quadratic",
-            EstimatorKind::Gls => "gls",
-        }
-    }
-
-    /// Parses a name.
-    pub fn parse(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-}
+pub use gyrocompass_pipeline::estimator::Estimator;
 
 /// Azimuth and latitude of one estimate, radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,13 +34,13 @@ pub fn paper_dwells(cyclogram: &Cyclogram) -> [Option<usize>; 6] {
 /// Runs estimator `kind` on the dwells of one cycle (in cyclogram order); `None` when it cannot
 /// (missing roles, degenerate geometry, no GLS given).
 pub fn estimate(
-    kind: EstimatorKind,
+    kind: Estimator,
     obs: &[Observation],
     roles: &[Option<usize>; 6],
     gls: Option<&Gls>,
 ) -> Option<Angles> {
     match kind {
-        EstimatorKind::Paper => {
+        Estimator::Paper => {
             let v = |r: usize| roles[r].and_then(|i| obs.get(i)).map(|o| o.value_dph);
             let rates = PaperRates {
                 u1_dph: v(0)?,
@@ -93,7 +56,7 @@ pub fn estimate(
                 latitude_rad: s.latitude_rad,
             })
         }
-        EstimatorKind::Lsq(model) => {
+        Estimator::Lsq(model) => {
             let s = least_squares::solve(
                 obs,
                 &LsqOptions {
@@ -107,7 +70,7 @@ pub fn estimate(
                 latitude_rad: s.latitude_rad,
             })
         }
-        EstimatorKind::Gls => {
+        Estimator::Gls => {
             let gls = gls?;
             let values: Vec<f64> = obs.iter().map(|o| o.value_dph).collect();
             let s = gls.solve(&values);

@@ -16,7 +16,7 @@ use gyrocompass_sim::{Model, Row, SimError, Sink};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::estimators::{self, EstimatorKind};
+use crate::estimators::{self, Estimator};
 use crate::gls::Gls;
 use crate::AccuracyError;
 
@@ -32,7 +32,7 @@ pub struct Config {
     /// Base seed.
     pub seed: u64,
     /// Estimators to run.
-    pub estimators: Vec<EstimatorKind>,
+    pub estimators: Vec<Estimator>,
     /// The dwell reduction, as in `process`.
     pub dwell: DwellOptions,
     /// The GLS estimator of the schedule (needed for `gls`).

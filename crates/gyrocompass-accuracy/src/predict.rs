@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::covariance::dwell_covariance;
-use crate::estimators::{self, Angles, EstimatorKind};
+use crate::estimators::{self, Angles, Estimator};
 use crate::gls::{self, Gls};
 use crate::noise::NoiseModel;
 use crate::schedule::{Schedule, ScheduleOptions};
@@ -150,16 +150,12 @@ impl Setup {
     }
 
     /// Runs an estimator on observations.
-    pub fn estimate(&self, kind: EstimatorKind, obs: &[Observation]) -> Option<Angles> {
+    pub fn estimate(&self, kind: Estimator, obs: &[Observation]) -> Option<Angles> {
         estimators::estimate(kind, obs, &self.roles, Some(&self.gls))
     }
 
     /// 1σ of azimuth and latitude of `kind`, radians, by aᵀ C a.
-    pub fn sigmas_rad(
-        &self,
-        kind: EstimatorKind,
-        geometry: &Geometry,
-    ) -> Option<(f64, Option<f64>)> {
+    pub fn sigmas_rad(&self, kind: Estimator, geometry: &Geometry) -> Option<(f64, Option<f64>)> {
         let obs = self.observations(geometry);
         let center = self.estimate(kind, &obs)?;
         let n = obs.len();
@@ -247,7 +243,7 @@ impl Setup {
     pub fn prediction(&self, geometry: &Geometry) -> Prediction {
         let cos_phi = geometry.latitude_deg.to_radians().cos();
         let (ba, bp) = self.bound_rad(geometry);
-        let estimators = EstimatorKind::ALL
+        let estimators = Estimator::ALL
             .into_iter()
             .map(|kind| {
                 let s = self.sigmas_rad(kind, geometry);

@@ -1,22 +1,21 @@
 //! GLS as the headline estimator of `process` (`--estimator gls --noise FILE`, issue 5 §3).
 //!
-//! [`GlsEstimator`] is a [`CycleEstimator`] of the session: every cycle is solved by GLS with the
+//! [`GlsEstimator`] is the value of the registry's `gls` entry
+//! ([`gyrocompass_pipeline::estimator::REGISTRY`]), built here from the noise model, and the
+//! session's [`CycleEstimator`]: every cycle is solved by GLS with the
 //! covariance of *its own* dwells (their actual start, length, sampling interval and the
 //! reduction's weights, [`crate::covariance`]) under the stated noise model, and that is the
 //! cycle's headline; the campaign statistics are computed once, of it. The σ reported is GLS's own covariance
 //! from the noise model (not from the residuals), so it is only as right as the noise model.
 
 use gyrocompass_pipeline::cycle::{CycleReport, Headline};
+use gyrocompass_pipeline::estimator::{CycleEstimator, Estimator};
 use gyrocompass_pipeline::pipeline::ProcessOptions;
-use gyrocompass_pipeline::session::CycleEstimator;
 
 use crate::covariance::dwell_covariance;
 use crate::gls::{default_bias_model, AngleSigmas, Gls};
 use crate::noise::NoiseModel;
 use crate::schedule::{reduction_weights, DwellTiming, Schedule};
-
-/// Name of the estimator in the report.
-pub const NAME: &str = "gls";
 
 /// Solves one cycle by GLS with scale ratio `k_ratio`.
 fn solve_cycle(
@@ -63,7 +62,7 @@ pub struct GlsEstimator {
 
 impl CycleEstimator for GlsEstimator {
     fn name(&self) -> &'static str {
-        NAME
+        Estimator::Gls.name()
     }
 
     fn headline(&self, c: &CycleReport, options: &ProcessOptions) -> Result<Headline, String> {
@@ -77,7 +76,7 @@ impl CycleEstimator for GlsEstimator {
             _ => &plain,
         };
         Ok(Headline {
-            estimator: NAME,
+            estimator: self.name(),
             azimuth_deg: Some(plain.azimuth_rad.to_degrees()),
             azimuth_sigma_deg: Some(plain.azimuth_sigma_rad.to_degrees()),
             latitude_deg: plain.latitude_rad.map(f64::to_degrees),

@@ -7,7 +7,7 @@
 //! is first order in the dwell errors, whose size here (≤ 0.3 °/h against a 20 °/h signal)
 //! makes the second-order terms a fraction of a per cent.
 
-use gyrocompass_accuracy::estimators::EstimatorKind;
+use gyrocompass_accuracy::estimators::Estimator;
 use gyrocompass_accuracy::montecarlo::{self, Config, McResult};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{Geometry, Prediction, Setup};
@@ -32,11 +32,11 @@ fn tolerance(n: u64) -> f64 {
     4.0 / (2.0 * (n as f64 - 1.0)).sqrt()
 }
 
-const ESTIMATORS: [EstimatorKind; 4] = [
-    EstimatorKind::Paper,
-    EstimatorKind::Lsq(BiasModel::ConstHv),
-    EstimatorKind::Lsq(BiasModel::Linear),
-    EstimatorKind::Gls,
+const ESTIMATORS: [Estimator; 4] = [
+    Estimator::Paper,
+    Estimator::Lsq(BiasModel::ConstHv),
+    Estimator::Lsq(BiasModel::Linear),
+    Estimator::Gls,
 ];
 
 fn model(edit: impl Fn(&mut Model)) -> Model {

@@ -14,6 +14,9 @@ use gyrocompass_core::units::{deg_to_rad, rad_to_deg};
 use crate::cyclogram::Cyclogram;
 use crate::dwell::DwellReport;
 use crate::error::{InputError, InputErrorKind};
+use crate::estimator::CycleEstimator;
+pub use crate::estimator::Estimator;
+use crate::pipeline::ProcessOptions;
 use crate::plausibility::{self, MeasuredEarthRate};
 
 /// The dwells of one cycle.
@@ -175,38 +178,6 @@ impl CycleAssembler {
     }
 }
 
-/// Which estimator gives the headline numbers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Estimator {
-    /// The paper's closed forms (eqs. 2, 3, 12).
-    Paper,
-    /// Least squares with a bias model.
-    Lsq(BiasModel),
-}
-
-impl Estimator {
-    /// The estimator's command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Estimator::Paper => "paper",
-            Estimator::Lsq(BiasModel::Const) => "lsq-const",
-            Estimator::Lsq(BiasModel::ConstHv) => "lsq-const-hv",
-            Estimator::Lsq(BiasModel::Linear) => "lsq-linear",
-            Estimator::Lsq(BiasModel::Quadratic) => "lsq-quadratic",
-        }
-    }
-
-    /// Parses an estimator name.
-    pub fn parse(name: &str) -> Option<Self> {
-        if name == "paper" {
-            return Some(Estimator::Paper);
-        }
-        name.strip_prefix("lsq-")
-            .and_then(BiasModel::parse)
-            .map(Estimator::Lsq)
-    }
-}
-
 /// Options of the per-cycle estimation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimateOptions {
@@ -258,7 +229,7 @@ pub struct LsqReport {
 }
 
 impl LsqReport {
-    fn from_solution(s: &LsqSolution) -> Self {
+    pub(crate) fn from_solution(s: &LsqSolution) -> Self {
         let (az, lat, source) = match (s.azimuth_sigma_stated_rad, s.azimuth_sigma_rad) {
             (Some(a), _) => (Some(a), s.latitude_sigma_stated_rad, Some("stated")),
             (None, Some(a)) => (Some(a), s.latitude_sigma_rad, Some("residuals")),
@@ -298,6 +269,20 @@ pub struct Headline {
     pub latitude_corrected_deg: Option<f64>,
     /// 1σ of the latitude (corrected when a ratio is given), degrees.
     pub latitude_sigma_deg: Option<f64>,
+}
+
+impl Headline {
+    /// The headline of a cycle `estimator` could not solve: every number absent.
+    pub fn empty(estimator: &'static str) -> Self {
+        Self {
+            estimator,
+            azimuth_deg: None,
+            azimuth_sigma_deg: None,
+            latitude_deg: None,
+            latitude_corrected_deg: None,
+            latitude_sigma_deg: None,
+        }
+    }
 }
 
 /// One estimated cycle (the `cycles[]` entries of the JSON output).
@@ -398,24 +383,36 @@ impl PaperRoles {
     }
 }
 
-/// Estimates one cycle.
-pub fn estimate_cycle(
-    cycle: CycleDwells,
+/// The observations of a cycle's dwells, in order: the axis of each dwell's position, its mid
+/// time, its value and the stated σ.
+pub(crate) fn observations(
+    dwells: &[DwellReport],
     cyclogram: &Cyclogram,
-    roles: &PaperRoles,
-    options: &EstimateOptions,
-) -> CycleReport {
-    let mut warnings = Vec::new();
-    let obs: Vec<Observation> = cycle
-        .dwells
+    sigma_dph: Option<f64>,
+) -> Vec<Observation> {
+    dwells
         .iter()
         .map(|d| Observation {
             axis: cyclogram.positions[d.position].axis(),
             time_s: d.mid_time_s(),
             value_dph: d.value_dph,
-            sigma_dph: options.dwell_sigma_dph,
+            sigma_dph,
         })
-        .collect();
+        .collect()
+}
+
+/// Estimates one cycle: the closed forms, the `lsq` block, their σ and warnings, and the
+/// headline of `estimator`.
+pub fn estimate_cycle(
+    cycle: CycleDwells,
+    roles: &PaperRoles,
+    process: &ProcessOptions,
+    estimator: &dyn CycleEstimator,
+) -> CycleReport {
+    let cyclogram = &process.cyclogram;
+    let options = &process.estimate;
+    let mut warnings = Vec::new();
+    let obs = observations(&cycle.dwells, cyclogram, options.dwell_sigma_dph);
     let kappa = options.k_ratio.unwrap_or(1.0);
     let lsq_with = |model: BiasModel, k: f64| {
         least_squares::solve(
@@ -482,54 +479,16 @@ pub fn estimate_cycle(
         .zip(options.latitude_deg)
         .map(|(r, lat)| paper::bias_scale(r, deg_to_rad(lat)));
 
-    let headline = match options.estimator {
-        Estimator::Paper => Headline {
-            estimator: options.estimator.name(),
-            azimuth_deg: paper_solution.map(|s| s.azimuth_deg()),
-            azimuth_sigma_deg: sigmas.map(|s| rad_to_deg(s.0)),
-            latitude_deg: paper_solution.and_then(|s| s.latitude_deg()),
-            latitude_corrected_deg: paper_solution.and_then(|s| s.latitude_corrected_deg()),
-            latitude_sigma_deg: sigmas.and_then(|s| s.1).map(rad_to_deg),
-        },
-        Estimator::Lsq(model) => {
-            let corrected = if model == options.bias_model {
-                lsq
-            } else {
-                lsq_with(model, kappa).ok()
-            };
-            let uncorrected = if options.k_ratio.is_none() {
-                corrected
-            } else {
-                lsq_with(model, 1.0).ok()
-            };
-            let report = corrected.as_ref().map(LsqReport::from_solution);
-            Headline {
-                estimator: options.estimator.name(),
-                azimuth_deg: report.as_ref().map(|r| r.azimuth_deg),
-                azimuth_sigma_deg: report.as_ref().and_then(|r| r.azimuth_sigma_deg),
-                latitude_deg: uncorrected.and_then(|s| s.latitude_rad).map(rad_to_deg),
-                latitude_corrected_deg: options
-                    .k_ratio
-                    .and(corrected.and_then(|s| s.latitude_rad).map(rad_to_deg)),
-                latitude_sigma_deg: report.and_then(|r| r.latitude_sigma_deg),
-            }
-        }
-    };
-    if options.estimator == Estimator::Paper && paper_solution.is_none() && rates.is_none() {
-        warnings
-            .push("paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees".into());
-    }
-
-    warnings.extend(plausibility::warning(&measured_earth_rate(
+    let implausible = plausibility::warning(&measured_earth_rate(
         lsq.as_ref(),
         paper_solution.as_ref(),
         bias_scale.as_ref(),
-    )));
+    ));
 
     let start_s = cycle.dwells.first().map_or(0.0, |d| d.start_s);
     let end_s = cycle.dwells.last().map_or(0.0, |d| d.end_s);
     let complete = cycle.complete();
-    CycleReport {
+    let mut report = CycleReport {
         series: cycle.series,
         index: cycle.index,
         start_s,
@@ -559,9 +518,17 @@ pub fn estimate_cycle(
         scale_v: bias_scale.and_then(|b| b.scale_v),
         k_ratio: bias_scale.and_then(|b| b.k_ratio()),
         lsq: lsq_report,
-        headline,
+        headline: Headline::empty(estimator.name()),
         warnings,
+    };
+    match estimator.headline(&report, process) {
+        Ok(h) => report.headline = h,
+        Err(message) => report
+            .warnings
+            .push(format!("{}: {message}", estimator.name())),
     }
+    report.warnings.extend(implausible);
+    report
 }
 
 /// The Earth rate a cycle measured: the least-squares g when it solved (any cyclogram), else the

@@ -16,6 +16,7 @@ pub use error::{InputError, InputErrorKind, Location};
 pub mod campaign;
 pub mod cycle;
 pub mod dwell;
+pub mod estimator;
 pub mod pipeline;
 pub mod plausibility;
 pub mod segment;

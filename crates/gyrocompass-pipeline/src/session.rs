@@ -17,12 +17,13 @@ use gyrocompass_core::estimate::least_squares::BiasModel;
 
 use crate::campaign::{CampaignStats, StatsAccumulator};
 use crate::cycle::{
-    estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator, Headline,
+    estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator,
     PaperRoles,
 };
 use crate::cyclogram::Cyclogram;
 use crate::dwell::{reduce_dwell, DwellOptions, DwellReport};
 use crate::error::{InputError, InputErrorKind};
+pub use crate::estimator::CycleEstimator;
 use crate::pipeline::{
     make_segmenter, FileReport, InputReport, OptionsEcho, ProcessOptions, ProcessReport,
     SegmentOptions, SegmentationChoice,
@@ -138,19 +139,6 @@ pub enum Event {
     Warning(Warning),
 }
 
-/// A headline estimator beyond the built-in ones of [`crate::cycle::Estimator`], solved per cycle
-/// from the cycle's reduced dwells (e.g. generalised least squares with a noise model).
-pub trait CycleEstimator: Send + Sync {
-    /// The name in the report (`estimator`, `headline.estimator`, `input.options.estimator`).
-    fn name(&self) -> &'static str;
-
-    /// The headline numbers of one estimated cycle.
-    ///
-    /// # Errors
-    /// A message for the cycle's warnings when the cycle cannot be solved.
-    fn headline(&self, cycle: &CycleReport, options: &ProcessOptions) -> Result<Headline, String>;
-}
-
 /// The state of the source being read.
 struct Open {
     name: String,
@@ -165,7 +153,7 @@ struct Open {
 /// A measurement session (see the module documentation).
 pub struct Session<'a> {
     options: &'a ProcessOptions,
-    headline: Option<&'a dyn CycleEstimator>,
+    headline: &'a dyn CycleEstimator,
     cycles_too: bool,
     roles: PaperRoles,
     assembler: CycleAssembler,
@@ -181,7 +169,7 @@ impl<'a> Session<'a> {
     pub fn new(options: &'a ProcessOptions) -> Self {
         Self {
             options,
-            headline: None,
+            headline: options.estimate.estimator.value(),
             cycles_too: true,
             roles: PaperRoles::of(&options.cyclogram),
             assembler: CycleAssembler::new(&options.cyclogram, options.log.lenient),
@@ -193,9 +181,10 @@ impl<'a> Session<'a> {
         }
     }
 
-    /// The same session with another headline estimator than the options' built-in one.
+    /// The same session with another headline estimator than the registry's value of the
+    /// options' estimator (one built from a noise model, GLS, or one of the caller's own).
     pub fn with_estimator(mut self, estimator: &'a dyn CycleEstimator) -> Self {
-        self.headline = Some(estimator);
+        self.headline = estimator;
         self
     }
 
@@ -213,8 +202,7 @@ impl<'a> Session<'a> {
 
     /// The name of the headline estimator.
     pub fn estimator_name(&self) -> &'static str {
-        self.headline
-            .map_or(self.options.estimate.estimator.name(), |e| e.name())
+        self.headline.name()
     }
 
     /// The origin of a sample of the open source.
@@ -539,28 +527,7 @@ impl<'a> Session<'a> {
 
     fn estimate(&mut self, out: &mut Vec<Event>) {
         for c in self.done.drain(..) {
-            let mut report = estimate_cycle(
-                c,
-                &self.options.cyclogram,
-                &self.roles,
-                &self.options.estimate,
-            );
-            if let Some(e) = self.headline {
-                report.headline = match e.headline(&report, self.options) {
-                    Ok(h) => h,
-                    Err(message) => {
-                        report.warnings.push(format!("{}: {message}", e.name()));
-                        Headline {
-                            estimator: e.name(),
-                            azimuth_deg: None,
-                            azimuth_sigma_deg: None,
-                            latitude_deg: None,
-                            latitude_corrected_deg: None,
-                            latitude_sigma_deg: None,
-                        }
-                    }
-                };
-            }
+            let report = estimate_cycle(c, &self.roles, self.options, self.headline);
             out.push(Event::CycleEstimated(Box::new(report.clone())));
             if !report.complete {
                 out.push(Event::Warning(Warning::IncompleteCycle {
@@ -819,7 +786,7 @@ fn time_unit_error_hint(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cycle::Estimator;
+    use crate::cycle::{Estimator, Headline};
     use crate::cyclogram::Cyclogram;
     use crate::dwell::DwellOptions;
     use gyrocompass_core::estimate::least_squares::BiasModel;
@@ -960,5 +927,29 @@ mod tests {
         assert_eq!(report.input.options.estimator, "fixed");
         assert_eq!(report.summary.estimator, "fixed");
         assert_eq!(report.summary.azimuth_mean_deg.map(f64::round), Some(42.0));
+    }
+
+    #[test]
+    fn an_estimator_that_needs_a_noise_model_and_was_not_given_one_warns_in_every_cycle() {
+        let mut opts = options();
+        opts.estimate.estimator = Estimator::Gls;
+        let mut s = Session::new(&opts);
+        let mut events = Vec::new();
+        s.begin_source(device(), &mut events).unwrap();
+        for x in cycle_samples(0.0, 1) {
+            s.push(&x, &mut events).unwrap();
+        }
+        let report = s.finish().unwrap();
+        assert_eq!(report.input.options.estimator, "gls");
+        let c = &report.cycles[0];
+        assert_eq!(c.headline, Headline::empty("gls"));
+        assert!(c.lsq.is_some(), "the lsq block is still solved");
+        assert!(
+            c.warnings
+                .iter()
+                .any(|w| w == "gls: needs a noise model (--noise FILE)"),
+            "{:?}",
+            c.warnings
+        );
     }
 }

@@ -5,6 +5,7 @@ pub mod allan;
 pub mod calibrate;
 pub mod demo;
 pub mod design;
+pub mod estimator_arg;
 pub mod imu;
 pub mod montecarlo;
 pub mod numbers;

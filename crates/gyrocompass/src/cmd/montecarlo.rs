@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use gyrocompass_accuracy::estimators::EstimatorKind;
+use gyrocompass_accuracy::estimators::Estimator;
 use gyrocompass_accuracy::montecarlo::{self, Config, McResult};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{Bound, Geometry, Setup};
@@ -67,11 +67,12 @@ pub struct MonteCarloArgs {
     /// Base seed.
     #[arg(long, default_value_t = 1, value_name = "S")]
     pub seed: u64,
-    /// Estimators, comma-separated: paper, lsq-const, lsq-const-hv, lsq-linear, lsq-quadratic, gls.
+    /// Estimators, comma-separated (the registry's names; default: all of them).
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "paper,lsq-const,lsq-const-hv,lsq-linear,lsq-quadratic,gls"
+        help = super::estimator_arg::list_help(),
+        default_value = super::estimator_arg::ALL_NAMES.as_str()
     )]
     pub estimators: Vec<String>,
     /// Site latitude, degrees (default: the model's).
@@ -158,24 +159,10 @@ fn model_of(args: &MonteCarloArgs) -> anyhow::Result<Model> {
     Ok(model)
 }
 
-/// Parses the estimator list.
-fn estimators(names: &[String]) -> anyhow::Result<Vec<EstimatorKind>> {
-    names
-        .iter()
-        .map(|n| {
-            EstimatorKind::parse(n.trim()).ok_or_else(|| {
-                usage(format!(
-                    "--estimators: unknown estimator {n:?} (known: paper, lsq-const, lsq-const-hv, lsq-linear, lsq-quadratic, gls)"
-                ))
-            })
-        })
-        .collect()
-}
-
 /// Runs `montecarlo`.
 pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
     let model = model_of(&args)?;
-    let kinds = estimators(&args.estimators)?;
+    let kinds = super::estimator_arg::parse_list("--estimators", &args.estimators)?;
     if args.runs < 2 {
         return Err(usage("--runs: needs at least 2"));
     }
@@ -198,7 +185,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         scale_v: model.sensor.scale_v,
     };
     let setup = Setup::new(&cyclogram, &noise, &options);
-    let setup = match (setup, kinds.contains(&EstimatorKind::Gls)) {
+    let setup = match (setup, kinds.contains(&Estimator::Gls)) {
         (Ok(s), _) => Some(s),
         (Err(e), true) => {
             return Err(usage(format!(

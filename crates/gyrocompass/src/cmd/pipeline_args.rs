@@ -70,23 +70,6 @@ pub enum BiasModelArg {
     Quadratic,
 }
 
-/// Headline estimators.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum EstimatorArg {
-    /// The paper's closed forms (eqs. 2, 3, 12).
-    Paper,
-    /// Least squares, one bias.
-    LsqConst,
-    /// Least squares, horizontal and vertical bias.
-    LsqConstHv,
-    /// Least squares with linear drift.
-    LsqLinear,
-    /// Least squares with quadratic drift.
-    LsqQuadratic,
-    /// Generalised least squares weighted by the dwell covariance of a noise model (--noise).
-    Gls,
-}
-
 /// Segmentation modes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SegmentationArg {
@@ -199,8 +182,8 @@ pub struct PipelineArgs {
     #[arg(long, value_enum, default_value = "const-hv")]
     pub bias_model: BiasModelArg,
     /// Estimator of the headline numbers and the campaign statistics.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub estimator: EstimatorArg,
+    #[arg(long, value_parser = super::estimator_arg::parser(), default_value = "paper")]
+    pub estimator: Estimator,
     /// Noise model for `--estimator gls`: TOML (docs/accuracy.md) or `allan --fit --format json`.
     #[arg(long, value_name = "FILE")]
     pub noise: Option<PathBuf>,
@@ -302,16 +285,9 @@ impl PipelineArgs {
             BiasModelArg::Linear => BiasModel::Linear,
             BiasModelArg::Quadratic => BiasModel::Quadratic,
         };
-        let estimator = match self.estimator {
-            EstimatorArg::Paper => Estimator::Paper,
-            EstimatorArg::LsqConst => Estimator::Lsq(BiasModel::Const),
-            EstimatorArg::LsqConstHv => Estimator::Lsq(BiasModel::ConstHv),
-            EstimatorArg::LsqLinear => Estimator::Lsq(BiasModel::Linear),
-            EstimatorArg::LsqQuadratic => Estimator::Lsq(BiasModel::Quadratic),
-            // The built-in block runs with const-hv; the session's headline is GLS (`run`).
-            EstimatorArg::Gls => Estimator::Lsq(BiasModel::ConstHv),
-        };
-        match (self.estimator == EstimatorArg::Gls, self.noise.is_some()) {
+        let estimator = self.estimator;
+        // The built-in value of `gls` only warns; `run` gives the session the GLS of the noise model.
+        match (estimator.info().needs_noise, self.noise.is_some()) {
             (true, false) => return Err(usage("--estimator gls needs --noise FILE")),
             (false, true) => return Err(usage("--noise is used only with --estimator gls")),
             _ => {}
