@@ -246,14 +246,25 @@ pub struct ResumePoint {
 }
 
 /// The open journals.
-#[derive(Debug)]
 pub struct Journal {
     dir: PathBuf,
     raw: BufWriter<File>,
     raw_offset: u64,
     events: BufWriter<File>,
     last_sync: Instant,
+    flush_period: Duration,
+    last_flush: Instant,
+    echo: Option<Box<dyn Write + Send>>,
     line: String,
+}
+
+impl std::fmt::Debug for Journal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Journal")
+            .field("dir", &self.dir)
+            .field("raw_offset", &self.raw_offset)
+            .finish()
+    }
 }
 
 /// Cuts a partial last line (no final newline) off `path`; returns the new length.
@@ -450,6 +461,9 @@ impl Journal {
             raw_offset,
             events: BufWriter::new(events_file),
             last_sync: Instant::now(),
+            flush_period: SYNC_PERIOD,
+            last_flush: Instant::now(),
+            echo: None,
             line: String::new(),
         };
         if raw_offset == 0 {
@@ -461,6 +475,19 @@ impl Journal {
             j.sync()?;
         }
         Ok((j, point))
+    }
+
+    /// Hands the rows to the operating system at least every `period` of host time (a `kill -9`
+    /// loses only what was not handed over; a power cut, what was not `fsync`'d, at most
+    /// [`SYNC_PERIOD`]). `gyrocompass run --speed X` sets `SYNC_PERIOD / X`, so the loss stays
+    /// within one second of instrument time. Never longer than [`SYNC_PERIOD`].
+    pub fn set_flush_period(&mut self, period: Duration) {
+        self.flush_period = period.min(SYNC_PERIOD);
+    }
+
+    /// Also writes every event line to `echo` (`gyrocompass run --jsonl`: standard output).
+    pub fn set_echo(&mut self, echo: Box<dyn Write + Send>) {
+        self.echo = Some(echo);
     }
 
     /// The campaign directory.
@@ -513,16 +540,31 @@ impl Journal {
             .write_all(text.as_bytes())
             .map_err(io_err(&path))?;
         self.events.flush().map_err(io_err(&path))?;
+        if let Some(echo) = &mut self.echo {
+            // The echo is a view: a closed standard output does not stop the journal.
+            if echo
+                .write_all(text.as_bytes())
+                .and_then(|()| echo.flush())
+                .is_err()
+            {
+                self.echo = None;
+            }
+        }
         self.tick()
     }
 
-    /// Syncs if the last sync is [`SYNC_PERIOD`] old (call it when idle too).
+    /// Syncs if the last sync is [`SYNC_PERIOD`] old, else hands the rows to the OS if the last
+    /// flush is the flush period old (call it when idle too).
     ///
     /// # Errors
     /// The sync failed.
     pub fn tick(&mut self) -> Result<(), JournalError> {
         if self.last_sync.elapsed() >= SYNC_PERIOD {
             self.sync()?;
+        } else if self.last_flush.elapsed() >= self.flush_period {
+            let raw = self.dir.join(RAW_FILE);
+            self.raw.flush().map_err(io_err(&raw))?;
+            self.last_flush = Instant::now();
         }
         Ok(())
     }
@@ -539,6 +581,7 @@ impl Journal {
         self.events.flush().map_err(io_err(&ev))?;
         self.events.get_ref().sync_data().map_err(io_err(&ev))?;
         self.last_sync = Instant::now();
+        self.last_flush = self.last_sync;
         Ok(())
     }
 

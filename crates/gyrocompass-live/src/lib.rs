@@ -15,6 +15,7 @@ pub mod gyro;
 pub mod journal;
 pub mod nmea;
 pub mod runner;
+pub mod session;
 pub mod table;
 pub mod transport;
 pub mod uri;

@@ -39,14 +39,24 @@ pub struct LabelledSample<'a> {
     pub temperature_c: Option<f64>,
 }
 
-/// Where labelled samples go (the session, later; a collector in tests).
+/// Where labelled samples go (the measurement session of `gyrocompass run`, a collector in
+/// tests). Every sample the runner journals is handed on in the same order, labelled as its row
+/// was written; a dwell's rows stay labelled unless [`SampleSink::dwell_abandoned`] says they
+/// were unlabelled.
 pub trait SampleSink {
     /// One sample, in time order.
     fn sample(&mut self, sample: &LabelledSample<'_>);
-    /// The dwell of (`cycle`, `step`) was abandoned: forget its samples.
+    /// The dwell of (`cycle`, `step`) was abandoned (gyro lost, stop request) and its rows
+    /// unlabelled in the journal: forget its samples as a dwell.
     fn dwell_abandoned(&mut self, _cycle: u32, _step: usize) {}
+    /// The dwell of (`cycle`, `step`) has all its samples (its last one was the previous
+    /// [`SampleSink::sample`]); its rows stay labelled.
+    fn dwell_completed(&mut self, _cycle: u32, _step: usize) {}
     /// A cycle's steps are complete.
     fn cycle_complete(&mut self, _cycle: u32) {}
+    /// Events the sink wants journalled (e.g. a cycle's result), taken after each batch of
+    /// samples and after each cycle.
+    fn drain_events(&mut self, _out: &mut Vec<Event>) {}
 }
 
 /// Options of a run.
@@ -146,6 +156,15 @@ pub struct Runner<'a, T: Table, G: GyroSource, K: SampleSink> {
 }
 
 impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
+    fn journal_sink_events(&mut self) -> Result<(), JournalError> {
+        let mut events = Vec::new();
+        self.sink.drain_events(&mut events);
+        for e in &events {
+            self.journal.event(e)?;
+        }
+        Ok(())
+    }
+
     fn table_error(&mut self, e: &T::Error, now: f64) -> RunError {
         let _ = self.table.stop();
         let kind = e.kind();
@@ -217,7 +236,9 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                                 label: label.clone(),
                                 reason: "stop request".into(),
                             })?;
+                            self.sink.dwell_abandoned(cycle, step);
                         }
+                        self.journal_sink_events()?;
                         self.journal.event(&Event::Stopped {
                             time_s: self.clock.now_s(),
                         })?;
@@ -324,6 +345,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                                         samples,
                                     })?;
                                     phase = Phase::Done;
+                                    self.sink.dwell_completed(cycle, step);
                                 }
                             }
                             SourceEvent::Dropped { reason, count } => {
@@ -363,6 +385,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                             }
                         }
                     }
+                    self.journal_sink_events()?;
                     if matches!(phase, Phase::Done) || repeat {
                         break;
                     }
@@ -378,6 +401,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                 cycle,
             })?;
             self.sink.cycle_complete(cycle);
+            self.journal_sink_events()?;
             summary.cycles_completed += 1;
             cycle += 1;
             step = 0;

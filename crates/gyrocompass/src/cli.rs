@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
     // No wrapping: the examples of every `--help` are single command lines to paste, and the
     // prose around them is wrapped in the source (each help text keeps its own line breaks).
     term_width = 0,
-    after_help = "EXIT STATUS:\n  0  success\n  1  bad data (the message names file:line:column)\n  2  bad usage"
+    after_help = "EXIT STATUS:\n  0  success\n  1  bad data (the message names file:line:column)\n  2  bad usage\n  130  run: stopped by SIGINT/SIGTERM"
 )]
 pub struct Cli {
     /// The subcommand to run.
@@ -43,4 +43,6 @@ pub enum Command {
     Montecarlo(crate::cmd::montecarlo::MonteCarloArgs),
     /// Design the schedule with the smallest predicted azimuth error in a time budget.
     Design(crate::cmd::design::DesignArgs),
+    /// Run the cyclogram live on a gyro and a table: journal every sample, results after each cycle, NMEA heading.
+    Run(crate::cmd::run::RunArgs),
 }

@@ -9,6 +9,21 @@ pub const EXIT_DATA: i32 = 1;
 /// Exit code for bad usage (unknown option value, conflicting flags, missing input file).
 pub const EXIT_USAGE: i32 = 2;
 
+/// Exit code of a run ended by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+/// A run stopped by a signal after writing its results: its line, and exit code 130.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
 /// An error in the user's invocation rather than in their data: exit code 2.
 #[derive(Debug)]
 pub struct UsageError(pub String);
@@ -92,6 +107,11 @@ pub fn report(result: anyhow::Result<()>) -> i32 {
     // A failing stderr has nowhere to report to; the exit code still says what happened.
     let _ = writeln!(io::stderr().lock(), "gyrocompass: {}", one_line(&err));
     if err
+        .chain()
+        .any(|c| c.downcast_ref::<Interrupted>().is_some())
+    {
+        EXIT_INTERRUPTED
+    } else if err
         .chain()
         .any(|c| c.downcast_ref::<UsageError>().is_some())
         || kinds.into_iter().any(is_usage_kind)

@@ -12,6 +12,7 @@ pub mod pipeline_args;
 pub mod predict;
 pub mod process;
 pub mod report;
+pub mod run;
 pub mod simulate;
 
 use crate::cli::{Cli, Command};
@@ -29,5 +30,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Predict(args) => predict::run(args),
         Command::Montecarlo(args) => montecarlo::run(args),
         Command::Design(args) => design::run(args),
+        Command::Run(args) => run::run(args),
     }
 }
