@@ -223,6 +223,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     elevation_deg: target.elevation_deg,
                 })?;
                 let mut phase = Phase::Moving { since_s: now };
+                let mut outside_rows = 0u64;
                 let mut repeat = false;
                 loop {
                     if self.stop.load(Ordering::Relaxed) {
@@ -277,7 +278,10 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                         }
                     }
                     if let Phase::Settling { until_s } = phase {
-                        if now >= until_s {
+                        // At least one row outside the dwell first: the log contract has no
+                        // other boundary between two dwells at the same position (U1″ of one
+                        // cycle and U1 of the next, a move of zero size).
+                        if now >= until_s && outside_rows > 0 {
                             dwell_offset = self.journal.raw_offset();
                             phase = Phase::Dwell { samples: 0 };
                         }
@@ -309,6 +313,9 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                                     })?;
                                 }
                                 let lab = in_dwell.then_some(label.as_str());
+                                if !in_dwell {
+                                    outside_rows += 1;
+                                }
                                 self.journal.row(&Row {
                                     time_s,
                                     rate_dph: smp.rate_dph,

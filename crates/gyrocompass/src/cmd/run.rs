@@ -275,7 +275,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             }
             e => anyhow::Error::new(e),
         })?;
-    journal.set_flush_period(Duration::from_secs_f64(1.0 / args.speed.max(1.0)));
+    // Every row goes to the OS as it is written (one write a row: 1000/s for a KVH at 1 kHz), so
+    // a kill -9 loses nothing written and a power cut at most the last second (the fsync).
+    journal.set_flush_period(Duration::ZERO);
     let mode = if args.jsonl {
         journal.set_echo(Box::new(std::io::stdout()));
         ViewMode::Jsonl
