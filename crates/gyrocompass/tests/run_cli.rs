@@ -488,25 +488,24 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
     assert!(times.windows(2).all(|w| w[1] > w[0]));
 }
 
+/// `run` on the simulated bench at 1000× into `dir`, with `extra` flags.
+fn sim_run(dir: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.args([
+        "run", "--gyro", "sim", "--table", "sim", "--speed", "1000", "-o",
+    ])
+    .arg(dir)
+    .args(extra)
+    .stderr(Stdio::piped());
+    c
+}
+
 #[test]
 fn sigterm_writes_the_results_prints_a_summary_and_exits_130() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("campaign");
-    let mut child = bin()
-        .args([
-            "run",
-            "--gyro",
-            "sim",
-            "--table",
-            "sim",
-            "--speed",
-            "1000",
-            "--until-stopped",
-            "-o",
-            dir.to_str().unwrap(),
-        ])
+    let mut child = sim_run(&dir, &["--until-stopped"])
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     wait_for_event(&dir, &mut child, |e| e["event"] == "cycle_result");
@@ -545,24 +544,9 @@ fn nmea_heading_on_udp_with_valid_checksums() {
     let port = socket.local_addr().unwrap().port();
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("campaign");
-    let mut child = bin()
-        .args([
-            "run",
-            "--gyro",
-            "sim",
-            "--table",
-            "sim",
-            "--speed",
-            "1000",
-            "--nmea",
-            &format!("udp://127.0.0.1:{port}"),
-            "--nmea-period",
-            "20",
-            "-o",
-            dir.to_str().unwrap(),
-        ])
+    let target = format!("udp://127.0.0.1:{port}");
+    let mut child = sim_run(&dir, &["--nmea", &target, "--nmea-period", "20"])
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let mut sentences = Vec::new();
