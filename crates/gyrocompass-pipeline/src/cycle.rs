@@ -15,6 +15,7 @@ use crate::cyclogram::Cyclogram;
 use crate::dwell::DwellReport;
 use crate::error::{InputError, InputErrorKind};
 use crate::plausibility::{self, MeasuredEarthRate};
+use crate::warning::CycleWarning;
 
 /// The dwells of one cycle.
 #[derive(Debug, Clone, PartialEq)]
@@ -252,7 +253,7 @@ pub struct LsqReport {
     /// Degrees of freedom.
     pub dof: usize,
     /// Whether σ comes from the stated dwell σ (`stated`) or the residuals (`residuals`).
-    pub sigma_source: Option<&'static str>,
+    pub sigma_source: Option<LsqSigmaSource>,
     /// The horizontal signal is not clearly above its uncertainty.
     pub weak_horizontal: bool,
 }
@@ -260,8 +261,16 @@ pub struct LsqReport {
 impl LsqReport {
     fn from_solution(s: &LsqSolution) -> Self {
         let (az, lat, source) = match (s.azimuth_sigma_stated_rad, s.azimuth_sigma_rad) {
-            (Some(a), _) => (Some(a), s.latitude_sigma_stated_rad, Some("stated")),
-            (None, Some(a)) => (Some(a), s.latitude_sigma_rad, Some("residuals")),
+            (Some(a), _) => (
+                Some(a),
+                s.latitude_sigma_stated_rad,
+                Some(LsqSigmaSource::Stated),
+            ),
+            (None, Some(a)) => (
+                Some(a),
+                s.latitude_sigma_rad,
+                Some(LsqSigmaSource::Residuals),
+            ),
             (None, None) => (None, None, None),
         };
         Self {
@@ -281,6 +290,28 @@ impl LsqReport {
             weak_horizontal: s.weak_horizontal,
         }
     }
+}
+
+/// Where the σ of the `lsq` block comes from (`lsq.sigma_source` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LsqSigmaSource {
+    /// The stated dwell σ (`--dwell-sigma`): `stated`.
+    Stated,
+    /// The residuals of the fit: `residuals`.
+    Residuals,
+}
+
+/// Where the dwell σ behind the closed forms' σ comes from (`sigma_source` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SigmaSource {
+    /// The stated dwell σ (`--dwell-sigma`): `stated`.
+    Stated,
+    /// The least-squares residuals: `lsq-residuals`.
+    LsqResiduals,
+    /// The RMS of the dwells' batch-means σ: `dwell-scatter`.
+    DwellScatter,
 }
 
 /// The headline numbers of a cycle, from the chosen estimator.
@@ -331,7 +362,7 @@ pub struct CycleReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub latitude_typeset_deg: Option<f64>,
     /// Where the dwell σ for the closed-form σ came from: `stated`, `lsq-residuals`, `dwell-scatter`.
-    pub sigma_source: Option<&'static str>,
+    pub sigma_source: Option<SigmaSource>,
     /// The dwell σ used, °/h.
     pub dwell_sigma_dph: Option<f64>,
     /// U0_h by eq. 10 (needs --latitude), °/h.
@@ -353,8 +384,8 @@ pub struct CycleReport {
     pub lsq: Option<LsqReport>,
     /// The headline estimator's numbers.
     pub headline: Headline,
-    /// Quality warnings (weak signal, estimator failures).
-    pub warnings: Vec<String>,
+    /// Quality warnings (weak signal, estimator failures), written as their text.
+    pub warnings: Vec<CycleWarning>,
 }
 
 /// Roles of the paper's closed forms: positions at θ = 0, 90, 180, 270° and up, down.
@@ -429,15 +460,16 @@ pub fn estimate_cycle(
     let lsq = match lsq_with(options.bias_model, kappa) {
         Ok(s) => Some(s),
         Err(e) => {
-            warnings.push(format!("lsq ({}): {e}", options.bias_model.name()));
+            warnings.push(CycleWarning::Lsq {
+                bias_model: options.bias_model,
+                error: e,
+            });
             None
         }
     };
     let lsq_report = lsq.as_ref().map(LsqReport::from_solution);
     if lsq_report.as_ref().is_some_and(|l| l.weak_horizontal) {
-        warnings.push(
-            "weak horizontal signal: the azimuth is not clearly above its uncertainty".into(),
-        );
+        warnings.push(CycleWarning::WeakHorizontal);
     }
 
     // The paper's closed forms on the first occurrence of each role.
@@ -467,7 +499,7 @@ pub fn estimate_cycle(
             .and_then(|r| match paper::solve(r, options.k_ratio) {
                 Ok(s) => Some(s),
                 Err(e) => {
-                    warnings.push(format!("paper: {e}"));
+                    warnings.push(CycleWarning::Paper(e));
                     None
                 }
             });
@@ -516,15 +548,17 @@ pub fn estimate_cycle(
         }
     };
     if options.estimator == Estimator::Paper && paper_solution.is_none() && rates.is_none() {
-        warnings
-            .push("paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees".into());
+        warnings.push(CycleWarning::PaperLacksPositions);
     }
 
-    warnings.extend(plausibility::warning(&measured_earth_rate(
-        lsq.as_ref(),
-        paper_solution.as_ref(),
-        bias_scale.as_ref(),
-    )));
+    warnings.extend(
+        plausibility::warning(&measured_earth_rate(
+            lsq.as_ref(),
+            paper_solution.as_ref(),
+            bias_scale.as_ref(),
+        ))
+        .map(CycleWarning::ImplausibleEarthRate),
+    );
 
     let start_s = cycle.dwells.first().map_or(0.0, |d| d.start_s);
     let end_s = cycle.dwells.last().map_or(0.0, |d| d.end_s);
@@ -596,17 +630,17 @@ fn dwell_sigma(
     dwells: &[DwellReport],
     lsq: Option<&LsqSolution>,
     stated: Option<f64>,
-) -> (Option<&'static str>, Option<f64>) {
+) -> (Option<SigmaSource>, Option<f64>) {
     if let Some(s) = stated {
-        return (Some("stated"), Some(s));
+        return (Some(SigmaSource::Stated), Some(s));
     }
     if let Some(s) = lsq.and_then(|l| l.residual_sigma).filter(|s| *s > 0.0) {
-        return (Some("lsq-residuals"), Some(s));
+        return (Some(SigmaSource::LsqResiduals), Some(s));
     }
     let sig: Vec<f64> = dwells.iter().filter_map(|d| d.value_sigma_dph).collect();
     if sig.is_empty() {
         return (None, None);
     }
     let rms = (sig.iter().map(|s| s * s).sum::<f64>() / sig.len() as f64).sqrt();
-    (Some("dwell-scatter"), Some(rms))
+    (Some(SigmaSource::DwellScatter), Some(rms))
 }

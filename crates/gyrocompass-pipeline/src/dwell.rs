@@ -12,6 +12,7 @@ use gyrocompass_core::reduction::{self, Reduction};
 
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
+use crate::segment::inferred::InferredEvidence;
 use crate::segment::{FoundDwell, SegmentationMode};
 
 /// A sampling interval larger than this many times the dwell's median interval is a gap in time.
@@ -78,9 +79,9 @@ pub struct DwellReport {
     pub temperature_c: Option<f64>,
     /// How the dwell was found: `label`, `table` or `inferred`.
     pub segmentation: SegmentationMode,
-    /// Evidence for an inferred dwell.
-    #[serde(skip_serializing_if = "String::is_empty")]
-    pub segmentation_note: String,
+    /// Evidence for an inferred dwell, written as its text.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segmentation_note: Option<InferredEvidence>,
     /// Samples cut by `--settle`.
     pub settle_cut: usize,
     /// Median sampling interval, s.
@@ -116,7 +117,11 @@ pub fn reduce_dwell(
     options: &DwellOptions,
     path: &str,
 ) -> Result<DwellReport, InputError> {
-    let FoundDwell { dwell, mode, note } = found;
+    let FoundDwell {
+        dwell,
+        mode,
+        evidence,
+    } = found;
     let label = cyclogram.labels[dwell.position].clone();
     let spec = &cyclogram.positions[dwell.position];
     let times = &dwell.times_s;
@@ -200,7 +205,7 @@ pub fn reduce_dwell(
         temperature_c: (dwell.temperature_count > 0)
             .then(|| dwell.temperature_sum_c / dwell.temperature_count as f64),
         segmentation: mode,
-        segmentation_note: note,
+        segmentation_note: evidence,
         settle_cut: cut,
         sample_interval_s: interval_s,
         lines: [
@@ -258,7 +263,7 @@ mod tests {
                 ..RawDwell::default()
             },
             mode: SegmentationMode::Label,
-            note: String::new(),
+            evidence: None,
         }
     }
 

@@ -20,3 +20,4 @@ pub mod pipeline;
 pub mod plausibility;
 pub mod segment;
 pub mod session;
+pub mod warning;

@@ -12,7 +12,7 @@ use crate::error::{InputError, InputErrorKind};
 use crate::segment::inferred::{InferredOptions, InferredSegmenter};
 use crate::segment::label::LabelSegmenter;
 use crate::segment::table::{TableOptions, TableSegmenter};
-use crate::segment::Segmenter;
+use crate::segment::{SegmentationMode, Segmenter};
 use crate::source::{LogLayout, LogOptions, SkipLog, TimeUnit};
 
 /// Which segmentation to use.
@@ -77,7 +77,7 @@ pub struct FileReport {
     /// The header's layout.
     pub layout: LogLayout,
     /// Segmentation used: `label`, `table` or `inferred`.
-    pub segmentation: &'static str,
+    pub segmentation: SegmentationMode,
     /// Median sampling interval of the dwells, s.
     pub sample_interval_s: Option<f64>,
     /// Series numbers in this file.
@@ -174,7 +174,7 @@ pub(crate) fn make_segmenter(
     options: &ProcessOptions,
     layout: &LogLayout,
     path: &str,
-) -> Result<(Box<dyn Segmenter>, &'static str), InputError> {
+) -> Result<(Box<dyn Segmenter>, SegmentationMode), InputError> {
     use SegmentationChoice as S;
     let choice = match options.segmentation {
         S::Auto if layout.has_position => S::Label,
@@ -187,7 +187,7 @@ pub(crate) fn make_segmenter(
             Box::new(LabelSegmenter::new(
                 label_split_gap_s(&options.cyclogram).max(options.dwell.max_gap_s.unwrap_or(0.0)),
             )),
-            "label",
+            SegmentationMode::Label,
         )),
         S::Label => Err(InputError::file(
             path,
@@ -199,7 +199,7 @@ pub(crate) fn make_segmenter(
                 options.segment.table,
                 path,
             )?),
-            "table",
+            SegmentationMode::Table,
         )),
         S::Table => Err(InputError::file(
             path,
@@ -211,7 +211,7 @@ pub(crate) fn make_segmenter(
                 options.segment.inferred,
                 path,
             )?),
-            "inferred",
+            SegmentationMode::Inferred,
         )),
     }
 }

@@ -27,8 +27,9 @@ use crate::pipeline::{
     make_segmenter, FileReport, InputReport, OptionsEcho, ProcessOptions, ProcessReport,
     SegmentOptions, SegmentationChoice,
 };
-use crate::segment::{FoundDwell, Segmenter};
+use crate::segment::{FoundDwell, SegmentationMode, Segmenter};
 use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog, TimeUnit};
+use crate::warning::CycleWarning;
 
 /// How the position of a sample ([`Sample::line`]) is counted in a source.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -549,7 +550,10 @@ impl<'a> Session<'a> {
                 report.headline = match e.headline(&report, self.options) {
                     Ok(h) => h,
                     Err(message) => {
-                        report.warnings.push(format!("{}: {message}", e.name()));
+                        report.warnings.push(CycleWarning::Estimator {
+                            name: e.name(),
+                            message,
+                        });
                         Headline {
                             estimator: e.name(),
                             azimuth_deg: None,
@@ -624,7 +628,7 @@ struct Parts {
     last_min_interval_s: Option<f64>,
     warnings: Vec<String>,
     series_sources: Vec<String>,
-    modes: Vec<&'static str>,
+    modes: Vec<SegmentationMode>,
 }
 
 /// The report: campaign statistics per series and over all, computed once, and the echo.
@@ -713,7 +717,12 @@ fn build_report(
             .first()
             .and_then(|f| f.sample_interval_s)
             .map(|dt| 1.0 / dt),
-        segmentation: parts.modes.join(","),
+        segmentation: parts
+            .modes
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(","),
         files: parts.files,
         options: OptionsEcho {
             cyclogram: opts.cyclogram.name.clone(),

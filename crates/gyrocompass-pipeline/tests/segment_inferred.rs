@@ -236,8 +236,8 @@ fn segment(
 /// The trims a dwell's note reports at its start and end, s.
 fn trims_s(d: &FoundDwell) -> (f64, f64) {
     let number = |key: &str| -> f64 {
-        let at = d.note.find(key).expect("note names the trims") + key.len();
-        d.note[at..]
+        let at = d.note().find(key).expect("note names the trims") + key.len();
+        d.note()[at..]
             .split(' ')
             .next()
             .and_then(|v| v.parse().ok())
@@ -253,16 +253,16 @@ fn check(found: &[FoundDwell], truth: &[TrueDwell], rate_hz: f64) -> f64 {
         found.len(),
         truth.len(),
         "one dwell per true dwell: {:#?}",
-        found.iter().map(|d| &d.note).collect::<Vec<_>>()
+        found.iter().map(|d| d.note()).collect::<Vec<_>>()
     );
     let mut worst: f64 = 0.0;
     for (f, t) in found.iter().zip(truth) {
         assert_eq!(f.mode, SegmentationMode::Inferred);
-        assert_eq!(f.dwell.position, positions[t.step], "{}", f.note);
+        assert_eq!(f.dwell.position, positions[t.step], "{}", f.note());
         assert!(
-            f.note.contains(&format!("step {}/8", t.step + 1)),
+            f.note().contains(&format!("step {}/8", t.step + 1)),
             "{}",
-            f.note
+            f.note()
         );
         let first = f.dwell.times_s[0];
         let last = *f.dwell.times_s.last().unwrap();
@@ -272,13 +272,13 @@ fn check(found: &[FoundDwell], truth: &[TrueDwell], rate_hz: f64) -> f64 {
             "dwell {first}..{last} outside truth {}..{}: {}",
             t.start_s,
             t.end_s,
-            f.note
+            f.note()
         );
         let (trim_start, trim_end) = trims_s(f);
         let start_err = first - trim_start - t.start_s;
         let end_err = last + 1.0 / rate_hz + trim_end - t.end_s;
         if std::env::var_os("SEGMENT_DEBUG").is_some() {
-            eprintln!("{start_err:+.2} {end_err:+.2} {}", f.note);
+            eprintln!("{start_err:+.2} {end_err:+.2} {}", f.note());
         }
         worst = worst.max(start_err.abs()).max(end_err.abs());
     }
@@ -298,7 +298,10 @@ fn paper_cyclogram_at_1_hz_with_gaps_between_cycles() {
     );
     // One cycle (960 s of dwells + moves) at 1 Hz, never the whole log.
     assert!(held <= 1300, "held {held} samples");
-    eprintln!("1 Hz worst boundary error {worst:.2} s; {}", found[1].note);
+    eprintln!(
+        "1 Hz worst boundary error {worst:.2} s; {}",
+        found[1].note()
+    );
 }
 
 #[test]
@@ -327,7 +330,7 @@ fn back_to_back_cycles_and_a_log_that_starts_mid_cycle() {
     let found = found.unwrap();
     // The partly logged U3 is found too (from the log start); the truth list starts at U4.
     let (partial, rest) = found.split_first().unwrap();
-    assert_eq!(partial.dwell.position, 2, "{}", partial.note);
+    assert_eq!(partial.dwell.position, 2, "{}", partial.note());
     let worst = check(rest, &truth, 1.0);
     assert!(
         worst <= BOUNDARY_TOLERANCE_S,

@@ -126,17 +126,17 @@ fn check(found: &[FoundDwell], sink: &Collect) -> f64 {
     );
     let mut worst: f64 = 0.0;
     for (f, t) in found.iter().zip(&sink.truth) {
-        assert_eq!(cyclogram.labels[f.dwell.position], t.label, "{}", f.note);
+        assert_eq!(cyclogram.labels[f.dwell.position], t.label, "{}", f.note());
         let first = f.dwell.times_s[0];
         let last = *f.dwell.times_s.last().unwrap();
         assert!(
             first >= t.start_s && last <= t.end_s,
             "{first}..{last} outside {t:?}: {}",
-            f.note
+            f.note()
         );
         let number = |key: &str| -> f64 {
-            let at = f.note.find(key).unwrap() + key.len();
-            f.note[at..].split(' ').next().unwrap().parse().unwrap()
+            let at = f.note().find(key).unwrap() + key.len();
+            f.note()[at..].split(' ').next().unwrap().parse().unwrap()
         };
         let (trim_start, trim_end) = (number("trimmed "), number("s at the start, "));
         if std::env::var_os("SEGMENT_DEBUG").is_some() {
@@ -144,7 +144,7 @@ fn check(found: &[FoundDwell], sink: &Collect) -> f64 {
                 "{:+.2} {:+.2} {}",
                 first - trim_start - t.start_s,
                 last + trim_end - t.end_s,
-                f.note
+                f.note()
             );
         }
         worst = worst
@@ -208,7 +208,7 @@ fn coverage(found: &[FoundDwell], sink: &Collect) -> (f64, f64, usize) {
                 t.label,
                 first - t.start_s,
                 t.end_s - last,
-                f.note
+                f.note()
             );
         }
         sum += fraction;

@@ -36,7 +36,7 @@ impl LabelSegmenter {
             out.push(FoundDwell {
                 dwell,
                 mode: SegmentationMode::Label,
-                note: String::new(),
+                evidence: None,
             });
         }
     }

@@ -12,6 +12,7 @@ pub mod table;
 
 use crate::error::InputError;
 use crate::source::Sample;
+use inferred::InferredEvidence;
 
 /// How a dwell was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -108,8 +109,17 @@ pub struct FoundDwell {
     pub dwell: RawDwell,
     /// How it was found.
     pub mode: SegmentationMode,
-    /// For inferred dwells, a short account of the evidence (else empty).
-    pub note: String,
+    /// For inferred dwells, the evidence they were found on.
+    pub evidence: Option<InferredEvidence>,
+}
+
+impl FoundDwell {
+    /// The evidence as text (`segmentation_note` in the JSON; empty without evidence).
+    pub fn note(&self) -> String {
+        self.evidence
+            .as_ref()
+            .map_or_else(String::new, ToString::to_string)
+    }
 }
 
 /// A segmenter: fed samples in time order, yields dwells as they end.

@@ -241,7 +241,7 @@ impl TableSegmenter {
             out.push(FoundDwell {
                 dwell,
                 mode: SegmentationMode::Table,
-                note: String::new(),
+                evidence: None,
             });
         }
     }

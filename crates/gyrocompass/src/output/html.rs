@@ -325,7 +325,7 @@ fn warnings(h: &mut String, r: &ProcessReport) {
                 "series {} cycle {}: {}",
                 c.series,
                 c.index,
-                escape(w)
+                escape(&w.to_string())
             ));
         }
     }
@@ -396,7 +396,7 @@ fn provenance(h: &mut String, r: &ProcessReport, prov: &Provenance) -> anyhow::R
             n(f.map(|f| f.rows_outside_dwells)),
             n(f.map(|f| f.rows_settle_cut)),
             n(f.map(|f| f.rows_skipped)),
-            escape(f.map_or("–", |f| f.segmentation)),
+            escape(f.map_or("–", |f| f.segmentation.name())),
             opt(f.and_then(|f| f.sample_interval_s), 4),
             escape(
                 &f.map(|f| {

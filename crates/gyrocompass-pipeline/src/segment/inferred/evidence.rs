@@ -431,3 +431,156 @@ pub(super) fn push_capped(pool: &mut VecDeque<f64>, v: f64) {
     }
     pool.push_back(v);
 }
+
+/// The evidence an inferred dwell was found on (`segmentation_note` in the JSON, as the text of
+/// its [`Display`](std::fmt::Display)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InferredEvidence {
+    /// The cyclogram step the dwell was fitted to, from 0.
+    pub step: usize,
+    /// Number of steps of the cyclogram.
+    pub steps: usize,
+    /// The step's label.
+    pub label: String,
+    /// Start of the dwell as placed, before trimming, s.
+    pub start_s: f64,
+    /// End of the dwell as placed, before trimming, s.
+    pub end_s: f64,
+    /// Score of the boundary before the dwell, σ (`None`: no boundary seen there).
+    pub score_before: Option<f64>,
+    /// Score of the boundary after the dwell, σ.
+    pub score_after: Option<f64>,
+    /// Length of the move before the dwell as fitted, s.
+    pub move_before_s: Option<f64>,
+    /// How the dwell was placed.
+    pub placement: Placement,
+    /// Cut by the end of the record.
+    pub cut_by_record_end: bool,
+    /// Trimmed at the start, s.
+    pub trim_before_s: f64,
+    /// Trimmed at the end, s.
+    pub trim_after_s: f64,
+    /// How the record's phase was found (the record's first dwell only).
+    pub phase: Option<PhaseEvidence>,
+}
+
+/// How an inferred dwell was placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// By the template fit, next to an anchoring boundary.
+    TemplateFit,
+    /// By the timing of its neighbours alone (no anchoring boundary next to it).
+    TimingAlone,
+    /// From the moves located next to it ([`InferredOptions::locate_moves`](super::InferredOptions::locate_moves)).
+    LocatedMoves,
+}
+
+/// How the phase of a record (the step its data begin with) was found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PhaseEvidence {
+    /// The best fit beat every fit with another phase by a clear margin.
+    BestFit {
+        /// The next best phase's extra cost, σ² of a level difference.
+        next_best_sigma2: f64,
+    },
+    /// No clear winner: the record was taken to start a cycle.
+    Ambiguous {
+        /// The next best phase's extra cost, σ² of a level difference.
+        next_best_sigma2: f64,
+    },
+}
+
+impl std::fmt::Display for InferredEvidence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let score = |s: Option<f64>| s.map_or("none".to_string(), |s| format!("{s:.1}σ"));
+        write!(
+            f,
+            "template fit step {}/{} ({}) {:.1}–{:.1} s; boundary scores {} before, {} after",
+            self.step + 1,
+            self.steps,
+            self.label,
+            self.start_s,
+            self.end_s,
+            score(self.score_before),
+            score(self.score_after),
+        )?;
+        if let Some(m) = self.move_before_s {
+            write!(f, ", move before {m:.0} s")?;
+        }
+        match self.placement {
+            Placement::TemplateFit => {}
+            Placement::TimingAlone => f.write_str(", placed by timing alone")?,
+            Placement::LocatedMoves => f.write_str(", placed from the located moves")?,
+        }
+        if self.cut_by_record_end {
+            f.write_str(", cut by the end of the record")?;
+        }
+        write!(
+            f,
+            "; trimmed {:.1} s at the start, {:.1} s at the end",
+            self.trim_before_s, self.trim_after_s
+        )?;
+        match self.phase {
+            None => Ok(()),
+            Some(PhaseEvidence::BestFit { next_best_sigma2 }) => {
+                write!(f, "; phase by best fit (next best phase +{next_best_sigma2:.0}σ²)")
+            }
+            Some(PhaseEvidence::Ambiguous { next_best_sigma2 }) => write!(
+                f,
+                "; phase ambiguous (next best +{next_best_sigma2:.1}σ²), record taken to start a cycle"
+            ),
+        }
+    }
+}
+
+impl serde::Serialize for InferredEvidence {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn evidence_reads_as_the_segmentation_note() {
+        let mut e = InferredEvidence {
+            step: 0,
+            steps: 8,
+            label: "U1".into(),
+            start_s: 1822.5,
+            end_s: 1942.5,
+            score_before: None,
+            score_after: Some(408.46),
+            move_before_s: Some(9.0),
+            placement: Placement::TemplateFit,
+            cut_by_record_end: false,
+            trim_before_s: 8.0,
+            trim_after_s: 8.0,
+            phase: Some(PhaseEvidence::BestFit {
+                next_best_sigma2: 181_424.2,
+            }),
+        };
+        assert_eq!(
+            e.to_string(),
+            "template fit step 1/8 (U1) 1822.5–1942.5 s; boundary scores none before, 408.5σ after, move before 9 s; trimmed 8.0 s at the start, 8.0 s at the end; phase by best fit (next best phase +181424σ²)"
+        );
+        e.placement = Placement::TimingAlone;
+        e.cut_by_record_end = true;
+        e.move_before_s = None;
+        e.phase = Some(PhaseEvidence::Ambiguous {
+            next_best_sigma2: 3.04,
+        });
+        assert_eq!(
+            e.to_string(),
+            "template fit step 1/8 (U1) 1822.5–1942.5 s; boundary scores none before, 408.5σ after, placed by timing alone, cut by the end of the record; trimmed 8.0 s at the start, 8.0 s at the end; phase ambiguous (next best +3.0σ²), record taken to start a cycle"
+        );
+        e.placement = Placement::LocatedMoves;
+        e.phase = None;
+        assert_eq!(
+            serde_json::to_string(&e).unwrap(),
+            "\"template fit step 1/8 (U1) 1822.5–1942.5 s; boundary scores none before, 408.5σ after, placed from the located moves, cut by the end of the record; trimmed 8.0 s at the start, 8.0 s at the end\""
+        );
+    }
+}

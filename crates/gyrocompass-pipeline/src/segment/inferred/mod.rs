@@ -76,6 +76,7 @@ use std::collections::VecDeque;
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
 use crate::source::Sample;
+pub use evidence::{InferredEvidence, PhaseEvidence, Placement};
 use stream::Record;
 
 /// Scale from the median absolute deviation to the standard deviation of a normal distribution

@@ -4,7 +4,7 @@
 
 use std::collections::VecDeque;
 
-use super::evidence::{push_capped, Noise};
+use super::evidence::{push_capped, InferredEvidence, Noise, PhaseEvidence, Placement};
 use super::template::{fit_template, Elem, Fit, Kind, Window};
 use super::{Bin, Held, InferredSegmenter};
 use crate::error::{InputError, InputErrorKind};
@@ -53,8 +53,8 @@ pub(super) struct Record {
     /// Largest level change seen at a boundary of the record so far, °/h: the scale of
     /// [`min_step_ratio`](super::InferredOptions::min_step_ratio).
     largest_step_dph: f64,
-    /// How the phase was found, for the note of the record's first emitted dwell.
-    phase_note: String,
+    /// How the phase was found, for the evidence of the record's first emitted dwell.
+    phase: Option<PhaseEvidence>,
 }
 
 impl Record {
@@ -71,7 +71,7 @@ impl Record {
             unanchored_streak: 0,
             dwells: 0,
             largest_step_dph: 0.0,
-            phase_note: String::new(),
+            phase: None,
         }
     }
 
@@ -133,7 +133,7 @@ impl InferredSegmenter {
         all: bool,
         out: &mut Vec<FoundDwell>,
     ) -> Result<(), InputError> {
-        let (from, fit, w, phase_note) = match rec.track {
+        let (from, fit, w, phase) = match rec.track {
             Some(t) => {
                 let context = self.level_bins + 2 * self.half_bins;
                 let from = t.prev_start.max(t.anchor.saturating_sub(context));
@@ -155,13 +155,13 @@ impl InferredSegmenter {
                         "the cyclogram's template does not fit".into(),
                     ));
                 };
-                (from, fit, w, String::new())
+                (from, fit, w, None)
             }
             None => {
                 let from = rec.base;
                 let w = self.window(rec, from);
-                let (fit, note) = self.acquire(rec, &w)?;
-                (from, fit, w, note)
+                let (fit, phase) = self.acquire(rec, &w)?;
+                (from, fit, w, phase)
             }
         };
         let noise = self.noise(&w, &fit);
@@ -219,7 +219,7 @@ impl InferredSegmenter {
             }
         }
         if rec.track.is_none() {
-            rec.phase_note = phase_note;
+            rec.phase = phase;
         }
         for d in &decided {
             self.commit(rec, d, noise, out)?;
@@ -228,7 +228,11 @@ impl InferredSegmenter {
     }
 
     /// Finds the phase of a record: the best template over every starting step.
-    fn acquire(&self, rec: &Record, w: &Window) -> Result<(Fit, String), InputError> {
+    fn acquire(
+        &self,
+        rec: &Record,
+        w: &Window,
+    ) -> Result<(Fit, Option<PhaseEvidence>), InputError> {
         let n = w.len();
         let penalty = self.move_penalty(w);
         let mut fits: Vec<(f64, usize, Fit)> = Vec::new();
@@ -286,12 +290,10 @@ impl InferredSegmenter {
         let rival_sigma2 = (rival - best_j) / unit;
         if rival - best_j >= margin {
             let fit = fits.swap_remove(best_i).2;
-            let note = if rival.is_finite() {
-                format!("; phase by best fit (next best phase +{rival_sigma2:.0}σ²)")
-            } else {
-                String::new()
-            };
-            return Ok((fit, note));
+            let phase = rival.is_finite().then_some(PhaseEvidence::BestFit {
+                next_best_sigma2: rival_sigma2,
+            });
+            return Ok((fit, phase));
         }
         // Ambiguous: take the fit that starts a cycle, if it is among the best.
         let starts_cycle = |f: &Fit| {
@@ -309,9 +311,9 @@ impl InferredSegmenter {
         match start {
             Some(i) => Ok((
                 fits.swap_remove(i).2,
-                format!(
-                    "; phase ambiguous (next best +{rival_sigma2:.1}σ²), record taken to start a cycle"
-                ),
+                Some(PhaseEvidence::Ambiguous {
+                    next_best_sigma2: rival_sigma2,
+                }),
             )),
             None => Err(self.refuse(
                 from_s,
@@ -356,7 +358,7 @@ impl InferredSegmenter {
             .iter()
             .any(|s| s.is_some_and(|s| s >= o.min_score));
         let mut trim_s = o.margin_s;
-        let mut how = String::new();
+        let mut placement = Placement::TemplateFit;
         if d.edge {
             // With one end unseen, the smoothed flank of the one move it has can pull the dwell
             // toward that move by up to half the smoothing length.
@@ -391,7 +393,7 @@ impl InferredSegmenter {
                 ));
             }
             trim_s += (self.move_hi_bins - self.move_lo_bins) as f64 * o.bin_s;
-            how = ", placed by timing alone".to_string();
+            placement = Placement::TimingAlone;
         }
         rec.dwells += 1;
         let (mut trim_before_s, mut trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
@@ -405,7 +407,7 @@ impl InferredSegmenter {
             );
             trim_before_s = o.located_margin_s + if settle_unseen { o.extra_move_s } else { 0.0 };
             trim_after_s = o.located_margin_s;
-            how.push_str(", placed from the located moves");
+            placement = Placement::LocatedMoves;
         }
         let ta = start_s + trim_before_s;
         let tb = end_s - trim_after_s;
@@ -422,14 +424,6 @@ impl InferredSegmenter {
                 self.outside += 1;
             }
         }
-        let move_note = d.move_before_bins.map_or(String::new(), |m| {
-            format!(", move before {:.0} s", m as f64 * o.bin_s)
-        });
-        let cut = if d.truncated {
-            ", cut by the end of the record"
-        } else {
-            ""
-        };
         let kept_s = dwell
             .times_s
             .first()
@@ -437,17 +431,24 @@ impl InferredSegmenter {
             .map_or(0.0, |(a, b)| b - a);
         let too_short = d.partial && kept_s < o.min_partial_s;
         if !dwell.is_empty() && !too_short {
-            let phase_note = std::mem::take(&mut rec.phase_note);
             out.push(FoundDwell {
                 dwell,
                 mode: SegmentationMode::Inferred,
-                note: format!(
-                    "template fit step {}/{} ({label}) {start_s:.1}–{end_s:.1} s; boundary scores {} before, {} after{move_note}{how}{cut}; trimmed {trim_before_s:.1} s at the start, {trim_after_s:.1} s at the end{phase_note}",
-                    d.step + 1,
-                    self.n_steps(),
-                    score(d.before),
-                    score(d.after),
-                ),
+                evidence: Some(InferredEvidence {
+                    step: d.step,
+                    steps: self.n_steps(),
+                    label,
+                    start_s,
+                    end_s,
+                    score_before: d.before,
+                    score_after: d.after,
+                    move_before_s: d.move_before_bins.map(|m| m as f64 * o.bin_s),
+                    placement,
+                    cut_by_record_end: d.truncated,
+                    trim_before_s,
+                    trim_after_s,
+                    phase: rec.phase.take(),
+                }),
             });
         } else {
             // Too little of a cut dwell is left to be worth a value: its rows are outside.

@@ -1,0 +1,94 @@
+//! Quality warnings of a cycle: typed here, written in the JSON (`cycles[].warnings[]`) and the
+//! table as their text.
+
+use std::fmt;
+
+use gyrocompass_core::estimate::least_squares::BiasModel;
+use gyrocompass_core::CoreError;
+
+/// One quality warning of a cycle. Its [`Display`](fmt::Display) is the text of the JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CycleWarning {
+    /// The least-squares solution with the `lsq` block's bias model failed.
+    Lsq {
+        /// The bias model of the `lsq` block.
+        bias_model: BiasModel,
+        /// Why it failed.
+        error: CoreError,
+    },
+    /// The horizontal signal is not clearly above its uncertainty.
+    WeakHorizontal,
+    /// The paper's closed forms failed.
+    Paper(CoreError),
+    /// The paper's closed forms are the headline but a horizontal position is missing.
+    PaperLacksPositions,
+    /// The measured Earth rate fails the plausibility check (the text of
+    /// [`plausibility::warning`](crate::plausibility::warning)).
+    ImplausibleEarthRate(String),
+    /// A headline estimator beyond the built-in ones failed on this cycle.
+    Estimator {
+        /// The estimator's name.
+        name: &'static str,
+        /// Its message.
+        message: String,
+    },
+}
+
+impl fmt::Display for CycleWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CycleWarning::ImplausibleEarthRate(text) => f.write_str(text),
+            CycleWarning::Lsq { bias_model, error } => {
+                write!(f, "lsq ({}): {error}", bias_model.name())
+            }
+            CycleWarning::WeakHorizontal => f.write_str(
+                "weak horizontal signal: the azimuth is not clearly above its uncertainty",
+            ),
+            CycleWarning::Paper(error) => write!(f, "paper: {error}"),
+            CycleWarning::PaperLacksPositions => f.write_str(
+                "paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees",
+            ),
+            CycleWarning::Estimator { name, message } => write!(f, "{name}: {message}"),
+        }
+    }
+}
+
+impl serde::Serialize for CycleWarning {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn warnings_read_and_serialise_as_their_text() {
+        let lsq = CycleWarning::Lsq {
+            bias_model: BiasModel::Linear,
+            error: CoreError::NoSamples,
+        };
+        assert_eq!(
+            lsq.to_string(),
+            format!("lsq (linear): {}", CoreError::NoSamples)
+        );
+        assert_eq!(
+            CycleWarning::WeakHorizontal.to_string(),
+            "weak horizontal signal: the azimuth is not clearly above its uncertainty"
+        );
+        assert_eq!(
+            CycleWarning::PaperLacksPositions.to_string(),
+            "paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees"
+        );
+        let gls = CycleWarning::Estimator {
+            name: "gls",
+            message: "no noise model".into(),
+        };
+        assert_eq!(gls.to_string(), "gls: no noise model");
+        assert_eq!(
+            serde_json::to_string(&vec![CycleWarning::WeakHorizontal, gls]).unwrap(),
+            "[\"weak horizontal signal: the azimuth is not clearly above its uncertainty\",\"gls: no noise model\"]"
+        );
+    }
+}
