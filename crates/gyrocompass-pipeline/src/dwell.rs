@@ -110,7 +110,8 @@ impl DwellReport {
 /// Reduces a found dwell. `path` names the file in errors.
 ///
 /// # Errors
-/// [`InputErrorKind::DwellTooShort`] (time range named), [`InputErrorKind::GapInDwell`].
+/// [`InputErrorKind::DwellTooShort`] (time range named), [`InputErrorKind::GapInDwell`],
+/// [`InputErrorKind::NonFiniteDwell`] when the value or a spread overflows.
 pub fn reduce_dwell(
     found: FoundDwell,
     cyclogram: &Cyclogram,
@@ -188,6 +189,28 @@ pub fn reduce_dwell(
         reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
     }
     .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
+    let last_line = dwell.lines.last().copied().unwrap_or(first_line);
+    let non_finite = [
+        ("value", Some(r.value)),
+        ("raw spread", r.raw_std),
+        ("reduced spread", r.reduced_std),
+        ("σ of the value", r.value_sigma),
+    ]
+    .into_iter()
+    .find_map(|(quantity, v)| v.filter(|v| !v.is_finite()).map(|v| (quantity, v)));
+    if let Some((quantity, value)) = non_finite {
+        return Err(at(
+            dwell.lines[cut],
+            InputErrorKind::NonFiniteDwell {
+                label,
+                start_s: used_times[0],
+                end_s,
+                lines: [dwell.lines[cut], last_line],
+                quantity,
+                value,
+            },
+        ));
+    }
     Ok(DwellReport {
         label,
         theta_deg: spec.theta_deg,
@@ -208,10 +231,7 @@ pub fn reduce_dwell(
         segmentation_note: evidence,
         settle_cut: cut,
         sample_interval_s: interval_s,
-        lines: [
-            dwell.lines[cut],
-            dwell.lines.last().copied().unwrap_or(first_line),
-        ],
+        lines: [dwell.lines[cut], last_line],
         step: 0,
         repeat: false,
         position: dwell.position,
@@ -284,6 +304,37 @@ mod tests {
         assert_eq!(d.n, 110);
         assert!((d.value_dph - 5.0).abs() < 1e-12);
         assert_eq!(d.lines, [20, 129]);
+    }
+
+    #[test]
+    fn a_dwell_whose_spread_overflows_is_refused() {
+        // ±1e200 °/h: finite samples whose squares overflow (the spread comes out NaN), which
+        // would be written as null.
+        let times: Vec<f64> = (0..60).map(f64::from).collect();
+        let rates: Vec<f64> = (0..60)
+            .map(|i| if i % 2 == 0 { 1e200 } else { -1e200 })
+            .collect();
+        let e = reduce_dwell(
+            found(&times, &rates),
+            &Cyclogram::paper(),
+            &DwellOptions::default(),
+            "f.csv",
+        )
+        .unwrap_err();
+        assert!(matches!(e.kind(), InputErrorKind::NonFiniteDwell { .. }));
+        assert_eq!(
+            e.to_string(),
+            "f.csv:10: dwell U2 from 0 s to 59 s (lines 10–69): its raw spread is NaN, not a finite number: the rates are too large to reduce (check the rate unit and --rate-scale)"
+        );
+        // A sum that overflows (the compensated sum gives NaN) is named as the value.
+        let e = reduce_dwell(
+            found(&times, &[f64::MAX; 60]),
+            &Cyclogram::paper(),
+            &DwellOptions::default(),
+            "f.csv",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("its value is NaN,"), "{e}");
     }
 
     #[test]

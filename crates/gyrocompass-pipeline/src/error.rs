@@ -118,6 +118,24 @@ pub enum InputErrorKind {
         /// The `--max-gap` in force, s (`None`: no gap is accepted).
         max_gap_s: Option<f64>,
     },
+    /// A dwell's reduced value or spread is not a finite number: its rates are so large that
+    /// the sums overflow double precision (e.g. a wrong `--rate-scale`). Written as `null` it
+    /// would break the JSON's promise of a number, so the dwell is refused.
+    #[error("dwell {label} from {start_s} s to {end_s} s (lines {}–{}): its {quantity} is {value}, not a finite number: the rates are too large to reduce (check the rate unit and --rate-scale)", .lines[0], .lines[1])]
+    NonFiniteDwell {
+        /// The dwell's label.
+        label: String,
+        /// First sample time used, s.
+        start_s: f64,
+        /// Last sample time, s.
+        end_s: f64,
+        /// First and last line of the dwell's samples used.
+        lines: [u64; 2],
+        /// The quantity: `value`, `raw spread`, `reduced spread` or `σ of the value`.
+        quantity: &'static str,
+        /// Its value (±inf or NaN).
+        value: f64,
+    },
     /// A cycle misses positions of the cyclogram.
     #[error("cycle {cycle} of series {series} is missing position {missing} before {found} (the cyclogram order is {order})")]
     MissingPosition {

@@ -26,6 +26,7 @@ const CASES: &[(&str, &[&str], &str)] = &[
     ("short-dwell.csv", &[], ":2: dwell U1 from 0 s to 9 s has 10.0 s of samples, less than --min-dwell 30 s"),
     ("gap-in-dwell.csv", &[], ":42: gap in time inside dwell U1: 6 s between samples at 39 s and 45 s (sampling interval 1 s); accept gaps with --max-gap SECONDS"),
     ("missing-position.csv", &[], ":92: cycle 1 of series 1 is missing position U3 before U4 (the cyclogram order is U1 U2 U3 U4 U1 U5 U6 U1)"),
+    ("huge-rate.csv", &[], ":2: dwell U1 from 0 s to 59 s (lines 2–61): its raw spread is NaN, not a finite number: the rates are too large to reduce (check the rate unit and --rate-scale)"),
     ("no-dwells.csv", &[], ": no dwells found (no rows with a position label or steady table reading)"),
     ("semicolon-decimal-comma.csv", &[], ": missing column time_s (the header is one field \"time_s;rate_dph;position\": wrong --delimiter?)"),
     ("semicolon-decimal-comma.csv", &["--delimiter", ";"], ":2:2: column rate_dph: \"1,5\" is not a number"),
