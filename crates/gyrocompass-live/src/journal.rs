@@ -10,17 +10,18 @@ use std::io::{self, BufRead, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use gyrocompass_io::log::columns;
 use serde::{Deserialize, Serialize};
 
 /// The journal's columns, in the log contract's names.
 pub const RAW_COLUMNS: [&str; 7] = [
-    "time_s",
-    "rate_dph",
-    "position",
-    "table_azimuth_deg",
-    "table_elevation_deg",
-    "run",
-    "temperature_c",
+    columns::TIME_S,
+    columns::RATE_DPH,
+    columns::POSITION,
+    columns::TABLE_AZIMUTH_DEG,
+    columns::TABLE_ELEVATION_DEG,
+    columns::RUN,
+    columns::TEMPERATURE_C,
 ];
 /// File names in the campaign directory.
 pub const RAW_FILE: &str = "raw.csv";

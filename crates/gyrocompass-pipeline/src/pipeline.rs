@@ -13,7 +13,7 @@ use crate::segment::inferred::{InferredOptions, InferredSegmenter};
 use crate::segment::label::LabelSegmenter;
 use crate::segment::table::{TableOptions, TableSegmenter};
 use crate::segment::{SegmentationMode, Segmenter};
-use crate::source::{LogLayout, LogOptions, SkipLog, TimeUnit};
+use crate::source::{columns, LogLayout, LogOptions, SkipLog, TimeUnit};
 
 /// Which segmentation to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -191,7 +191,7 @@ pub(crate) fn make_segmenter(
         )),
         S::Label => Err(InputError::file(
             path,
-            InputErrorKind::MissingColumn("position".into()),
+            InputErrorKind::MissingColumn(columns::POSITION.into()),
         )),
         S::Table if layout.has_table_angles => Ok((
             Box::new(TableSegmenter::new(

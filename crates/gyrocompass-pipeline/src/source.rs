@@ -7,6 +7,29 @@ use gyrocompass_core::units::RateUnit;
 
 use crate::error::{InputError, InputErrorKind};
 
+/// The column names of the log contract (`docs/log-format.md`), in one place for the reader, the
+/// simulator's writer and the live journal.
+pub mod columns {
+    /// Sample time, s (or `--time-unit`).
+    pub const TIME_S: &str = "time_s";
+    /// Gyro output, °/h.
+    pub const RATE_DPH: &str = "rate_dph";
+    /// Gyro output, °/s.
+    pub const RATE_DPS: &str = "rate_dps";
+    /// Gyro output, rad/s.
+    pub const RATE_RADPS: &str = "rate_radps";
+    /// Dwell label, empty while the table moves or settles.
+    pub const POSITION: &str = "position";
+    /// Indexer reading of θ, degrees.
+    pub const TABLE_AZIMUTH_DEG: &str = "table_azimuth_deg";
+    /// Indexer elevation, degrees.
+    pub const TABLE_ELEVATION_DEG: &str = "table_elevation_deg";
+    /// Power-on identifier.
+    pub const RUN: &str = "run";
+    /// Sensor temperature, °C.
+    pub const TEMPERATURE_C: &str = "temperature_c";
+}
+
 /// How to read a log's columns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogOptions {
@@ -67,7 +90,7 @@ impl Default for LogOptions {
     fn default() -> Self {
         Self {
             delimiter: b',',
-            time_column: "time_s".to_string(),
+            time_column: columns::TIME_S.to_string(),
             rate_column: None,
             rate_unit: None,
             rate_scale: 1.0,
@@ -178,8 +201,8 @@ impl LogLayout {
     /// `rate_dph`, `position`): a simulator's rows or a device that knows its table position.
     pub fn labelled() -> Self {
         Self {
-            time_column: "time_s".into(),
-            rate_column: "rate_dph".into(),
+            time_column: columns::TIME_S.into(),
+            rate_column: columns::RATE_DPH.into(),
             rate_unit: "dph".into(),
             has_position: true,
             has_table_angles: false,

@@ -4,6 +4,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use gyrocompass_pipeline::source::columns;
 use gyrocompass_pipeline::Cyclogram;
 
 use crate::engine::{simulate, Row, Sink};
@@ -99,23 +100,29 @@ impl<W: Write> CsvSink<W> {
                 1.0 / model.output.counts_per_dph
             ));
         }
-        header.push_str(if counts {
-            "time_s,rate_counts"
-        } else {
-            "time_s,rate_dph"
-        });
+        // Raw counts are not a rate of the contract: `rate_counts` is processed with
+        // `--rate-column`, as the comment above says.
+        let mut names = vec![
+            columns::TIME_S,
+            if counts {
+                "rate_counts"
+            } else {
+                columns::RATE_DPH
+            },
+        ];
         if columns.labels {
-            header.push_str(",position");
+            names.push(columns::POSITION);
         }
         if columns.table_angles {
-            header.push_str(",table_azimuth_deg,table_elevation_deg");
+            names.extend([columns::TABLE_AZIMUTH_DEG, columns::TABLE_ELEVATION_DEG]);
         }
         if columns.run {
-            header.push_str(",run");
+            names.push(columns::RUN);
         }
         if columns.temperature {
-            header.push_str(",temperature_c");
+            names.push(columns::TEMPERATURE_C);
         }
+        header.push_str(&names.join(","));
         header.push('\n');
         Self {
             out,

@@ -21,7 +21,7 @@ use gyrocompass_core::units::RateUnit;
 use crate::error::{InputError, InputErrorKind};
 
 pub use gyrocompass_pipeline::source::{
-    LogLayout, LogOptions, Sample, SkipLog, TimeUnit, SKIP_MESSAGES_KEPT,
+    columns, LogLayout, LogOptions, Sample, SkipLog, TimeUnit, SKIP_MESSAGES_KEPT,
 };
 
 /// Column indices found in the header.
@@ -338,9 +338,9 @@ fn read_more(input: &mut dyn Read, buf: &mut Vec<u8>, want: usize) -> std::io::R
 
 /// Rate column names recognised by default, with their units.
 const RATE_COLUMNS: [(&str, RateUnit); 3] = [
-    ("rate_dph", RateUnit::Dph),
-    ("rate_dps", RateUnit::Dps),
-    ("rate_radps", RateUnit::Radps),
+    (columns::RATE_DPH, RateUnit::Dph),
+    (columns::RATE_DPS, RateUnit::Dps),
+    (columns::RATE_RADPS, RateUnit::Radps),
 ];
 
 fn resolve_columns(
@@ -394,9 +394,12 @@ fn resolve_columns(
                 [] => {
                     return Err(InputError::file(
                         path,
-                        InputErrorKind::MissingColumn(
-                            "rate_dph (or rate_dps, rate_radps; or give --rate-column)".into(),
-                        ),
+                        InputErrorKind::MissingColumn(format!(
+                            "{} (or {}, {}; or give --rate-column)",
+                            columns::RATE_DPH,
+                            columns::RATE_DPS,
+                            columns::RATE_RADPS
+                        )),
                     ))
                 }
                 [(c, u, _)] => (*c, options.rate_unit.unwrap_or(*u)),
@@ -419,11 +422,11 @@ fn resolve_columns(
     let columns = Columns {
         time,
         rate,
-        position: find("position"),
-        table_azimuth: find("table_azimuth_deg"),
-        table_elevation: find("table_elevation_deg"),
-        run: find("run"),
-        temperature: find("temperature_c"),
+        position: find(columns::POSITION),
+        table_azimuth: find(columns::TABLE_AZIMUTH_DEG),
+        table_elevation: find(columns::TABLE_ELEVATION_DEG),
+        run: find(columns::RUN),
+        temperature: find(columns::TEMPERATURE_C),
     };
     let used = [
         Some(columns.time),
