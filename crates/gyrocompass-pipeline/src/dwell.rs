@@ -13,6 +13,7 @@ use gyrocompass_core::stats;
 
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
+use crate::segment::inferred::InferredEvidence;
 use crate::segment::{FoundDwell, SegmentationMode};
 
 /// A sampling interval larger than this many times the dwell's median interval is a gap in time.
@@ -79,9 +80,9 @@ pub struct DwellReport {
     pub temperature_c: Option<f64>,
     /// How the dwell was found: `label`, `table` or `inferred`.
     pub segmentation: SegmentationMode,
-    /// Evidence for an inferred dwell.
-    #[serde(skip_serializing_if = "String::is_empty")]
-    pub segmentation_note: String,
+    /// Evidence for an inferred dwell, written as its text.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segmentation_note: Option<InferredEvidence>,
     /// Samples cut by `--settle`.
     pub settle_cut: usize,
     /// Median sampling interval, s.
@@ -110,14 +111,19 @@ impl DwellReport {
 /// Reduces a found dwell. `path` names the file in errors.
 ///
 /// # Errors
-/// [`InputErrorKind::DwellTooShort`] (time range named), [`InputErrorKind::GapInDwell`].
+/// [`InputErrorKind::DwellTooShort`] (time range named), [`InputErrorKind::GapInDwell`],
+/// [`InputErrorKind::NonFiniteDwell`] when the value or a spread overflows.
 pub fn reduce_dwell(
     found: FoundDwell,
     cyclogram: &Cyclogram,
     options: &DwellOptions,
     path: &str,
 ) -> Result<DwellReport, InputError> {
-    let FoundDwell { dwell, mode, note } = found;
+    let FoundDwell {
+        dwell,
+        mode,
+        evidence,
+    } = found;
     let label = cyclogram.labels[dwell.position].clone();
     let spec = &cyclogram.positions[dwell.position];
     let times = &dwell.times_s;
@@ -184,6 +190,28 @@ pub fn reduce_dwell(
         reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
     }
     .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
+    let last_line = dwell.lines.last().copied().unwrap_or(first_line);
+    let non_finite = [
+        ("value", Some(r.value)),
+        ("raw spread", r.raw_std),
+        ("reduced spread", r.reduced_std),
+        ("σ of the value", r.value_sigma),
+    ]
+    .into_iter()
+    .find_map(|(quantity, v)| v.filter(|v| !v.is_finite()).map(|v| (quantity, v)));
+    if let Some((quantity, value)) = non_finite {
+        return Err(at(
+            dwell.lines[cut],
+            InputErrorKind::NonFiniteDwell {
+                label,
+                start_s: used_times[0],
+                end_s,
+                lines: [dwell.lines[cut], last_line],
+                quantity,
+                value,
+            },
+        ));
+    }
     Ok(DwellReport {
         label,
         theta_deg: spec.theta_deg,
@@ -201,13 +229,10 @@ pub fn reduce_dwell(
         temperature_c: (dwell.temperature_count > 0)
             .then(|| dwell.temperature_sum_c / dwell.temperature_count as f64),
         segmentation: mode,
-        segmentation_note: note,
+        segmentation_note: evidence,
         settle_cut: cut,
         sample_interval_s: interval_s,
-        lines: [
-            dwell.lines[cut],
-            dwell.lines.last().copied().unwrap_or(first_line),
-        ],
+        lines: [dwell.lines[cut], last_line],
         step: 0,
         repeat: false,
         position: dwell.position,
@@ -255,7 +280,7 @@ mod tests {
                 ..RawDwell::default()
             },
             mode: SegmentationMode::Label,
-            note: String::new(),
+            evidence: None,
         }
     }
 
@@ -276,6 +301,37 @@ mod tests {
         assert_eq!(d.n, 110);
         assert!((d.value_dph - 5.0).abs() < 1e-12);
         assert_eq!(d.lines, [20, 129]);
+    }
+
+    #[test]
+    fn a_dwell_whose_spread_overflows_is_refused() {
+        // ±1e200 °/h: finite samples whose squares overflow (the spread comes out NaN), which
+        // would be written as null.
+        let times: Vec<f64> = (0..60).map(f64::from).collect();
+        let rates: Vec<f64> = (0..60)
+            .map(|i| if i % 2 == 0 { 1e200 } else { -1e200 })
+            .collect();
+        let e = reduce_dwell(
+            found(&times, &rates),
+            &Cyclogram::paper(),
+            &DwellOptions::default(),
+            "f.csv",
+        )
+        .unwrap_err();
+        assert!(matches!(e.kind(), InputErrorKind::NonFiniteDwell { .. }));
+        assert_eq!(
+            e.to_string(),
+            "f.csv:10: dwell U2 from 0 s to 59 s (lines 10–69): its raw spread is NaN, not a finite number: the rates are too large to reduce (check the rate unit and --rate-scale)"
+        );
+        // A sum that overflows (the compensated sum gives NaN) is named as the value.
+        let e = reduce_dwell(
+            found(&times, &[f64::MAX; 60]),
+            &Cyclogram::paper(),
+            &DwellOptions::default(),
+            "f.csv",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("its value is NaN,"), "{e}");
     }
 
     #[test]

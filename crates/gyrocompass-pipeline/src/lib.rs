@@ -22,3 +22,4 @@ pub mod plausibility;
 pub mod segment;
 pub mod session;
 pub mod text;
+pub mod warning;

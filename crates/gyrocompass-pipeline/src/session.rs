@@ -28,7 +28,7 @@ use crate::pipeline::{
     make_segmenter, FileReport, InputReport, OptionsEcho, ProcessOptions, ProcessReport,
     SegmentOptions, SegmentationChoice,
 };
-use crate::segment::{FoundDwell, Segmenter};
+use crate::segment::{FoundDwell, SegmentationMode, Segmenter};
 use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog, TimeUnit};
 
 /// How the position of a sample ([`Sample::line`]) is counted in a source.
@@ -591,7 +591,7 @@ struct Parts {
     last_min_interval_s: Option<f64>,
     warnings: Vec<String>,
     series_sources: Vec<String>,
-    modes: Vec<&'static str>,
+    modes: Vec<SegmentationMode>,
 }
 
 /// The report: campaign statistics per series and over all, computed once, and the echo.
@@ -680,7 +680,12 @@ fn build_report(
             .first()
             .and_then(|f| f.sample_interval_s)
             .map(|dt| 1.0 / dt),
-        segmentation: parts.modes.join(","),
+        segmentation: parts
+            .modes
+            .iter()
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(","),
         files: parts.files,
         options: OptionsEcho {
             cyclogram: opts.cyclogram.name.clone(),
@@ -947,7 +952,7 @@ mod tests {
         assert!(
             c.warnings
                 .iter()
-                .any(|w| w == "gls: needs a noise model (--noise FILE)"),
+                .any(|w| w.to_string() == "gls: needs a noise model (--noise FILE)"),
             "{:?}",
             c.warnings
         );
