@@ -123,6 +123,11 @@ pub struct OptionsEcho {
     pub segmentation: SegmentationChoice,
 }
 
+/// How many rejected-dwell messages are kept verbatim (the rest are counted by reason), like
+/// [`crate::source::SKIP_MESSAGES_KEPT`] for skipped rows: a log of millions of one-row dwells
+/// holds ten messages, not millions.
+pub const REJECTED_MESSAGES_KEPT: usize = 10;
+
 /// The `input` block of the report.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct InputReport {
@@ -136,8 +141,13 @@ pub struct InputReport {
     pub skipped: SkipLog,
     /// Dwells the segmentation found (used and rejected).
     pub dwells_found: usize,
-    /// Dwells rejected in lenient mode (too short, gap), with reasons.
+    /// The first [`REJECTED_MESSAGES_KEPT`] messages of the dwells rejected in lenient mode (too
+    /// short, gap); `dwells_rejected_count` says how many there were.
     pub dwells_rejected: Vec<String>,
+    /// Dwells rejected in lenient mode, all of them.
+    pub dwells_rejected_count: usize,
+    /// The rejected dwells by reason (only reasons that occurred).
+    pub dwells_rejected_reasons: std::collections::BTreeMap<String, usize>,
     /// Sampling rate of the first file's dwells, Hz.
     pub sample_rate_hz: Option<f64>,
     /// Segmentation modes used, comma-separated.

@@ -26,7 +26,7 @@ use crate::error::{InputError, InputErrorKind};
 pub use crate::estimator::CycleEstimator;
 use crate::pipeline::{
     make_segmenter, FileReport, InputReport, OptionsEcho, ProcessOptions, ProcessReport,
-    SegmentOptions, SegmentationChoice,
+    SegmentOptions, SegmentationChoice, REJECTED_MESSAGES_KEPT,
 };
 use crate::segment::{FoundDwell, Segmenter};
 use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog, TimeUnit};
@@ -511,7 +511,9 @@ impl<'a> Session<'a> {
                         InputErrorKind::DwellTooShort { .. } => 1,
                         _ => 2,
                     }] += 1;
-                    self.parts.dwells_rejected.push(e.to_string());
+                    if self.parts.dwells_rejected.len() < REJECTED_MESSAGES_KEPT {
+                        self.parts.dwells_rejected.push(e.to_string());
+                    }
                     out.push(Event::Warning(Warning::DwellRejected(e)));
                 }
                 Err(e) => return Err(e),
@@ -581,6 +583,7 @@ struct Parts {
     files: Vec<FileReport>,
     skipped: SkipLog,
     dwells_found: usize,
+    /// The first [`REJECTED_MESSAGES_KEPT`] rejection messages.
     dwells_rejected: Vec<String>,
     /// Rejections by reason: a gap, too short, other.
     rejected_by: [usize; 3],
@@ -675,6 +678,10 @@ fn build_report(
         skipped: parts.skipped,
         dwells_found: parts.dwells_found,
         dwells_rejected: parts.dwells_rejected,
+        dwells_rejected_count: parts.rejected_by.iter().sum(),
+        dwells_rejected_reasons: rejection_counts(&parts.rejected_by, opts)
+            .into_iter()
+            .collect(),
         sample_rate_hz: parts
             .files
             .first()
@@ -751,6 +758,15 @@ fn time_unit_hint(
 
 /// Why dwells were rejected, by reason, naming the option that decides each.
 fn rejection_reasons(by: &[usize; 3], options: &ProcessOptions) -> String {
+    rejection_counts(by, options)
+        .iter()
+        .map(|(why, n)| format!("{n} {why}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The rejections by reason (only the reasons that occurred), in the order gap, short, bad values.
+fn rejection_counts(by: &[usize; 3], options: &ProcessOptions) -> Vec<(String, usize)> {
     let gap = match options.dwell.max_gap_s {
         None => "for a gap in time (accept gaps with --max-gap SECONDS)".to_string(),
         Some(m) => format!("for a gap in time longer than --max-gap {m} s"),
@@ -760,12 +776,10 @@ fn rejection_reasons(by: &[usize; 3], options: &ProcessOptions) -> String {
         options.dwell.min_dwell_s
     );
     [gap, short, "for bad values".to_string()]
-        .iter()
-        .zip(by)
-        .filter(|(_, &n)| n > 0)
-        .map(|(why, n)| format!("{n} {why}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+        .into_iter()
+        .zip(by.iter().copied())
+        .filter(|&(_, n)| n > 0)
+        .collect()
 }
 
 /// Adds the time-unit hint to an error when the samples of a source are implausibly far apart.

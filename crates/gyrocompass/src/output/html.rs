@@ -345,7 +345,7 @@ fn warnings(h: &mut String, r: &ProcessReport) {
         i.rows_read,
         i.rows_skipped,
         if i.options.lenient { "on" } else { "off" },
-        i.dwells_rejected.len()
+        i.dwells_rejected_count
     );
     if !i.skipped.reasons.is_empty() {
         h.push_str("<table><thead><tr><th>skip reason</th><th>rows</th></tr></thead><tbody>\n");
@@ -366,7 +366,16 @@ fn warnings(h: &mut String, r: &ProcessReport) {
         h.push_str("</ul>\n");
     }
     if !i.dwells_rejected.is_empty() {
-        h.push_str("<p>Rejected dwells:</p>\n<ul>\n");
+        if i.dwells_rejected_count > i.dwells_rejected.len() {
+            let _ = writeln!(
+                h,
+                "<p>Rejected dwells (the first {} of {}):</p>\n<ul>",
+                i.dwells_rejected.len(),
+                i.dwells_rejected_count
+            );
+        } else {
+            h.push_str("<p>Rejected dwells:</p>\n<ul>\n");
+        }
         for m in &i.dwells_rejected {
             let _ = writeln!(h, "<li><code>{}</code></li>", escape(m));
         }

@@ -139,6 +139,14 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
     for m in &i.dwells_rejected {
         writeln!(out, "  dwell rejected: {m}")?;
     }
+    if i.dwells_rejected_count > i.dwells_rejected.len() {
+        writeln!(
+            out,
+            "  … {} more dwell(s) rejected ({} in all)",
+            i.dwells_rejected_count - i.dwells_rejected.len(),
+            i.dwells_rejected_count
+        )?;
+    }
     for w in &r.warnings {
         writeln!(out, "warning: {w}")?;
     }
