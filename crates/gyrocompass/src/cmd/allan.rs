@@ -214,7 +214,7 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
     drop(record);
 
     let fit = if args.fit {
-        Some(fit::fit(&rows).context("noise fit")?)
+        Some(fit::fit(&rows).map_err(allan_error)?)
     } else {
         None
     };
