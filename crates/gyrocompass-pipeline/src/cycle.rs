@@ -411,7 +411,11 @@ pub fn estimate_cycle(
 ) -> CycleReport {
     let cyclogram = &process.cyclogram;
     let options = &process.estimate;
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = cycle
+        .dwells
+        .iter()
+        .filter_map(|d| d.outliers.clone())
+        .collect();
     let obs = observations(&cycle.dwells, cyclogram, options.dwell_sigma_dph);
     let kappa = options.k_ratio.unwrap_or(1.0);
     let lsq_with = |model: BiasModel, k: f64| {

@@ -10,6 +10,7 @@
 
 use gyrocompass_core::reduction::{self, Reduction};
 use gyrocompass_core::stats;
+use gyrocompass_core::text::Num;
 
 use crate::cyclogram::Cyclogram;
 use crate::error::{InputError, InputErrorKind};
@@ -92,6 +93,10 @@ pub struct DwellReport {
     pub step: usize,
     /// Whether the step repeats an earlier position of the cycle.
     pub repeat: bool,
+    /// Samples far from the dwell's median (see [`outlier_warning`]): the warning naming the
+    /// worst, for the cycle's `warnings`; `None` for a clean dwell (not in the JSON).
+    #[serde(skip)]
+    pub outliers: Option<String>,
     /// Index of the position in the cyclogram's labels.
     #[serde(skip)]
     pub position: usize,
@@ -104,6 +109,65 @@ impl DwellReport {
     /// Mid-dwell time, s.
     pub fn mid_time_s(&self) -> f64 {
         0.5 * (self.start_s + self.end_s)
+    }
+}
+
+/// A sample further than this many robust σ (MAD × [`stats::MAD_TO_SIGMA`]) from its dwell's
+/// median is an outlier. Gaussian noise exceeds 10 σ with probability ~10⁻²³, ripple (a sine of
+/// amplitude a has a robust σ of 1.05 a) never, so no simulator preset's normal log and not the
+/// example campaign fires it; a single 1e12 °/h in a 1 Hz dwell (that moves its mean by 1e10) does.
+pub const OUTLIER_ROBUST_SIGMAS: f64 = 10.0;
+
+/// The least distance from the median, °/h, that is an outlier, whatever the spread: the Earth
+/// rate Ω. A noiseless dwell (robust σ 0) flags nothing smaller.
+pub const OUTLIER_FLOOR_DPH: f64 = 15.041_067;
+
+/// The warning for samples of a dwell beyond [`OUTLIER_ROBUST_SIGMAS`] robust σ (and at least
+/// [`OUTLIER_FLOOR_DPH`]) from its median: how many, and the worst one's line and value. `rates`
+/// and `lines` are the dwell's samples after the settle cut, `scratch` as long as `rates` (its
+/// contents are overwritten). `None` when no sample is that far.
+pub fn outlier_warning(
+    label: &str,
+    rates: &[f64],
+    lines: &[u64],
+    scratch: &mut [f64],
+) -> Option<String> {
+    let median = stats::median(scratch)?;
+    for (d, &x) in scratch.iter_mut().zip(rates) {
+        *d = (x - median).abs();
+    }
+    let sigma = stats::median(scratch)? * stats::MAD_TO_SIGMA;
+    let limit = (OUTLIER_ROBUST_SIGMAS * sigma).max(OUTLIER_FLOOR_DPH);
+    let mut count = 0usize;
+    let mut worst: Option<(usize, f64)> = None;
+    for (i, &x) in rates.iter().enumerate() {
+        let d = (x - median).abs();
+        if d > limit {
+            count += 1;
+            if worst.is_none_or(|(_, w)| d > w) {
+                worst = Some((i, d));
+            }
+        }
+    }
+    let (i, _) = worst?;
+    Some(format!(
+        "outlier in dwell {label} (lines {}–{}): {count} sample(s) beyond {} robust σ of the dwell's median {} °/h (robust σ {} °/h); the worst: line {}, {} °/h (the dwell's value includes it)",
+        lines.first().copied().unwrap_or(0),
+        lines.last().copied().unwrap_or(0),
+        Num(OUTLIER_ROBUST_SIGMAS),
+        Num(rounded(median)),
+        Num(rounded(sigma)),
+        lines.get(i).copied().unwrap_or(0),
+        Num(rates[i]),
+    ))
+}
+
+/// `x` to 4 decimals when that is short, for a message.
+fn rounded(x: f64) -> f64 {
+    if x.abs() < 1e9 {
+        (x * 1e4).round() / 1e4
+    } else {
+        x
     }
 }
 
@@ -177,6 +241,13 @@ pub fn reduce_dwell(
     }
     let window = reduction::preaverage_window(options.preaverage_s, interval_s);
     let mut rates = dwell.rates_dph[cut..].to_vec();
+    let outliers = outlier_warning(
+        &label,
+        &dwell.rates_dph[cut..],
+        &dwell.lines[cut..],
+        &mut rates,
+    );
+    rates.copy_from_slice(&dwell.rates_dph[cut..]);
     let r = if gap_count == 0 {
         reduction::reduce(&mut rates, options.reduction, window)
     } else {
@@ -210,6 +281,7 @@ pub fn reduce_dwell(
         ],
         step: 0,
         repeat: false,
+        outliers,
         position: dwell.position,
         run: dwell.run,
     })
