@@ -442,10 +442,10 @@ pub fn estimate_cycle(
 ) -> CycleReport {
     let cyclogram = &process.cyclogram;
     let options = &process.estimate;
-    let mut warnings: Vec<String> = cycle
+    let mut warnings: Vec<CycleWarning> = cycle
         .dwells
         .iter()
-        .filter_map(|d| d.outliers.clone())
+        .filter_map(|d| d.outliers.clone().map(CycleWarning::Outliers))
         .collect();
     let obs = observations(&cycle.dwells, cyclogram, options.dwell_sigma_dph);
     let kappa = options.k_ratio.unwrap_or(1.0);

@@ -22,6 +22,8 @@ pub enum CycleWarning {
     Paper(CoreError),
     /// The paper's closed forms are the headline but a horizontal position is missing.
     PaperLacksPositions,
+    /// Samples of a dwell far from its median (the text of the dwell's outlier check).
+    Outliers(String),
     /// The measured Earth rate fails the plausibility check (the text of
     /// [`plausibility::warning`](crate::plausibility::warning)).
     ImplausibleEarthRate(String),
@@ -37,7 +39,9 @@ pub enum CycleWarning {
 impl fmt::Display for CycleWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CycleWarning::ImplausibleEarthRate(text) => f.write_str(text),
+            CycleWarning::ImplausibleEarthRate(text) | CycleWarning::Outliers(text) => {
+                f.write_str(text)
+            }
             CycleWarning::Lsq { bias_model, error } => {
                 write!(f, "lsq ({}): {error}", bias_model.name())
             }
