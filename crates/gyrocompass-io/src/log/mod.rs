@@ -6,6 +6,20 @@
 //! Every row is checked (numbers, finiteness, strictly increasing time, known labels); a bad row
 //! is an [`InputError`] naming file, line and column, or, in lenient mode, a counted skip that the
 //! report lists ([`SkipLog`]).
+//!
+//! When a block is complete depends on the input:
+//! - a regular file ([`LogReader::open`] of a file): the block is filled to 1 MiB (reads of 64 KiB)
+//!   and ends at its last newline; the end of the file ends the last one;
+//! - a stream (`open` of a FIFO, tty or other non-regular file, and [`LogReader::from_reader`] of
+//!   any reader, standard input included): **a read that returned fewer bytes than asked ends the
+//!   block at its last newline**. A short read means the writer has nothing more for now, so the
+//!   whole lines read so far are parsed and handed over at once instead of waiting for 1 MiB (a
+//!   1 Hz serial line delivers each sample when its line ends); a partial line waits for its end.
+//!   The lines that came with the header are handed over before the first read after it. A fast
+//!   writer (full reads) still gives full blocks.
+//!
+//! The rule changes only where blocks end: the same lines are parsed the same way, with the same
+//! line numbers, samples and errors (tested against the file path on the example log).
 
 mod parse;
 
@@ -15,7 +29,7 @@ use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS, MAX_ABS_RATE_DPH};
-use parse::{Batch, Item, RowParser, RunField};
+use parse::{Batch, Delivery, Item, RowParser, RunField};
 
 use gyrocompass_core::units::RateUnit;
 
@@ -74,17 +88,35 @@ impl LogReader {
     /// be one of them (or empty).
     pub fn open(path: &Path, labels: &[String], options: &LogOptions) -> Result<Self, InputError> {
         let name = path.display().to_string();
-        let file = File::open(path)
-            .map_err(|e| InputError::file(&name, InputErrorKind::Io(e.to_string())))?;
-        Self::from_reader(Box::new(file), &name, labels, options)
+        let io_err = |e: std::io::Error| InputError::file(&name, InputErrorKind::Io(e.to_string()));
+        let file = File::open(path).map_err(io_err)?;
+        // A FIFO, a tty or a character device is a stream: its lines go out as they come.
+        let delivery = if file.metadata().map_err(io_err)?.is_file() {
+            Delivery::Blocks
+        } else {
+            Delivery::Prompt
+        };
+        Self::from_input(Box::new(file), &name, labels, options, delivery)
     }
 
-    /// Reads a log from any reader; `name` is used in messages.
+    /// Reads a log from any reader; `name` is used in messages. The reader is treated as a
+    /// stream: the whole lines of a read that returned fewer bytes than asked are delivered at
+    /// once (module doc), so a slow writer's samples come out as they are written.
     pub fn from_reader(
+        input: Box<dyn Read + Send>,
+        name: &str,
+        labels: &[String],
+        options: &LogOptions,
+    ) -> Result<Self, InputError> {
+        Self::from_input(input, name, labels, options, Delivery::Prompt)
+    }
+
+    fn from_input(
         mut input: Box<dyn Read + Send>,
         name: &str,
         labels: &[String],
         options: &LogOptions,
+        delivery: Delivery,
     ) -> Result<Self, InputError> {
         let io_err = |e: std::io::Error| InputError::file(name, InputErrorKind::Io(e.to_string()));
         // Find the header: the first line that is neither a comment nor blank. Each byte is
@@ -198,7 +230,16 @@ impl LogReader {
         std::thread::Builder::new()
             .name("log-reader".into())
             .spawn(move || {
-                parse::produce(input, buf, first_line, parser, BLOCK_BYTES, tx, recycle_rx)
+                parse::produce(
+                    input,
+                    buf,
+                    first_line,
+                    parser,
+                    BLOCK_BYTES,
+                    delivery,
+                    tx,
+                    recycle_rx,
+                )
             })
             .map_err(io_err)?;
         Ok(Self {
@@ -584,5 +625,204 @@ mod tests {
         assert_eq!(skipped.count, 2);
         assert_eq!(skipped.reasons["NaN or infinite"], 1);
         assert_eq!(skipped.reasons["time not increasing"], 1);
+    }
+
+    /// A stream that returns at most one queued chunk per read and blocks until the next one
+    /// is queued (0 bytes once the sender is gone): the slowest writer a reader can meet.
+    struct ChunkReader {
+        chunks: std::sync::mpsc::Receiver<Vec<u8>>,
+        pending: Vec<u8>,
+        at: usize,
+    }
+
+    impl ChunkReader {
+        fn new(chunks: std::sync::mpsc::Receiver<Vec<u8>>) -> Self {
+            Self {
+                chunks,
+                pending: Vec::new(),
+                at: 0,
+            }
+        }
+    }
+
+    impl Read for ChunkReader {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.at == self.pending.len() {
+                match self.chunks.recv() {
+                    Ok(chunk) => {
+                        self.pending = chunk;
+                        self.at = 0;
+                    }
+                    Err(_) => return Ok(0),
+                }
+            }
+            let n = buf.len().min(self.pending.len() - self.at);
+            buf[..n].copy_from_slice(&self.pending[self.at..self.at + n]);
+            self.at += n;
+            Ok(n)
+        }
+    }
+
+    /// Runs `next_sample` on its own thread and forwards each outcome (`None` at the end), so
+    /// that a reader that waits for more input fails the test instead of hanging it.
+    fn forward_samples(
+        mut reader: LogReader,
+    ) -> std::sync::mpsc::Receiver<Result<Option<Sample>, String>> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || loop {
+            let got = reader.next_sample().map_err(|e| e.to_string());
+            let end = !matches!(got, Ok(Some(_)));
+            if tx.send(got).is_err() || end {
+                return;
+            }
+        });
+        rx
+    }
+
+    /// Only a reader that failed to deliver waits this long (the handshakes decide the order).
+    const STUCK: std::time::Duration = std::time::Duration::from_secs(60);
+
+    #[test]
+    fn a_pipe_delivers_each_sample_before_the_writer_writes_the_next() {
+        let (pipe_in, mut pipe_out) = std::io::pipe().unwrap();
+        let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            pipe_out.write_all(b"time_s,rate_dph\n0,10\n").unwrap();
+            for i in 1..4 {
+                // Wait until the reader has handed over the previous sample.
+                go_rx.recv().unwrap();
+                pipe_out
+                    .write_all(format!("{i},{}\n", 10 + i).as_bytes())
+                    .unwrap();
+            }
+            go_rx.recv().unwrap();
+            // Dropping the pipe's end closes it.
+        });
+        let labels: Vec<String> = Vec::new();
+        let reader =
+            LogReader::from_reader(Box::new(pipe_in), "pipe", &labels, &LogOptions::default())
+                .unwrap();
+        let samples = forward_samples(reader);
+        for i in 0..4u32 {
+            let s = samples
+                .recv_timeout(STUCK)
+                .expect("the sample came before the writer wrote on")
+                .unwrap()
+                .unwrap();
+            assert_eq!(
+                (s.line, s.time_s, s.rate_dph),
+                (u64::from(i) + 2, f64::from(i), f64::from(10 + i))
+            );
+            go_tx.send(()).unwrap();
+        }
+        assert_eq!(samples.recv_timeout(STUCK).unwrap(), Ok(None));
+        writer.join().unwrap();
+    }
+
+    #[test]
+    fn a_one_line_per_read_stream_delivers_before_the_writer_closes() {
+        let (chunks_tx, chunks_rx) = std::sync::mpsc::channel();
+        for line in [
+            "# note\n",
+            "time_s,rate_dph,position\n",
+            "0.5,1,U1\n",
+            "1.5,2,U2\n",
+        ] {
+            chunks_tx.send(line.as_bytes().to_vec()).unwrap();
+        }
+        let labels = vec!["U1".to_string(), "U2".to_string()];
+        let reader = LogReader::from_reader(
+            Box::new(ChunkReader::new(chunks_rx)),
+            "serial",
+            &labels,
+            &LogOptions::default(),
+        )
+        .unwrap();
+        let samples = forward_samples(reader);
+        let first = samples.recv_timeout(STUCK).unwrap().unwrap().unwrap();
+        assert_eq!((first.line, first.position), (3, Some(0)));
+        let second = samples.recv_timeout(STUCK).unwrap().unwrap().unwrap();
+        assert_eq!((second.line, second.position), (4, Some(1)));
+        // A line in two pieces is one sample, delivered when its end comes.
+        chunks_tx.send(b"2.5,".to_vec()).unwrap();
+        chunks_tx.send(b"3,U1\n".to_vec()).unwrap();
+        let third = samples.recv_timeout(STUCK).unwrap().unwrap().unwrap();
+        assert_eq!((third.line, third.rate_dph), (5, 3.0));
+        drop(chunks_tx);
+        assert_eq!(samples.recv_timeout(STUCK).unwrap(), Ok(None));
+    }
+
+    /// Everything a reader gives: the samples, the runs, the rows, the skips and the error.
+    type Outcome = (Vec<Sample>, Vec<String>, u64, SkipLog, Option<String>);
+
+    fn drain(mut r: LogReader) -> Outcome {
+        let mut samples = Vec::new();
+        let error = loop {
+            match r.next_sample() {
+                Ok(Some(s)) => samples.push(s),
+                Ok(None) => break None,
+                Err(e) => break Some(e.to_string()),
+            }
+        };
+        (
+            samples,
+            r.runs().to_vec(),
+            r.rows(),
+            r.skipped().clone(),
+            error,
+        )
+    }
+
+    /// The outcome through `open` of a file and through a stream that gives one line per read.
+    fn file_and_stream(text: &[u8], options: &LogOptions) -> (Outcome, Outcome) {
+        let labels: Vec<String> = (1..=6).map(|i| format!("U{i}")).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.csv");
+        std::fs::write(&path, text).unwrap();
+        let name = path.display().to_string();
+        let from_file = drain(LogReader::open(&path, &labels, options).unwrap());
+        let (tx, rx) = std::sync::mpsc::channel();
+        for line in text.split_inclusive(|&b| b == b'\n') {
+            tx.send(line.to_vec()).unwrap();
+        }
+        drop(tx);
+        let stream =
+            LogReader::from_reader(Box::new(ChunkReader::new(rx)), &name, &labels, options);
+        (from_file, drain(stream.unwrap()))
+    }
+
+    #[test]
+    fn the_stream_path_gives_the_file_path_samples_lines_and_errors() {
+        let example = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/paper-campaign.csv"
+        ))
+        .unwrap();
+        let (file, stream) = file_and_stream(&example, &LogOptions::default());
+        assert_eq!(file.0.len(), 6240);
+        assert_eq!(file.4, None);
+        assert_eq!(file, stream);
+        // Bad rows: the same message at the same line and column, fatal or skipped.
+        let text = String::from_utf8(example).unwrap();
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines[3000] = "1e999,1,U1,21.0,p1";
+        lines[4000] = "5.5,x,U2,21.0,p1";
+        lines[5000] = "0.5,1,U2,21.0,p1";
+        let bad = lines.join("\n");
+        let (file, stream) = file_and_stream(bad.as_bytes(), &LogOptions::default());
+        assert!(
+            file.4.as_deref().is_some_and(|e| e.contains(":3001:1:")),
+            "{:?}",
+            file.4
+        );
+        assert_eq!(file, stream);
+        let lenient = LogOptions {
+            lenient: true,
+            ..LogOptions::default()
+        };
+        let (file, stream) = file_and_stream(bad.as_bytes(), &lenient);
+        assert_eq!(file.3.count, 3, "{:?}", file.3);
+        assert_eq!(file, stream);
     }
 }

@@ -636,29 +636,47 @@ fn send_io_error(tx: &SyncSender<Batch>, e: &std::io::Error) {
     });
 }
 
+/// How the producer decides that a block is complete (see the module doc of [`super`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Delivery {
+    /// A regular file: fill the block (the end of the input ends the last one).
+    Blocks,
+    /// A stream (pipe, FIFO, tty, socket, any reader): a read that returned fewer bytes than
+    /// asked ends the block at its last newline, so a slow writer's lines go out as they come.
+    Prompt,
+}
+
 /// The producer: reads whole-line blocks from `input` (after the `carry` already read), parses
 /// them on the rayon pool and sends them in order. Stops at the end, on an I/O error (sent as the
 /// last batch) or when the consumer hangs up.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn produce(
     mut input: Box<dyn Read + Send>,
     mut carry: Vec<u8>,
     mut line_no: u64,
     parser: RowParser,
     block_bytes: usize,
+    delivery: Delivery,
     tx: SyncSender<Batch>,
     recycle: Receiver<Vec<Item>>,
 ) {
+    let prompt = delivery == Delivery::Prompt;
     let mut eof = false;
+    // Whole lines that a short read left in `carry` go out before the next read: the header's
+    // reads have returned already, so the lines they brought are handed over at once.
+    let mut ready = prompt && memchr::memchr(b'\n', &carry).is_some();
     loop {
-        while !eof && carry.len() < block_bytes {
+        while !eof && !ready && carry.len() < block_bytes {
             // In steps of 64 KiB: a small input does not pay for zeroing a whole block.
             let want = (block_bytes - carry.len()).min(READ_STEP_BYTES);
             match read_more(&mut input, &mut carry, want) {
                 Ok(0) => eof = true,
-                Ok(_) => {}
+                // A short read: the writer has nothing more for now; do not wait to fill.
+                Ok(n) => ready = prompt && n < want && memchr::memrchr(b'\n', &carry).is_some(),
                 Err(e) => return send_io_error(&tx, &e),
             }
         }
+        ready = false;
         if carry.is_empty() {
             return;
         }
