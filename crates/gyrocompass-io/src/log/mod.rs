@@ -682,6 +682,28 @@ mod tests {
     /// Only a reader that failed to deliver waits this long (the handshakes decide the order).
     const STUCK: std::time::Duration = std::time::Duration::from_secs(60);
 
+    /// Takes `n` samples, letting the writer go on (`go`) only after each has arrived, then
+    /// the end of the input.
+    fn each_before_the_writer_goes_on(
+        samples: std::sync::mpsc::Receiver<Result<Option<Sample>, String>>,
+        go: &std::sync::mpsc::Sender<()>,
+        n: usize,
+    ) -> Vec<Sample> {
+        let mut got = Vec::with_capacity(n);
+        for _ in 0..n {
+            let sample = samples.recv_timeout(STUCK);
+            got.push(
+                sample
+                    .expect("a sample before the writer wrote on")
+                    .unwrap()
+                    .unwrap(),
+            );
+            go.send(()).unwrap();
+        }
+        assert_eq!(samples.recv_timeout(STUCK).unwrap(), Ok(None));
+        got
+    }
+
     #[test]
     fn a_pipe_delivers_each_sample_before_the_writer_writes_the_next() {
         let (pipe_in, mut pipe_out) = std::io::pipe().unwrap();
@@ -703,20 +725,46 @@ mod tests {
         let reader =
             LogReader::from_reader(Box::new(pipe_in), "pipe", &labels, &LogOptions::default())
                 .unwrap();
-        let samples = forward_samples(reader);
-        for i in 0..4u32 {
-            let s = samples
-                .recv_timeout(STUCK)
-                .expect("the sample came before the writer wrote on")
-                .unwrap()
-                .unwrap();
-            assert_eq!(
-                (s.line, s.time_s, s.rate_dph),
-                (u64::from(i) + 2, f64::from(i), f64::from(10 + i))
-            );
-            go_tx.send(()).unwrap();
+        let got = each_before_the_writer_goes_on(forward_samples(reader), &go_tx, 4);
+        let got: Vec<_> = got.iter().map(|s| (s.line, s.time_s, s.rate_dph)).collect();
+        assert_eq!(
+            got,
+            [
+                (2, 0.0, 10.0),
+                (3, 1.0, 11.0),
+                (4, 2.0, 12.0),
+                (5, 3.0, 13.0)
+            ]
+        );
+        writer.join().unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn open_of_a_fifo_delivers_each_sample_before_the_writer_writes_the_next() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("gyro.fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("no mkfifo: skipped");
+            return;
         }
-        assert_eq!(samples.recv_timeout(STUCK).unwrap(), Ok(None));
+        let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+        let path = fifo.clone();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            // Opening for writing waits for the reader's open.
+            let mut out = std::fs::OpenOptions::new().write(true).open(path).unwrap();
+            out.write_all(b"time_s,rate_dph\n0,10\n").unwrap();
+            go_rx.recv().unwrap();
+            out.write_all(b"1,11\n").unwrap();
+            go_rx.recv().unwrap();
+        });
+        let labels: Vec<String> = Vec::new();
+        let reader = LogReader::open(&fifo, &labels, &LogOptions::default()).unwrap();
+        let got = each_before_the_writer_goes_on(forward_samples(reader), &go_tx, 2);
+        let got: Vec<_> = got.iter().map(|s| (s.line, s.rate_dph)).collect();
+        assert_eq!(got, [(2, 10.0), (3, 11.0)]);
         writer.join().unwrap();
     }
 
