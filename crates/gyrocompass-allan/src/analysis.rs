@@ -132,6 +132,12 @@ fn finish_row(
     options: &Options,
     point: deviation::DevPoint,
 ) -> Result<TauRow, AllanError> {
+    if !point.deviation.is_finite() {
+        return Err(AllanError::NonFiniteDeviation {
+            kind: options.kind.name(),
+            tau_s: point.tau_s,
+        });
+    }
     let m = point.m;
     let id = noise_id::identify(record, options.kind, m);
     let alpha = id.map_or(DEFAULT_ALPHA, |i| i.alpha);

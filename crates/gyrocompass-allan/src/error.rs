@@ -49,6 +49,15 @@ pub enum AllanError {
         /// What is wrong.
         reason: String,
     },
+    /// A deviation that is not a finite number: the record's values or its length overflow the
+    /// sums of squared differences (`f64` tops out near 1.8e308).
+    #[error("the {kind} at tau = {tau_s:e} s is not a finite number (the values overflow the statistics)")]
+    NonFiniteDeviation {
+        /// The statistic's name.
+        kind: &'static str,
+        /// The averaging time, s.
+        tau_s: f64,
+    },
     /// The noise fit has too few usable points.
     #[error("noise fit: {got} usable tau points, need at least {need}")]
     FitTooFewPoints {

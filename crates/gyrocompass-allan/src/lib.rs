@@ -29,7 +29,8 @@
 //! - [`deviation`]: one statistic at one averaging factor, blocked and parallel (rayon).
 //! - [`taus`]: tau sets; [`noise_id`]: lag-1 ACF and B1 / R(n) identification; [`edf`]:
 //!   Greenhall's EDF and χ² intervals; [`analysis`]: all of it per tau; [`fit`]: IEEE 952 fit;
-//!   [`input`]: text (gzip) and raw sample files.
+//!   [`input`]: text (gzip) and raw sample files; [`timed`]: a record from a log's
+//!   `(time_s, rate)` pairs (uniform steps, gaps, τ0).
 //!
 //! # References
 //! IEEE Std 952-1997 (FOG test procedure, annex C), IEEE Std 1431-2004 (CVG), W. J. Riley, NIST
@@ -44,9 +45,11 @@ pub mod input;
 pub mod noise_id;
 pub mod phase;
 pub mod taus;
+pub mod timed;
 
 pub use analysis::{analyse, Options, TauRow};
 pub use deviation::{deviation, DevPoint, Kind};
 pub use error::AllanError;
 pub use phase::{InputKind, PhaseRecord, SampleBuffer};
 pub use taus::TauSet;
+pub use timed::{Timed, TimedError, TimedRecord};

@@ -14,6 +14,8 @@
 
 use rayon::prelude::*;
 
+use gyrocompass_core::units::{RateUnit, DEG_PER_RAD, S_PER_H};
+
 use crate::error::AllanError;
 
 /// Neumaier's compensated sum (Kahan–Babuška): the error does not grow with the count.
@@ -119,6 +121,22 @@ pub enum InputKind {
     Rate,
     /// Angle (phase): used as it is.
     Angle,
+}
+
+impl InputKind {
+    /// The factor that turns values in `unit` into the analysis's units: °/h for rate, °/h·s
+    /// for angle (degrees for `dph`/`dps`, radians for `radps`). `None` is raw: no conversion
+    /// (a clock's fractional frequency, or values in their own units).
+    pub fn factor(self, unit: Option<RateUnit>) -> f64 {
+        match (self, unit) {
+            (_, None) => 1.0,
+            (InputKind::Rate, Some(RateUnit::Dph)) => 1.0,
+            (InputKind::Rate, Some(RateUnit::Dps)) => S_PER_H,
+            (InputKind::Rate, Some(RateUnit::Radps)) => DEG_PER_RAD * S_PER_H,
+            (InputKind::Angle, Some(RateUnit::Dph | RateUnit::Dps)) => S_PER_H,
+            (InputKind::Angle, Some(RateUnit::Radps)) => DEG_PER_RAD * S_PER_H,
+        }
+    }
 }
 
 /// A phase record `x_0 … x_{N}` sampled every `tau0_s` seconds.

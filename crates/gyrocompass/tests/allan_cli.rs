@@ -504,3 +504,35 @@ fn table_and_csv_outputs() {
     );
     assert!(text.contains("white FM"));
 }
+
+#[test]
+fn values_that_overflow_the_statistics_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    // A rate of 1e300 °/h in a log: beyond the readers' ±1e150, the squared differences would
+    // overflow and the deviations be NaN.
+    let huge = dir.path().join("huge.csv");
+    write_log(
+        &huge,
+        "time_s,rate_dph",
+        (0..50).map(|i| (i as f64, if i == 7 { 1e300 } else { 0.1 })),
+    );
+    // Values within the limit over a time axis so long that the integrated phase overflows:
+    // the deviations are not finite, which is refused instead of printed.
+    let long = dir.path().join("long.csv");
+    write_log(
+        &long,
+        "time_s,rate_dph",
+        (0..50).map(|i| (i as f64 * 1e200, if i % 2 == 0 { 1e150 } else { -1e150 })),
+    );
+    for (log, needle) in [(&huge, "huge.csv:10:"), (&long, "not a finite number")] {
+        let out = common::run(&["allan", s(log), "-q"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.starts_with("gyrocompass: ") && err.contains(needle),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use gyrocompass_allan::fit::{self, NoiseFit};
+use gyrocompass_allan::timed::LOG_POSITION_LABELS;
 use gyrocompass_allan::{
-    analysis, AllanError, InputKind, Kind, Options, PhaseRecord, SampleBuffer, TauRow, TauSet,
+    analysis, AllanError, InputKind, Kind, Options, PhaseRecord, TauRow, TauSet, TimedRecord,
 };
 use gyrocompass_allan::{input, noise_id};
-use gyrocompass_core::units::{DEG_PER_RAD, S_PER_H};
+use gyrocompass_core::units::{RateUnit, S_PER_H};
 use gyrocompass_io::log::{LogOptions, LogReader};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -140,13 +141,28 @@ pub enum RawType {
     F64,
 }
 
+impl UnitArg {
+    /// The rate unit, `None` for raw values.
+    fn rate_unit(self) -> Option<RateUnit> {
+        match self {
+            UnitArg::Dph => Some(RateUnit::Dph),
+            UnitArg::Dps => Some(RateUnit::Dps),
+            UnitArg::Radps => Some(RateUnit::Radps),
+            UnitArg::Raw => None,
+        }
+    }
+}
+
+fn input_kind(arg: InputArg) -> InputKind {
+    match arg {
+        InputArg::Rate => InputKind::Rate,
+        InputArg::Angle => InputKind::Angle,
+    }
+}
+
 fn parse_kind(s: &str) -> Result<Kind, String> {
     s.parse()
 }
-
-/// Relative spread of a log's time steps accepted as uniform sampling: printed timestamps are
-/// rounded to far less than 1 % of a step, while a missing sample is a 100 % jump.
-const UNIFORM_STEP_REL_TOL: f64 = 0.01;
 
 /// Runs `allan`.
 pub fn run(args: AllanArgs) -> anyhow::Result<()> {
@@ -193,10 +209,7 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
 
     let loaded = load(&args, given_tau0, &progress)?;
     let n_samples = loaded.values.len();
-    let kind = match args.input_kind {
-        InputArg::Rate => InputKind::Rate,
-        InputArg::Angle => InputKind::Angle,
-    };
+    let kind = input_kind(args.input_kind);
     let n_gaps = loaded.gaps.len();
     let record = PhaseRecord::new(loaded.values, kind, loaded.tau0_s)
         .and_then(|r| r.with_gaps(loaded.gaps))
@@ -206,10 +219,11 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
         taus,
         extra_confidence: args.ci,
     };
-    let planned = analysis::planned_rows(&record, &options).map_err(allan_error)?;
+    let planned =
+        analysis::planned_rows(&record, &options).map_err(|e| allan_error(e, &args.input))?;
     progress.start_analysis(planned as u64 * record.len() as u64, args.kind);
-    let rows =
-        analysis::analyse(&record, &options, &|done| progress.inc(done)).map_err(allan_error)?;
+    let rows = analysis::analyse(&record, &options, &|done| progress.inc(done))
+        .map_err(|e| allan_error(e, &args.input))?;
     progress.finish();
     drop(record);
 
@@ -271,11 +285,12 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
 }
 
 /// Errors of the analysis: a bad tau request is the user's, the rest is the data's.
-fn allan_error(e: AllanError) -> anyhow::Error {
+fn allan_error(e: AllanError, path: &Path) -> anyhow::Error {
     match e {
         AllanError::BadTau { .. }
         | AllanError::BadTauSpec { .. }
         | AllanError::BadConfidence(_) => usage(e.to_string()),
+        AllanError::NonFiniteDeviation { .. } => anyhow::anyhow!("{}: {e}", path.display()),
         other => anyhow::Error::new(other),
     }
 }
@@ -304,22 +319,10 @@ impl Loaded {
     }
 }
 
-/// The factor that turns the input values into °/h (rate) or °/h·s (angle).
-fn unit_factor(unit: UnitArg, input: InputArg) -> f64 {
-    match (input, unit) {
-        (_, UnitArg::Raw) => 1.0,
-        (InputArg::Rate, UnitArg::Dph) => 1.0,
-        (InputArg::Rate, UnitArg::Dps) => S_PER_H,
-        (InputArg::Rate, UnitArg::Radps) => DEG_PER_RAD * S_PER_H,
-        (InputArg::Angle, UnitArg::Dph | UnitArg::Dps) => S_PER_H,
-        (InputArg::Angle, UnitArg::Radps) => DEG_PER_RAD * S_PER_H,
-    }
-}
-
 fn load(args: &AllanArgs, given_tau0: Option<f64>, progress: &Progress) -> anyhow::Result<Loaded> {
     let path = &args.input;
     let unit = args.unit.unwrap_or(UnitArg::Dph);
-    let factor = unit_factor(unit, args.input_kind);
+    let factor = input_kind(args.input_kind).factor(unit.rate_unit());
     let mut tick = |n: usize| progress.read(n);
     let stdin = crate::files::is_stdin(path);
     if stdin && args.raw.is_some() {
@@ -368,82 +371,42 @@ fn read_log(
 ) -> anyhow::Result<Loaded> {
     let path = &args.input;
     let delimiter = super::pipeline_args::parse_delimiter(&args.delimiter)?;
-    let rate_unit = match args.unit {
-        None => None,
-        Some(UnitArg::Dph | UnitArg::Raw) => Some(gyrocompass_core::units::RateUnit::Dph),
-        Some(UnitArg::Dps) => Some(gyrocompass_core::units::RateUnit::Dps),
-        Some(UnitArg::Radps) => Some(gyrocompass_core::units::RateUnit::Radps),
-    };
     let options = LogOptions {
         delimiter,
         rate_column: args.column.clone(),
-        rate_unit,
+        rate_unit: args.unit.map(|u| u.rate_unit().unwrap_or(RateUnit::Dph)),
         ..LogOptions::default()
     };
-    // A static record may still carry the paper's position labels.
-    let labels: Vec<String> = ["U1", "U2", "U3", "U4", "U5", "U6"]
-        .map(String::from)
-        .to_vec();
+    let labels: Vec<String> = LOG_POSITION_LABELS.map(String::from).to_vec();
     let name = path.display().to_string();
     let mut log = LogReader::from_reader(Box::new(reader), &name, &labels, &options)?;
     progress.start_reading(path);
-    let mut buf = SampleBuffer::new();
-    let (mut first_t, mut prev_t, mut step) = (None::<f64>, 0.0f64, None::<f64>);
-    let (mut gaps, mut gap_time_s) = (Vec::new(), 0.0f64);
+    let mut record = TimedRecord::new(args.gaps);
     // In a log with a `position` column, rows with an empty label are table moves, not part of
     // the static record: they are left out and counted (an interior move leaves a gap in time,
     // which is an error unless --gaps).
     let labelled = log.layout().has_position;
-    let mut rows_moving = 0u64;
     while let Some(s) = log.next_sample()? {
         if labelled && s.position.is_none() {
-            rows_moving += 1;
+            record.leave_out();
             continue;
         }
-        match (first_t, step) {
-            (None, _) => first_t = Some(s.time_s),
-            (Some(_), None) => step = Some(s.time_s - prev_t),
-            (Some(_), Some(dt)) => {
-                let this = s.time_s - prev_t;
-                let missing = (this / dt).round();
-                let whole =
-                    missing >= 2.0 && (this - missing * dt).abs() <= UNIFORM_STEP_REL_TOL * dt;
-                if args.gaps && whole {
-                    gaps.push(buf.len());
-                    gap_time_s += this;
-                } else if ((this - dt) / dt).abs() > UNIFORM_STEP_REL_TOL {
-                    let hint = if whole {
-                        "a gap: --gaps analyses the stretches between gaps"
-                    } else {
-                        "non-uniform sampling"
-                    };
-                    anyhow::bail!(
-                        "{name}:{}: time step {this} s after {prev_t} s differs from the sample interval {dt} s \
-                         ({hint}); the Allan statistics need uniform samples",
-                        s.line
-                    );
-                }
-            }
-        }
-        prev_t = s.time_s;
-        buf.push(s.rate_dph);
-        if buf.len() % (1 << 20) == 0 {
-            progress.read(buf.len());
+        record
+            .push(s.time_s, s.rate_dph)
+            .map_err(|e| anyhow::anyhow!("{name}:{}: {e}", s.line))?;
+        if record.len() % (1 << 20) == 0 {
+            progress.read(record.len());
         }
     }
-    let n = buf.len();
-    let (Some(t0), Some(_)) = (first_t, step) else {
-        anyhow::bail!("{name}: {n} samples: need at least 3 to find the sample interval");
-    };
-    // The mean step over the whole record (gaps left out) is more precise than any one printed
-    // difference.
-    let tau0_s = (prev_t - t0 - gap_time_s) / (n - 1 - gaps.len()) as f64;
+    let timed = record
+        .finish()
+        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     Ok(Loaded {
-        values: buf.into_vec(1),
-        tau0_s,
+        values: timed.values,
+        tau0_s: timed.tau0_s,
         raw_units: args.unit == Some(UnitArg::Raw),
-        gaps,
-        rows_moving,
+        gaps: timed.gaps,
+        rows_moving: timed.rows_left_out,
     })
 }
 
