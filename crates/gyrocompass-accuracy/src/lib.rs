@@ -44,6 +44,7 @@
 #![forbid(unsafe_code)]
 
 pub mod covariance;
+pub mod demo;
 pub mod design;
 pub mod estimators;
 pub mod gls;

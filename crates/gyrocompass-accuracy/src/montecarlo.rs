@@ -18,6 +18,7 @@ use serde::Serialize;
 
 use crate::estimators::{self, Estimator};
 use crate::gls::Gls;
+use crate::predict::Prediction;
 use crate::AccuracyError;
 
 /// What to simulate and how to solve it.
@@ -220,9 +221,9 @@ pub struct EstimatorStats {
     pub latitude_error_q95_deg: Option<f64>,
     /// Largest |latitude error|.
     pub latitude_error_max_deg: Option<f64>,
-    /// The analytic prediction of σ_A (set by the caller).
+    /// The analytic prediction of σ_A ([`McResult::join_prediction`]).
     pub predicted_azimuth_sigma_deg: Option<f64>,
-    /// The analytic prediction of σ_φ (set by the caller).
+    /// The analytic prediction of σ_φ ([`McResult::join_prediction`]).
     pub predicted_latitude_sigma_deg: Option<f64>,
 }
 
@@ -235,6 +236,19 @@ pub struct McResult {
     pub seed: u64,
     /// Per estimator.
     pub estimators: Vec<EstimatorStats>,
+}
+
+impl McResult {
+    /// Sets each estimator's predicted σ_A and σ_φ from the analytic prediction of the same
+    /// schedule, matched by name; an estimator the prediction does not hold keeps `None`.
+    pub fn join_prediction(&mut self, prediction: &Prediction) {
+        for e in &mut self.estimators {
+            if let Some(p) = prediction.estimators.iter().find(|p| p.name == e.name) {
+                e.predicted_azimuth_sigma_deg = p.azimuth_sigma_deg;
+                e.predicted_latitude_sigma_deg = p.latitude_sigma_deg;
+            }
+        }
+    }
 }
 
 /// Most runs of one Monte Carlo: the errors of every run are kept for the quantiles (about
@@ -382,6 +396,40 @@ fn stats(name: &'static str, az: &[f64], lat: &[f64]) -> EstimatorStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn predictions_join_by_estimator_name() {
+        let stats = |name| stats(name, &[0.1, -0.1], &[]);
+        let mut result = McResult {
+            runs: 10,
+            seed: 1,
+            estimators: vec![stats("paper"), stats("gls")],
+        };
+        let predicted = |name, sigma| crate::predict::EstimatorPrediction {
+            name,
+            azimuth_sigma_deg: Some(sigma),
+            azimuth_sigma_secphi_deg: None,
+            latitude_sigma_deg: Some(2.0 * sigma),
+            azimuth_sigma_over_crlb: None,
+        };
+        let prediction = Prediction {
+            estimators: vec![predicted("lsq-linear", 0.3), predicted("paper", 0.5)],
+            crlb: crate::predict::Bound {
+                bias_model: "const-hv",
+                azimuth_sigma_deg: 0.1,
+                azimuth_sigma_secphi_deg: 0.1,
+                latitude_sigma_deg: None,
+            },
+            dwell_sigma_dph: Vec::new(),
+            measurement_s: 0.0,
+            cycle_s: 0.0,
+        };
+        result.join_prediction(&prediction);
+        let paper = &result.estimators[0];
+        assert_eq!(paper.predicted_azimuth_sigma_deg, Some(0.5));
+        assert_eq!(paper.predicted_latitude_sigma_deg, Some(1.0));
+        assert_eq!(result.estimators[1].predicted_azimuth_sigma_deg, None);
+    }
 
     #[test]
     fn quantiles_by_nearest_rank() {

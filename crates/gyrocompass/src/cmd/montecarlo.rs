@@ -225,12 +225,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
     let elapsed_s = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     if let Some(p) = &prediction {
-        for e in &mut result.estimators {
-            if let Some(pe) = p.estimators.iter().find(|x| x.name == e.name) {
-                e.predicted_azimuth_sigma_deg = pe.azimuth_sigma_deg;
-                e.predicted_latitude_sigma_deg = pe.latitude_sigma_deg;
-            }
-        }
+        result.join_prediction(p);
     }
     let crlb = prediction.as_ref().map(|p| p.crlb);
     crate::exit::to_stdout(|out| {
