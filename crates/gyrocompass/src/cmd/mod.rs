@@ -7,6 +7,7 @@ pub mod demo;
 pub mod design;
 pub mod estimator_arg;
 pub mod imu;
+pub mod model_args;
 pub mod montecarlo;
 pub mod numbers;
 pub mod pipeline_args;

@@ -13,12 +13,12 @@ use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{Bound, Geometry, Setup};
 use gyrocompass_accuracy::schedule::ScheduleOptions;
 use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_sim::{preset, Model, SimError};
+use gyrocompass_sim::Model;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
-use super::numbers;
+use super::model_args::{ModelArgs, SiteArgs};
 use crate::exit::usage;
 
 /// Arguments of `gyrocompass montecarlo`.
@@ -46,13 +46,18 @@ EXIT STATUS:
   0  success
   1  bad data (a model, noise or cyclogram file that does not parse or is out of range)
   2  bad usage")]
+#[command(
+    mut_arg("preset", |a| a.help("The simulator preset")),
+    mut_arg("model", |a| a.help(
+        "A TOML model file whose fields override the preset (layout of `simulate --print-model`)"
+    )),
+    mut_arg("latitude", |a| a.help("Site latitude, degrees (default: the model's)")),
+    mut_arg("azimuth", |a| a.help("True azimuth of U1, degrees (default: the model's)")),
+)]
 pub struct MonteCarloArgs {
-    /// The simulator preset.
-    #[arg(long, default_value = "cvg43-paper", value_name = "NAME")]
-    pub preset: String,
-    /// A TOML model file whose fields override the preset (layout of `simulate --print-model`).
-    #[arg(long, value_name = "FILE.toml")]
-    pub model: Option<PathBuf>,
+    /// The preset and the model file.
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// Cyclogram file (default: the paper's).
     #[arg(long, value_name = "FILE.toml")]
     pub cyclogram: Option<PathBuf>,
@@ -75,12 +80,9 @@ pub struct MonteCarloArgs {
         default_value = super::estimator_arg::ALL_NAMES.as_str()
     )]
     pub estimators: Vec<String>,
-    /// Site latitude, degrees (default: the model's).
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
-    pub latitude: Option<f64>,
-    /// True azimuth of U1, degrees (default: the model's).
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
-    pub azimuth: Option<f64>,
+    /// The site (default: the model's).
+    #[command(flatten)]
+    pub site: SiteArgs,
     /// The noise flags (override the model's noise terms).
     #[command(flatten)]
     pub noise: NoiseArgs,
@@ -113,30 +115,8 @@ struct Report<'a> {
 
 /// The model of the flags: preset, model file, site, noise flags.
 fn model_of(args: &MonteCarloArgs) -> anyhow::Result<Model> {
-    let mut model = match preset::by_name(&args.preset) {
-        Ok(m) => m,
-        Err(e @ SimError::UnknownPreset { .. }) => return Err(usage(e.to_string())),
-        Err(e) => return Err(e.into()),
-    };
-    if let Some(path) = &args.model {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read the model file", path.display()))?;
-        model = model.with_overrides(&text, &path.display().to_string())?;
-    }
-    if let Some(v) = args.latitude {
-        if !(v.is_finite() && v.abs() < 90.0) {
-            return Err(usage(format!(
-                "--latitude {v}: must be within (-90, 90) degrees"
-            )));
-        }
-        model.site.latitude_deg = v;
-    }
-    if let Some(v) = args.azimuth {
-        if !v.is_finite() {
-            return Err(usage("--azimuth: must be a finite number of degrees"));
-        }
-        model.site.azimuth_deg = v;
-    }
+    let mut model = args.model.load()?;
+    args.site.apply(&mut model)?;
     let flags = NoiseArgs {
         noise: None,
         ..args.noise.clone()

@@ -8,6 +8,8 @@ use gyrocompass_io::Cyclogram;
 use gyrocompass_sim::writer::{self, Columns, Layout};
 use gyrocompass_sim::{preset, Model, SimError};
 
+use super::model_args::{ModelArgs, SiteArgs};
+
 /// Arguments of `gyrocompass simulate`.
 #[derive(Debug, Args)]
 #[command(after_help = "EXAMPLES:
@@ -27,12 +29,9 @@ EXIT STATUS:
   1  bad data (a model or cyclogram file that does not parse or is out of range; a write error)
   2  bad usage")]
 pub struct SimulateArgs {
-    /// The model to start from.
-    #[arg(long, default_value = "cvg43-paper", value_name = "NAME")]
-    pub preset: String,
-    /// A TOML model file whose fields override the preset (layout of --print-model).
-    #[arg(long, value_name = "FILE.toml")]
-    pub model: Option<PathBuf>,
+    /// The preset and the model file.
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// Cyclogram file (default: the paper's U1 U2 U3 U4 U1 U5 U6 U1, 120 s dwells).
     #[arg(long, value_name = "FILE.toml")]
     pub cyclogram: Option<PathBuf>,
@@ -42,12 +41,9 @@ pub struct SimulateArgs {
     /// Number of power-ons (series).
     #[arg(long, value_name = "N")]
     pub power_ons: Option<u32>,
-    /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = super::numbers::finite)]
-    pub latitude: Option<f64>,
-    /// True azimuth of the U1 axis, degrees clockwise from north.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = super::numbers::finite)]
-    pub azimuth: Option<f64>,
+    /// The site.
+    #[command(flatten)]
+    pub site: SiteArgs,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 1, value_name = "S")]
     pub seed: u64,
@@ -125,8 +121,8 @@ pub fn set_site(
 
 /// The model of `args`: preset, then the model file, then the flags.
 pub fn effective_model(args: &SimulateArgs) -> anyhow::Result<Model> {
-    let mut model = load_model(&args.preset, args.model.as_deref())?;
-    set_site(&mut model, args.latitude, args.azimuth)?;
+    let mut model = args.model.load()?;
+    args.site.apply(&mut model)?;
     if let Some(v) = args.rate_hz {
         if !(v.is_finite() && v > 0.0 && v <= gyrocompass_sim::model::MAX_RATE_HZ) {
             return Err(crate::exit::usage(format!(

@@ -1,0 +1,49 @@
+//! Clap blocks shared by the subcommands that start from a simulator model: `ModelArgs`
+//! (`--preset`, `--model`) and `SiteArgs` (`--latitude`, `--azimuth` overriding the model's
+//! site). A command whose help says something else changes it with `mut_arg`, so the flags stay
+//! one definition. `predict` and `design` take a required latitude and an azimuth of 0 by default
+//! (no model to default from): their flags are their own.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use gyrocompass_sim::Model;
+
+use super::numbers;
+
+/// `--preset NAME` and `--model FILE.toml`.
+#[derive(Debug, Clone, Args)]
+pub struct ModelArgs {
+    /// The model to start from.
+    #[arg(long, default_value = "cvg43-paper", value_name = "NAME")]
+    pub preset: String,
+    /// A TOML model file whose fields override the preset (layout of --print-model).
+    #[arg(long, value_name = "FILE.toml")]
+    pub model: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    /// The preset with the model file's overrides (an unknown preset is bad usage, a bad file
+    /// bad data).
+    pub fn load(&self) -> anyhow::Result<Model> {
+        super::simulate::load_model(&self.preset, self.model.as_deref())
+    }
+}
+
+/// `--latitude DEG` and `--azimuth DEG`, each overriding the model's site when given.
+#[derive(Debug, Clone, Args)]
+pub struct SiteArgs {
+    /// Site latitude, degrees.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
+    pub latitude: Option<f64>,
+    /// True azimuth of the U1 axis, degrees clockwise from north.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
+    pub azimuth: Option<f64>,
+}
+
+impl SiteArgs {
+    /// Sets the model's site from the flags given (bad values are bad usage).
+    pub fn apply(&self, model: &mut Model) -> anyhow::Result<()> {
+        super::simulate::set_site(model, self.latitude, self.azimuth)
+    }
+}
