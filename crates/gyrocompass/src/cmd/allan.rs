@@ -374,6 +374,7 @@ fn read_log(
     let options = LogOptions {
         delimiter,
         rate_column: args.column.clone(),
+        // `--unit raw` reads the column's numbers as they are: the reader's °/h converts nothing.
         rate_unit: args.unit.map(|u| u.rate_unit().unwrap_or(RateUnit::Dph)),
         ..LogOptions::default()
     };
