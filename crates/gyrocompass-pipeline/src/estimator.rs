@@ -184,6 +184,11 @@ pub trait CycleEstimator: Send + Sync {
 #[derive(Debug, Clone, Copy)]
 pub struct PaperClosedForm;
 
+/// Why [`PaperClosedForm`] gives no headline for a cycle (the cycle's warning says
+/// `paper: ` and this).
+pub const PAPER_LACKS_POSITIONS: &str =
+    "the cycle lacks one of the positions at 0, 90, 180, 270 degrees";
+
 impl CycleEstimator for PaperClosedForm {
     fn name(&self) -> &'static str {
         Estimator::Paper.name()
@@ -195,7 +200,7 @@ impl CycleEstimator for PaperClosedForm {
             roles.positions[role].is_some_and(|p| c.dwells.iter().any(|d| d.position == p))
         };
         if !(0..4).all(has) {
-            return Err("the cycle lacks one of the positions at 0, 90, 180, 270 degrees".into());
+            return Err(PAPER_LACKS_POSITIONS.into());
         }
         Ok(Headline {
             estimator: self.name(),

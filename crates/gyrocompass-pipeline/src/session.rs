@@ -357,16 +357,18 @@ impl<'a> Session<'a> {
         source: &mut dyn SampleSource,
         on_event: &mut dyn FnMut(Event),
     ) -> Result<(), InputError> {
-        let mut interval_s = None;
-        let result = self.read_source_inner(source, on_event, &mut interval_s);
-        result.map_err(|e| time_unit_error_hint(self.options, interval_s, e))
+        let result = self.read_source_inner(source, on_event);
+        result.map_err(|e| {
+            // On every error path the failing source is still open, with its intervals so far.
+            let interval_s = self.open.as_ref().and_then(|o| o.min_interval_s);
+            time_unit_error_hint(self.options, interval_s, e)
+        })
     }
 
     fn read_source_inner(
         &mut self,
         source: &mut dyn SampleSource,
         on_event: &mut dyn FnMut(Event),
-        interval_s: &mut Option<f64>,
     ) -> Result<(), InputError> {
         let mut events = Vec::new();
         let info = SourceInfo {
@@ -380,9 +382,7 @@ impl<'a> Session<'a> {
                 self.runs.clear();
                 self.runs.extend_from_slice(source.runs());
             }
-            let pushed = self.push(&sample, &mut events);
-            *interval_s = self.open.as_ref().and_then(|o| o.min_interval_s);
-            pushed?;
+            self.push(&sample, &mut events)?;
             if !events.is_empty() {
                 events.drain(..).for_each(&mut *on_event);
             }

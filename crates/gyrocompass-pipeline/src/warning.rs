@@ -20,8 +20,6 @@ pub enum CycleWarning {
     WeakHorizontal,
     /// The paper's closed forms failed.
     Paper(CoreError),
-    /// The paper's closed forms are the headline but a horizontal position is missing.
-    PaperLacksPositions,
     /// Samples of a dwell far from its median (the text of the dwell's outlier check).
     Outliers(String),
     /// The measured Earth rate fails the plausibility check (the text of
@@ -49,9 +47,6 @@ impl fmt::Display for CycleWarning {
                 "weak horizontal signal: the azimuth is not clearly above its uncertainty",
             ),
             CycleWarning::Paper(error) => write!(f, "paper: {error}"),
-            CycleWarning::PaperLacksPositions => f.write_str(
-                "paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees",
-            ),
             CycleWarning::Estimator { name, message } => write!(f, "{name}: {message}"),
         }
     }
@@ -82,7 +77,11 @@ mod tests {
             "weak horizontal signal: the azimuth is not clearly above its uncertainty"
         );
         assert_eq!(
-            CycleWarning::PaperLacksPositions.to_string(),
+            CycleWarning::Estimator {
+                name: "paper",
+                message: crate::estimator::PAPER_LACKS_POSITIONS.into(),
+            }
+            .to_string(),
             "paper: the cycle lacks one of the positions at 0, 90, 180, 270 degrees"
         );
         let gls = CycleWarning::Estimator {
