@@ -56,24 +56,11 @@ proptest! {
             t += dt;
             text.push_str(&format!("{t},{r},{}\n", names[p]));
         }
-        let mut options = ProcessOptions {
-            log: LogOptions { lenient, ..LogOptions::default() },
-            cyclogram: Cyclogram::paper(),
-            dwell: Default::default(),
-            estimate: gyrocompass_io::cycle::EstimateOptions {
-                estimator: gyrocompass_io::cycle::Estimator::Paper,
-                bias_model: gyrocompass_core::estimate::least_squares::BiasModel::ConstHv,
-                k_ratio: None,
-                latitude_deg: Some(45.0),
-                dwell_sigma_dph: None,
-                typeset_latitude: false,
-            },
-            series_gap_h: None,
-            segmentation: SegmentationChoice::Auto,
-            segment: Default::default(),
-            k_ratio_source: None,
-        };
-        options.dwell.min_dwell_s = 2.0;
+        let dwell = gyrocompass_io::dwell::DwellOptions { min_dwell_s: 2.0, ..Default::default() };
+        let mut options = ProcessOptions::labelled(Cyclogram::paper(), dwell);
+        options.log.lenient = lenient;
+        options.estimate.latitude_deg = Some(45.0);
+        options.segmentation = SegmentationChoice::Auto;
         if let Ok(reader) = LogReader::from_reader(Box::new(Cursor::new(text.into_bytes())), "p.csv", &options.cyclogram.labels, &options.log) {
             if let Ok(report) = process_readers(vec![reader], &options) {
                 let json = serde_json::to_string(&report).unwrap();

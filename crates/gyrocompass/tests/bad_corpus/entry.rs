@@ -10,7 +10,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use gyrocompass_io::cyclogram::Cyclogram;
-use gyrocompass_io::log::{LogOptions, LogReader};
+use gyrocompass_io::log::LogReader;
 use gyrocompass_io::pipeline::{process_readers, ProcessOptions, SegmentationChoice};
 
 /// The longest error message accepted (the path, a location, a 40-character excerpt and prose).
@@ -31,29 +31,16 @@ pub fn check_message(message: &str) {
 }
 
 fn paper_options(lenient: bool, segmentation: SegmentationChoice) -> ProcessOptions {
-    let mut options = ProcessOptions {
-        log: LogOptions {
-            lenient,
-            ..LogOptions::default()
-        },
-        cyclogram: Cyclogram::paper(),
-        dwell: Default::default(),
-        estimate: gyrocompass_io::cycle::EstimateOptions {
-            estimator: gyrocompass_io::cycle::Estimator::Paper,
-            bias_model: gyrocompass_core::estimate::least_squares::BiasModel::ConstHv,
-            k_ratio: None,
-            latitude_deg: Some(45.0),
-            dwell_sigma_dph: None,
-            typeset_latitude: false,
-        },
-        series_gap_h: None,
-        segmentation,
-        segment: Default::default(),
-        k_ratio_source: None,
-    };
     // Short dwells, so that small inputs reach the reduction and the estimators.
-    options.dwell.min_dwell_s = 2.0;
-    options.dwell.settle_s = 0.0;
+    let dwell = gyrocompass_io::dwell::DwellOptions {
+        min_dwell_s: 2.0,
+        settle_s: 0.0,
+        ..Default::default()
+    };
+    let mut options = ProcessOptions::labelled(Cyclogram::paper(), dwell);
+    options.log.lenient = lenient;
+    options.estimate.latitude_deg = Some(45.0);
+    options.segmentation = segmentation;
     options
 }
 
