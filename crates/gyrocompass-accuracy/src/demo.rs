@@ -6,7 +6,7 @@
 //!
 //! It lives here, beside Monte Carlo, because it is the same join of the simulator and the
 //! pipeline against the truth; the logs are written to files and read back by a caller-given
-//! `process` (the binary passes `gyrocompass_io::pipeline::process_paths`), so this crate reads no
+//! `process` (the binary passes `gyrocompass_io::process::process_paths`), so this crate reads no
 //! log format and the demo exercises the reader a user's logs go through.
 //!
 //! # References
@@ -15,7 +15,7 @@
 use std::path::{Path, PathBuf};
 
 use gyrocompass_core::estimate::least_squares::BiasModel;
-use gyrocompass_core::geometry::Orientation;
+use gyrocompass_core::geometry::{AxisDeg, Orientation};
 use gyrocompass_pipeline::campaign::CampaignStats;
 use gyrocompass_pipeline::cycle::{EstimateOptions, Estimator};
 use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport, SegmentationChoice};
@@ -167,7 +167,11 @@ fn truth_mean(
         .iter()
         .filter(|d| d.power_on == 1 && !d.repeat)
         .filter(|d| {
-            gyrocompass_core::geometry::Axis::from_deg(d.theta_deg, d.elevation_deg).orientation()
+            gyrocompass_core::geometry::Axis::from_deg(AxisDeg {
+                theta_deg: d.theta_deg,
+                elevation_deg: d.elevation_deg,
+            })
+            .orientation()
                 == orientation
         })
         .map(value)

@@ -91,9 +91,9 @@ pub struct DesignResult {
 /// moves and settling between them, s.
 fn span_s(c: &Cyclogram, schedule: &ScheduleOptions) -> f64 {
     let mut t = 0.0;
-    for (i, s) in c.steps.iter().enumerate() {
+    for (i, s) in c.steps().iter().enumerate() {
         if i > 0 {
-            t += move_time_s(c, c.steps[i - 1].position, s.position) + schedule.table_settle_s;
+            t += move_time_s(c, c.steps()[i - 1].position, s.position) + schedule.table_settle_s;
         }
         t += s.dwell_s;
     }

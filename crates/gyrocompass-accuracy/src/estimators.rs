@@ -28,7 +28,7 @@ pub fn paper_dwells(cyclogram: &Cyclogram) -> [Option<usize>; 6] {
     let roles = PaperRoles::of(cyclogram);
     roles
         .positions
-        .map(|p| p.and_then(|p| cyclogram.steps.iter().position(|s| s.position == p)))
+        .map(|p| p.and_then(|p| cyclogram.steps().iter().position(|s| s.position == p)))
 }
 
 /// Runs estimator `kind` on the dwells of one cycle (in cyclogram order); `None` when it cannot

@@ -196,7 +196,7 @@ impl Gls {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gyrocompass_core::earth::{earth_rate_dph, site_projection_dph, Site};
+    use gyrocompass_core::earth::{earth_rate_dph, site_projection_dph, Site, SiteDeg};
 
     #[test]
     fn four_positions_white_noise_is_the_closed_form_bound() {
@@ -208,7 +208,10 @@ mod tests {
         let sigma = 0.02;
         let cov = DMatrix::from_diagonal_element(4, 4, sigma * sigma);
         let gls = Gls::new(&axes, &times, &cov, BiasModel::Const, 1.0).unwrap();
-        let site = Site::from_deg(40.0, 33.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 40.0,
+            azimuth_deg: 33.0,
+        });
         let values: Vec<f64> = axes
             .iter()
             .map(|a| 5.0 + site_projection_dph(&site, a))

@@ -77,7 +77,7 @@ impl SessionSink<'_> {
         for event in self.events.drain(..) {
             if let Event::DwellReduced(d) = event {
                 self.observations.push(Observation {
-                    axis: self.cyclogram.positions[d.position].axis(),
+                    axis: self.cyclogram.positions()[d.position].axis(),
                     time_s: d.mid_time_s(),
                     value_dph: d.value_dph,
                     sigma_dph: None,
@@ -173,7 +173,7 @@ pub fn simulate_cycle_with(
         session: Session::new(options).dwells_only(),
         cyclogram: &options.cyclogram,
         events: Vec::new(),
-        observations: Vec::with_capacity(options.cyclogram.steps.len()),
+        observations: Vec::with_capacity(options.cyclogram.steps().len()),
         error: None,
         line: 0,
         last_label: None,
@@ -287,7 +287,7 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
         .map(|i| {
             let obs = simulate_cycle_with(&model, &options, run_seed(config.seed, i))?;
             progress();
-            if obs.len() != config.cyclogram.steps.len() {
+            if obs.len() != config.cyclogram.steps().len() {
                 return Ok(vec![None; config.estimators.len()]);
             }
             Ok(config

@@ -8,7 +8,7 @@
 //! to O(ε²) for these smooth functions. The bound is the GLS covariance at the true g
 //! ([`crate::gls`]).
 
-use gyrocompass_core::earth::{site_projection_dph, Site};
+use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
 use gyrocompass_core::estimate::Observation;
 use gyrocompass_core::geometry::Orientation;
 use gyrocompass_pipeline::Cyclogram;
@@ -129,7 +129,10 @@ impl Setup {
 
     /// Noise-free observations of the schedule at `geometry` (bias 0).
     pub fn observations(&self, geometry: &Geometry) -> Vec<Observation> {
-        let site = Site::from_deg(geometry.latitude_deg, geometry.azimuth_deg);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: geometry.latitude_deg,
+            azimuth_deg: geometry.azimuth_deg,
+        });
         self.schedule
             .dwells
             .iter()
@@ -186,7 +189,10 @@ impl Setup {
 
     /// The Cramér–Rao bound at `geometry`, radians.
     pub fn bound_rad(&self, geometry: &Geometry) -> (f64, Option<f64>) {
-        let site = Site::from_deg(geometry.latitude_deg, geometry.azimuth_deg);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: geometry.latitude_deg,
+            azimuth_deg: geometry.azimuth_deg,
+        });
         let e = site
             .earth_rate_table_rad_s()
             .map(gyrocompass_core::units::rad_per_s_to_dph);

@@ -34,7 +34,7 @@ fn solve_cycle(
             );
             DwellTiming {
                 position: d.position,
-                axis: options.cyclogram.positions[d.position].axis(),
+                axis: options.cyclogram.positions()[d.position].axis(),
                 first_s: d.start_s,
                 interval_s: d.sample_interval_s,
                 weights: reduction_weights(d.n, options.dwell.reduction, window),

@@ -161,9 +161,9 @@ impl Schedule {
             settle_s: options.table_settle_s,
         };
         let mut end_row: u64 = 0;
-        let mut dwells = Vec::with_capacity(cyclogram.steps.len());
+        let mut dwells = Vec::with_capacity(cyclogram.steps().len());
         for slot in timeline::nominal_steps(cyclogram, &timing) {
-            let step = &cyclogram.steps[slot.step];
+            let step = &cyclogram.steps()[slot.step];
             let n = slot.dwell_rows;
             let t0 = timeline::row_time_s(slot.dwell_first_row, f);
             // process cuts samples with t − t0 < settle.
@@ -177,7 +177,7 @@ impl Schedule {
             }
             dwells.push(DwellTiming {
                 position: step.position,
-                axis: cyclogram.positions[step.position].axis(),
+                axis: cyclogram.positions()[step.position].axis(),
                 first_s: t0 + cut as f64 / f,
                 interval_s: 1.0 / f,
                 weights: weights(used, options, f),

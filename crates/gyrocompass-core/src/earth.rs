@@ -27,12 +27,28 @@ pub struct Site {
     pub azimuth_rad: f64,
 }
 
+/// A site in degrees, for [`Site::from_deg`]: named fields, so that the two angles cannot
+/// trade places at a call site.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SiteDeg {
+    /// Geodetic latitude φ, degrees, positive north.
+    pub latitude_deg: f64,
+    /// True azimuth A of the table's reference direction, degrees clockwise from true north.
+    pub azimuth_deg: f64,
+}
+
 impl Site {
     /// A site from latitude and azimuth in degrees.
-    pub fn from_deg(latitude_deg: f64, azimuth_deg: f64) -> Self {
+    ///
+    /// ```
+    /// use gyrocompass_core::earth::{Site, SiteDeg};
+    /// let site = Site::from_deg(SiteDeg { latitude_deg: 50.429, azimuth_deg: 18.887 });
+    /// assert!((site.latitude_rad.to_degrees() - 50.429).abs() < 1e-12);
+    /// ```
+    pub fn from_deg(deg: SiteDeg) -> Self {
         Self {
-            latitude_rad: deg_to_rad(latitude_deg),
-            azimuth_rad: deg_to_rad(azimuth_deg),
+            latitude_rad: deg_to_rad(deg.latitude_deg),
+            azimuth_rad: deg_to_rad(deg.azimuth_deg),
         }
     }
 
@@ -73,7 +89,10 @@ mod tests {
 
     #[test]
     fn north_axis_at_equator_sees_full_rate_and_east_sees_none() {
-        let site = Site::from_deg(0.0, 0.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 0.0,
+            azimuth_deg: 0.0,
+        });
         assert!(
             (site_projection_dph(&site, &Axis::horizontal_deg(0.0)) - earth_rate_dph()).abs()
                 < 1e-12
@@ -85,7 +104,10 @@ mod tests {
     #[test]
     fn axis_pointing_east_after_turn_sees_nothing() {
         // U1 points 30° east of north; turning 60° clockwise points due east.
-        let site = Site::from_deg(45.0, 30.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 45.0,
+            azimuth_deg: 30.0,
+        });
         assert!(site_projection_dph(&site, &Axis::horizontal_deg(60.0)).abs() < 1e-12);
         // The vertical sees Ω sin φ.
         let up = site_projection_dph(&site, &Axis::up());

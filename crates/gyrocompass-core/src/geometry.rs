@@ -32,6 +32,16 @@ pub enum Orientation {
     Vertical,
 }
 
+/// An axis direction in degrees, for [`Axis::from_deg`]: named fields, so that the table angle
+/// and the elevation cannot trade places at a call site.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisDeg {
+    /// Table angle θ, degrees clockwise from U1.
+    pub theta_deg: f64,
+    /// Elevation ε, degrees, +90 = up.
+    pub elevation_deg: f64,
+}
+
 /// A sensitive-axis direction in the table frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Axis {
@@ -44,25 +54,40 @@ pub struct Axis {
 impl Axis {
     /// A horizontal axis turned `theta_deg` clockwise from U1.
     pub fn horizontal_deg(theta_deg: f64) -> Self {
-        Self::from_deg(theta_deg, 0.0)
+        Self::from_deg(AxisDeg {
+            theta_deg,
+            elevation_deg: 0.0,
+        })
     }
 
     /// An axis from table angle and elevation in degrees.
-    pub fn from_deg(theta_deg: f64, elevation_deg: f64) -> Self {
+    ///
+    /// ```
+    /// use gyrocompass_core::geometry::{Axis, AxisDeg};
+    /// let up = Axis::from_deg(AxisDeg { theta_deg: 0.0, elevation_deg: 90.0 });
+    /// assert_eq!(up.unit_vector(), [0.0, 0.0, 1.0]);
+    /// ```
+    pub fn from_deg(deg: AxisDeg) -> Self {
         Self {
-            theta_rad: deg_to_rad(theta_deg),
-            elevation_rad: deg_to_rad(elevation_deg),
+            theta_rad: deg_to_rad(deg.theta_deg),
+            elevation_rad: deg_to_rad(deg.elevation_deg),
         }
     }
 
     /// The axis pointing up (U5).
     pub fn up() -> Self {
-        Self::from_deg(0.0, 90.0)
+        Self::from_deg(AxisDeg {
+            theta_deg: 0.0,
+            elevation_deg: 90.0,
+        })
     }
 
     /// The axis pointing down (U6).
     pub fn down() -> Self {
-        Self::from_deg(0.0, -90.0)
+        Self::from_deg(AxisDeg {
+            theta_deg: 0.0,
+            elevation_deg: -90.0,
+        })
     }
 
     /// Unit vector in the table frame. Exactly (0, 0, ±1) for ε = ±90°, so that vertical rows
@@ -128,14 +153,22 @@ mod tests {
         assert_eq!(Axis::down().unit_vector(), [0.0, 0.0, -1.0]);
         assert_eq!(Axis::up().orientation(), Orientation::Vertical);
         assert_eq!(
-            Axis::from_deg(30.0, 20.0).orientation(),
+            Axis::from_deg(AxisDeg {
+                theta_deg: 30.0,
+                elevation_deg: 20.0
+            })
+            .orientation(),
             Orientation::Horizontal
         );
     }
 
     #[test]
     fn tilted_axis_is_unit_length() {
-        let d = Axis::from_deg(33.0, 20.0).unit_vector();
+        let d = Axis::from_deg(AxisDeg {
+            theta_deg: 33.0,
+            elevation_deg: 20.0,
+        })
+        .unit_vector();
         let n = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         assert!((n - 1.0).abs() < 1e-15);
     }

@@ -1,11 +1,11 @@
 //! Property tests of the estimators' physics: invariance to bias and scale, equivariance under a
 //! table rotation, hemisphere symmetry, and exact recovery without noise.
 
-use gyrocompass_core::earth::{site_projection_dph, Site};
+use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
 use gyrocompass_core::estimate::least_squares::{self, BiasModel, LsqOptions};
 use gyrocompass_core::estimate::paper::{self, PaperRates};
 use gyrocompass_core::estimate::Observation;
-use gyrocompass_core::geometry::Axis;
+use gyrocompass_core::geometry::{Axis, AxisDeg};
 use gyrocompass_core::units::rad_to_deg;
 use proptest::prelude::*;
 
@@ -45,7 +45,10 @@ fn paper_cycle(site: &Site, bias: f64, k: f64, theta0_deg: f64) -> Vec<Observati
         .iter()
         .enumerate()
         .map(|(i, &(t, e))| {
-            let axis = Axis::from_deg(t + theta0_deg, e);
+            let axis = Axis::from_deg(AxisDeg {
+                theta_deg: t + theta0_deg,
+                elevation_deg: e,
+            });
             Observation {
                 axis,
                 time_s: 130.0 * i as f64,
@@ -63,7 +66,7 @@ proptest! {
     fn exact_recovery_for_any_site(az in 0.0f64..360.0, lat in -89.0f64..89.0,
                                    bh in -1000.0f64..1000.0, kh in 0.5f64..2.0,
                                    bv in -1000.0f64..1000.0, kv in 0.5f64..2.0) {
-        let site = Site::from_deg(lat, az);
+        let site = Site::from_deg(SiteDeg { latitude_deg: lat, azimuth_deg: az });
         let r = paper_rates(&site, bh, kh, bv, kv);
         let sol = paper::solve(&r, Some(kh / kv)).unwrap();
         prop_assert!(angle_diff_deg(sol.azimuth_deg(), az).abs() < EXACT_DEG);
@@ -82,7 +85,7 @@ proptest! {
     #[test]
     fn invariant_to_bias_and_scale(az in 0.0f64..360.0, lat in -80.0f64..80.0,
                                    a in 0.01f64..100.0, b in -1e4f64..1e4) {
-        let site = Site::from_deg(lat, az);
+        let site = Site::from_deg(SiteDeg { latitude_deg: lat, azimuth_deg: az });
         let r = paper_rates(&site, 0.0, 1.0, 0.0, 1.0);
         let t = |u: f64| a * u + b;
         let r2 = PaperRates {
@@ -99,7 +102,7 @@ proptest! {
     #[test]
     fn table_offset_shifts_azimuth(az in 0.0f64..360.0, lat in -80.0f64..80.0, offset in -180.0f64..180.0) {
         // Starting the cyclogram at θ0 = offset measures the azimuth of that direction: A + θ0.
-        let site = Site::from_deg(lat, az);
+        let site = Site::from_deg(SiteDeg { latitude_deg: lat, azimuth_deg: az });
         let obs = paper_cycle(&site, 3.0, 1.1, offset);
         let shifted: Vec<Observation> = obs.iter().map(|o| Observation {
             axis: Axis { theta_rad: o.axis.theta_rad - offset.to_radians(), ..o.axis }, ..*o
@@ -111,8 +114,8 @@ proptest! {
     #[test]
     fn hemisphere_symmetry(az in 0.0f64..360.0, lat in 0.5f64..89.0, bias in -100.0f64..100.0) {
         // Mirroring the site to −φ flips the vertical signal only: same azimuth, latitude −φ.
-        let north = paper::solve(&paper_rates(&Site::from_deg(lat, az), bias, 1.0, bias, 1.0), None).unwrap();
-        let south = paper::solve(&paper_rates(&Site::from_deg(-lat, az), bias, 1.0, bias, 1.0), None).unwrap();
+        let north = paper::solve(&paper_rates(&Site::from_deg(SiteDeg { latitude_deg: lat, azimuth_deg: az }), bias, 1.0, bias, 1.0), None).unwrap();
+        let south = paper::solve(&paper_rates(&Site::from_deg(SiteDeg { latitude_deg: -lat, azimuth_deg: az }), bias, 1.0, bias, 1.0), None).unwrap();
         prop_assert!(angle_diff_deg(north.azimuth_deg(), south.azimuth_deg()).abs() < 1e-9);
         prop_assert!((north.latitude_deg().unwrap() + south.latitude_deg().unwrap()).abs() < 1e-9);
     }

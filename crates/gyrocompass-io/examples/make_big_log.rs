@@ -5,8 +5,8 @@
 
 use std::io::{BufWriter, Write};
 
-use gyrocompass_core::earth::{site_projection_dph, Site};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
+use gyrocompass_pipeline::Cyclogram;
 
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -14,7 +14,10 @@ fn main() -> std::io::Result<()> {
     let hours: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(24.0);
     let rate_hz: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1000.0);
     let cyclogram = Cyclogram::paper();
-    let site = Site::from_deg(50.429, 18.887);
+    let site = Site::from_deg(SiteDeg {
+        latitude_deg: 50.429,
+        azimuth_deg: 18.887,
+    });
     let n = (hours * 3600.0 * rate_hz).round() as u64;
     let dt = 1.0 / rate_hz;
     let move_s = 10.0;
@@ -24,7 +27,11 @@ fn main() -> std::io::Result<()> {
         "# benchmark log: paper cyclogram, {hours} h at {rate_hz} Hz"
     )?;
     writeln!(w, "time_s,rate_dph,position")?;
-    let step_len: Vec<f64> = cyclogram.steps.iter().map(|s| s.dwell_s + move_s).collect();
+    let step_len: Vec<f64> = cyclogram
+        .steps()
+        .iter()
+        .map(|s| s.dwell_s + move_s)
+        .collect();
     let cycle_len: f64 = step_len.iter().sum();
     let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
     for i in 0..n {
@@ -35,8 +42,8 @@ fn main() -> std::io::Result<()> {
             in_cycle -= step_len[step];
             step += 1;
         }
-        let s = &cyclogram.steps[step];
-        let axis = cyclogram.positions[s.position].axis();
+        let s = &cyclogram.steps()[step];
+        let axis = cyclogram.positions()[s.position].axis();
         // xorshift64*: a fast, deterministic noise source (not for statistics).
         state ^= state >> 12;
         state ^= state << 25;

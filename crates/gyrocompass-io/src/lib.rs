@@ -14,7 +14,7 @@ pub mod log;
 
 pub use error::{InputError, InputErrorKind, Location};
 pub mod calibration;
-mod process;
+pub mod process;
 
 /// The processing pipeline over log files (`gyrocompass_pipeline::pipeline` and the file drivers).
 pub mod pipeline {

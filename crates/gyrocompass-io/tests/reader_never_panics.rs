@@ -4,12 +4,13 @@
 use std::io::Cursor;
 
 use gyrocompass_io::log::{LogOptions, LogReader};
-use gyrocompass_io::pipeline::{process_readers, ProcessOptions, SegmentationChoice};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_io::process::process_readers;
+use gyrocompass_pipeline::pipeline::{ProcessOptions, SegmentationChoice};
+use gyrocompass_pipeline::Cyclogram;
 use proptest::prelude::*;
 
 fn labels() -> Vec<String> {
-    Cyclogram::paper().labels
+    Cyclogram::paper().labels().to_vec()
 }
 
 fn drain(bytes: Vec<u8>, lenient: bool) {
@@ -56,12 +57,12 @@ proptest! {
             t += dt;
             text.push_str(&format!("{t},{r},{}\n", names[p]));
         }
-        let dwell = gyrocompass_io::dwell::DwellOptions { min_dwell_s: 2.0, ..Default::default() };
+        let dwell = gyrocompass_pipeline::dwell::DwellOptions { min_dwell_s: 2.0, ..Default::default() };
         let mut options = ProcessOptions::labelled(Cyclogram::paper(), dwell);
         options.log.lenient = lenient;
         options.estimate.latitude_deg = Some(45.0);
         options.segmentation = SegmentationChoice::Auto;
-        if let Ok(reader) = LogReader::from_reader(Box::new(Cursor::new(text.into_bytes())), "p.csv", &options.cyclogram.labels, &options.log) {
+        if let Ok(reader) = LogReader::from_reader(Box::new(Cursor::new(text.into_bytes())), "p.csv", options.cyclogram.labels(), &options.log) {
             if let Ok(report) = process_readers(vec![reader], &options) {
                 let json = serde_json::to_string(&report).unwrap();
                 prop_assert!(!json.contains("NaN"));

@@ -11,7 +11,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 
 use crate::clock::Clock;
 use crate::gyro::source::{GyroSource, SourceEvent};
@@ -205,9 +205,9 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         let mut last_table_poll = f64::NEG_INFINITY;
         let mut dwell_offset = 0u64;
         'cycles: while options.cycles.is_none_or(|n| cycle <= n) {
-            while step < cyclogram.steps.len() {
-                let s = &cyclogram.steps[step];
-                let target = cyclogram.positions[s.position].clone();
+            while step < cyclogram.steps().len() {
+                let s = &cyclogram.steps()[step];
+                let target = cyclogram.positions()[s.position].clone();
                 let label = s.label.clone();
                 let dwell_n = ((s.dwell_s / interval).round() as u64).max(1);
                 let now = self.clock.now_s();

@@ -21,15 +21,15 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use gyrocompass_io::cycle::CycleReport;
-use gyrocompass_io::dwell::DwellReport;
 use gyrocompass_io::log::LogReader;
-use gyrocompass_io::pipeline::ProcessReport;
-use gyrocompass_io::InputError;
+use gyrocompass_pipeline::cycle::CycleReport;
+use gyrocompass_pipeline::dwell::DwellReport;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 use gyrocompass_pipeline::session::{
     Event as SessionEvent, PositionKind, Session, SourceEnd, SourceInfo,
 };
 use gyrocompass_pipeline::source::{Sample, SampleSource};
+use gyrocompass_pipeline::InputError;
 
 use crate::journal::{write_atomic, Event, JournalError, RESULTS_FILE};
 use crate::runner::{LabelledSample, SampleSink};
@@ -98,7 +98,7 @@ impl<'a, O: Observer> SessionSink<'a, O> {
         observer: O,
     ) -> Result<Self, SinkError> {
         let options = session.options();
-        let mut reader = LogReader::open(raw_path, &options.cyclogram.labels, &options.log)?;
+        let mut reader = LogReader::open(raw_path, options.cyclogram.labels(), &options.log)?;
         let mut events = Vec::new();
         // The positions are the journal's line numbers, so a message names `raw.csv:line`.
         session.begin_source(
@@ -110,7 +110,7 @@ impl<'a, O: Observer> SessionSink<'a, O> {
             &mut events,
         )?;
         let mut sink = Self {
-            labels: options.cyclogram.labels.clone(),
+            labels: options.cyclogram.labels().to_vec(),
             run: 0,
             next_line: 2,
             dwell: Vec::new(),
@@ -169,7 +169,7 @@ impl<'a, O: Observer> SessionSink<'a, O> {
     ///
     /// # Errors
     /// The error that stopped the run, or the session's (no cycle at all: the report is an
-    /// error too, [`gyrocompass_io::InputErrorKind::NoDwells`]).
+    /// error too, [`gyrocompass_pipeline::InputErrorKind::NoDwells`]).
     pub fn finish(mut self) -> (Result<ProcessReport, SinkError>, Vec<Event>, O) {
         if let Some(e) = self.error.take() {
             return (Err(e), self.journal_events, self.observer);

@@ -6,7 +6,6 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use gyrocompass_core::units::RateUnit;
-use gyrocompass_io::Cyclogram;
 use gyrocompass_live::clock::{Clock, ScaledClock};
 use gyrocompass_live::emulator::grbl::{GrblEmulator, GrblFaults};
 use gyrocompass_live::emulator::kvh::KvhEmulator;
@@ -20,6 +19,7 @@ use gyrocompass_live::table::sim::SimTable;
 use gyrocompass_live::table::{ErrorKind, Pose};
 use gyrocompass_live::transport::SerialPort;
 use gyrocompass_live::uri::{GyroAxis, GyroDevice, GyroFormat, Link, OutputMode};
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::preset;
 
 /// Collects the dwell samples per (cycle, step).
@@ -94,11 +94,11 @@ fn simulated_bench_runs_a_paper_cycle_in_about_a_second() {
     let model = preset::ideal();
     let cyclogram = Cyclogram::paper();
     let motion = SharedMotion::new(Pose::new(0.0, 0.0));
-    let mut table = SimTable::from_model(clock.clone(), motion.clone(), cyclogram.move_s, &model);
+    let mut table = SimTable::from_model(clock.clone(), motion.clone(), cyclogram.move_s(), &model);
     let mut gyro = SimSource::new(clock.clone(), motion, Signal::new(&model, 1.0, 1), 1.0);
     let dir = tempfile::tempdir().unwrap();
     let (mut journal, _) =
-        Journal::open(&dir.path().join("run"), false, cyclogram.steps.len()).unwrap();
+        Journal::open(&dir.path().join("run"), false, cyclogram.steps().len()).unwrap();
     let mut sink = Collect::default();
     let host = std::time::Instant::now();
     let summary = Runner {
@@ -184,14 +184,20 @@ fn bench(speed: f64, faults: GrblFaults) -> Bench {
         1.0,
     )
     .unwrap();
-    let grbl =
-        GrblEmulator::spawn(&grbl_path, clock.clone(), motion, cyclogram.move_s, faults).unwrap();
+    let grbl = GrblEmulator::spawn(
+        &grbl_path,
+        clock.clone(),
+        motion,
+        cyclogram.move_s(),
+        faults,
+    )
+    .unwrap();
     let link = SerialPort::open(&grbl_path, 115_200).unwrap();
     let table = GrblTable::connect(Box::new(link), GrblOptions::default()).unwrap();
     assert_eq!(table.banner.as_deref(), Some("Grbl 1.1h ['$' for help]"));
     let gyro = DeviceSource::new(kvh_device(&kvh_path), clock.clone());
     let out = dir.path().join("campaign");
-    let (journal, _) = Journal::open(&out, false, cyclogram.steps.len()).unwrap();
+    let (journal, _) = Journal::open(&out, false, cyclogram.steps().len()).unwrap();
     Bench {
         clock,
         _dir: dir,
@@ -345,7 +351,7 @@ fn a_locked_grbl_is_not_unlocked_unless_asked() {
         &path,
         clock.clone(),
         motion.clone(),
-        Cyclogram::paper().move_s,
+        Cyclogram::paper().move_s(),
         faults,
     )
     .unwrap();
@@ -357,7 +363,8 @@ fn a_locked_grbl_is_not_unlocked_unless_asked() {
     assert!(e.to_string().contains("unlock"), "{e}");
     assert!(!emu.lines().contains(&"$X".to_string()));
     drop(emu);
-    let emu = GrblEmulator::spawn(&path, clock, motion, Cyclogram::paper().move_s, faults).unwrap();
+    let emu =
+        GrblEmulator::spawn(&path, clock, motion, Cyclogram::paper().move_s(), faults).unwrap();
     let opts = GrblOptions {
         unlock: true,
         ..GrblOptions::default()

@@ -93,7 +93,7 @@ impl CycleAssembler {
         path: &str,
         out: &mut Vec<CycleDwells>,
     ) -> Result<(), InputError> {
-        let steps = &self.cyclogram.steps;
+        let steps = self.cyclogram.steps();
         if self.current.is_empty() {
             // A log may start mid-cycle: the first step with this position (repeats are taken
             // as the earliest occurrence).
@@ -162,7 +162,7 @@ impl CycleAssembler {
         if self.current.is_empty() {
             return;
         }
-        let steps = &self.cyclogram.steps;
+        let steps = self.cyclogram.steps();
         self.missing.extend(
             steps[self.expected.min(steps.len())..]
                 .iter()
@@ -387,7 +387,7 @@ impl PaperRoles {
     /// Finds the roles among a cyclogram's positions by geometry.
     pub fn of(cyclogram: &Cyclogram) -> Self {
         let mut positions = [None; 6];
-        for (i, p) in cyclogram.positions.iter().enumerate() {
+        for (i, p) in cyclogram.positions().iter().enumerate() {
             let role = if (p.elevation_deg - 90.0).abs() < ROLE_TOLERANCE_DEG {
                 Some(4)
             } else if (p.elevation_deg + 90.0).abs() < ROLE_TOLERANCE_DEG {
@@ -424,7 +424,7 @@ pub(crate) fn observations(
     dwells
         .iter()
         .map(|d| Observation {
-            axis: cyclogram.positions[d.position].axis(),
+            axis: cyclogram.positions()[d.position].axis(),
             time_s: d.mid_time_s(),
             value_dph: d.value_dph,
             sigma_dph,

@@ -23,7 +23,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use gyrocompass_core::geometry::Axis;
+use gyrocompass_core::geometry::{Axis, AxisDeg};
 use serde::{Deserialize, Serialize};
 
 /// The paper's cyclogram as TOML (docs/method.md §2).
@@ -44,7 +44,10 @@ pub struct PositionSpec {
 impl PositionSpec {
     /// The axis of this position.
     pub fn axis(&self) -> Axis {
-        Axis::from_deg(self.theta_deg, self.elevation_deg)
+        Axis::from_deg(AxisDeg {
+            theta_deg: self.theta_deg,
+            elevation_deg: self.elevation_deg,
+        })
     }
 }
 
@@ -175,18 +178,16 @@ pub struct Step {
 }
 
 /// A validated cyclogram.
+///
+/// The fields are private so that every value went through [`Cyclogram::from_file`]'s checks;
+/// read them through the accessors.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cyclogram {
-    /// A name for reports.
-    pub name: String,
-    /// The distinct labels, in order of first appearance in the sequence.
-    pub labels: Vec<String>,
-    /// The positions, indexed like `labels`.
-    pub positions: Vec<PositionSpec>,
-    /// The steps of one cycle.
-    pub steps: Vec<Step>,
-    /// Move time range, s.
-    pub move_s: MoveTime,
+    name: String,
+    labels: Vec<String>,
+    positions: Vec<PositionSpec>,
+    steps: Vec<Step>,
+    move_s: MoveTime,
 }
 
 /// Most steps in one cycle's sequence: a cyclogram is a plan for a table, not a data file, and
@@ -383,6 +384,31 @@ impl Cyclogram {
                 .collect(),
         };
         toml::to_string(&file).expect("a cyclogram serialises to TOML")
+    }
+
+    /// A name for reports.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The distinct labels, in order of first appearance in the sequence.
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    /// The positions, indexed like [`Cyclogram::labels`].
+    pub fn positions(&self) -> &[PositionSpec] {
+        &self.positions
+    }
+
+    /// The steps of one cycle.
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// Move time range, s.
+    pub fn move_s(&self) -> MoveTime {
+        self.move_s
     }
 
     /// Index of a label, if it is one of this cyclogram's positions.

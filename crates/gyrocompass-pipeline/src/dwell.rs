@@ -188,8 +188,8 @@ pub fn reduce_dwell(
         mode,
         evidence,
     } = found;
-    let label = cyclogram.labels[dwell.position].clone();
-    let spec = &cyclogram.positions[dwell.position];
+    let label = cyclogram.labels()[dwell.position].clone();
+    let spec = &cyclogram.positions()[dwell.position];
     let times = &dwell.times_s;
     let first_line = dwell.lines.first().copied().unwrap_or(0);
     let at = |line: u64, kind| InputError::at(path, line, None, kind);

@@ -177,7 +177,7 @@ pub struct ProcessReport {
 /// the longest move (a re-homing turn may take two moves' time), at least 30 s, and never less
 /// than the `--max-gap` accepted inside a dwell.
 fn label_split_gap_s(cyclogram: &Cyclogram) -> f64 {
-    (2.0 * cyclogram.move_s.max).max(30.0)
+    (2.0 * cyclogram.move_s().max).max(30.0)
 }
 
 pub(crate) fn make_segmenter(

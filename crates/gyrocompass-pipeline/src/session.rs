@@ -632,13 +632,13 @@ fn build_report(
     ));
     if !opts
         .cyclogram
-        .positions
+        .positions()
         .iter()
         .any(|p| p.axis().unit_vector()[2].abs() > 1e-9)
     {
         warnings.push(format!(
             "latitude is not observable: the cyclogram {:?} has no position out of the horizontal plane, so only the azimuth is estimated (latitude, k_h and k_v are null)",
-            opts.cyclogram.name
+            opts.cyclogram.name()
         ));
     }
     for c in &parts.cycles {
@@ -695,10 +695,10 @@ fn build_report(
             .join(","),
         files: parts.files,
         options: OptionsEcho {
-            cyclogram: opts.cyclogram.name.clone(),
+            cyclogram: opts.cyclogram.name().to_string(),
             sequence: opts
                 .cyclogram
-                .steps
+                .steps()
                 .iter()
                 .map(|s| s.label.clone())
                 .collect(),
@@ -748,7 +748,7 @@ fn time_unit_hint(
     }
     let planned_s = options
         .cyclogram
-        .steps
+        .steps()
         .iter()
         .map(|s| s.dwell_s)
         .fold(0.0, f64::max);
@@ -830,8 +830,8 @@ mod tests {
         let c = Cyclogram::paper();
         let mut out = Vec::new();
         let mut t = t0;
-        for step in &c.steps {
-            let p = &c.positions[step.position];
+        for step in c.steps() {
+            let p = &c.positions()[step.position];
             let level =
                 10.0 * p.theta_deg.to_radians().cos() + 7.0 * p.elevation_deg.to_radians().sin();
             for k in 0..(step.dwell_s as usize + 10) {

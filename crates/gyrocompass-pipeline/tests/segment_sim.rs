@@ -126,7 +126,12 @@ fn check(found: &[FoundDwell], sink: &Collect) -> f64 {
     );
     let mut worst: f64 = 0.0;
     for (f, t) in found.iter().zip(&sink.truth) {
-        assert_eq!(cyclogram.labels[f.dwell.position], t.label, "{}", f.note());
+        assert_eq!(
+            cyclogram.labels()[f.dwell.position],
+            t.label,
+            "{}",
+            f.note()
+        );
         let first = f.dwell.times_s[0];
         let last = *f.dwell.times_s.last().unwrap();
         assert!(

@@ -105,7 +105,7 @@ fn check(found: &[FoundDwell], sink: &Collect, cyclogram: &Cyclogram) {
         .iter()
         .map(|f| {
             (
-                cyclogram.labels[f.dwell.position].clone(),
+                cyclogram.labels()[f.dwell.position].clone(),
                 f.dwell.times_s[0],
                 *f.dwell.times_s.last().unwrap(),
             )
@@ -115,7 +115,7 @@ fn check(found: &[FoundDwell], sink: &Collect, cyclogram: &Cyclogram) {
     let window_s = TableOptions::default().steady_window_s;
     for (f, t) in found.iter().zip(&sink.truth) {
         assert_eq!(f.mode, SegmentationMode::Table);
-        assert_eq!(cyclogram.labels[f.dwell.position], t.label);
+        assert_eq!(cyclogram.labels()[f.dwell.position], t.label);
         let first = f.dwell.times_s[0];
         let last = *f.dwell.times_s.last().unwrap();
         assert!(

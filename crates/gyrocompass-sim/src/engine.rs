@@ -17,8 +17,8 @@
 //! ringing are averaged in closed form; the slow bias and the temperature (correlation times of
 //! seconds and longer) are stepped every second and interpolated.
 
-use gyrocompass_core::earth::{site_projection_dph, Site};
-use gyrocompass_core::geometry::Axis;
+use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
+use gyrocompass_core::geometry::{Axis, AxisDeg};
 use gyrocompass_core::math::wrap_360_deg;
 use gyrocompass_core::units::{deg_to_rad, rad_per_s_to_dph};
 use gyrocompass_pipeline::Cyclogram;
@@ -86,12 +86,15 @@ pub fn simulate<S: Sink>(
     model.validate("model")?;
     check_size(model, cyclogram)?;
     let rate_hz = model.output.rate_hz;
-    let site = Site::from_deg(model.site.latitude_deg, model.site.azimuth_deg);
+    let site = Site::from_deg(SiteDeg {
+        latitude_deg: model.site.latitude_deg,
+        azimuth_deg: model.site.azimuth_deg,
+    });
     let earth_dph = site.earth_rate_table_rad_s().map(rad_per_s_to_dph);
     let mut table_rng = stream(seed, noise::CAMPAIGN_STREAM, Source::Table);
     let sigma_sys = model.table.index_systematic_sigma_deg;
     let systematic: Vec<(f64, f64)> = cyclogram
-        .labels
+        .labels()
         .iter()
         .map(|_| {
             let dt = sigma_sys * normal(&mut table_rng);
@@ -139,7 +142,10 @@ struct AxisFrame {
 
 impl AxisFrame {
     fn at(pose: Pose) -> Self {
-        let axis = Axis::from_deg(pose.theta_deg, pose.elevation_deg);
+        let axis = Axis::from_deg(AxisDeg {
+            theta_deg: pose.theta_deg,
+            elevation_deg: pose.elevation_deg,
+        });
         let s = axis.unit_vector();
         let (st, ct) = (libm::sin(axis.theta_rad), libm::cos(axis.theta_rad));
         let (se, ce) = (s[2], exact_sqrt((1.0 - s[2] * s[2]).max(0.0)));
@@ -220,7 +226,7 @@ impl<'a> PowerOn<'a> {
         };
         let start_s = start_row as f64 / rate_hz;
         let slow = Slow::new(model, seed, index, start_s, temperature_offset_c);
-        let first = cyclogram.positions[cyclogram.steps[0].position].clone();
+        let first = cyclogram.positions()[cyclogram.steps()[0].position].clone();
         let home = Pose {
             theta_deg: first.theta_deg,
             elevation_deg: first.elevation_deg,
@@ -302,8 +308,8 @@ impl<'a> PowerOn<'a> {
         let t = &self.model.table;
         let rehome_deg = t.rehome_sigma_deg * normal(&mut self.table_rng);
         let cyclogram = self.cyclogram;
-        for (step_index, step) in cyclogram.steps.iter().enumerate() {
-            let spec = &cyclogram.positions[step.position];
+        for (step_index, step) in cyclogram.steps().iter().enumerate() {
+            let spec = &cyclogram.positions()[step.position];
             let nominal = Pose {
                 theta_deg: spec.theta_deg,
                 elevation_deg: spec.elevation_deg,
@@ -338,7 +344,10 @@ impl<'a> PowerOn<'a> {
                 n: n_dwell,
                 nominal_rate_dph: site_projection_dph(
                     self.site,
-                    &Axis::from_deg(nominal.theta_deg, nominal.elevation_deg),
+                    &Axis::from_deg(AxisDeg {
+                        theta_deg: nominal.theta_deg,
+                        elevation_deg: nominal.elevation_deg,
+                    }),
                 ),
                 ..DwellTruth::default()
             };
@@ -551,7 +560,7 @@ impl<'a> PowerOn<'a> {
         );
         let mut d_theta = mv.d_theta_deg;
         let d_elev = mv.d_elevation_deg;
-        let range = self.cyclogram.move_s;
+        let range = self.cyclogram.move_s();
         let duration_s = if rehome {
             d_theta += 360.0;
             timeline::rehome_move_s(range, t.rehome_s)

@@ -89,13 +89,13 @@ pub fn rehome_move_s(range: MoveTime, rehome_s: f64) -> f64 {
 /// Move time between two positions of `cyclogram` (indices into its positions) by the
 /// simulator's rule without jitter, s.
 pub fn move_time_s(cyclogram: &Cyclogram, from: usize, to: usize) -> f64 {
-    let a = &cyclogram.positions[from];
-    let b = &cyclogram.positions[to];
+    let a = &cyclogram.positions()[from];
+    let b = &cyclogram.positions()[to];
     Move::between(
         (a.theta_deg, a.elevation_deg),
         (b.theta_deg, b.elevation_deg),
     )
-    .nominal_s(cyclogram.move_s)
+    .nominal_s(cyclogram.move_s())
 }
 
 /// The timing of a table that a cycle is laid out with.
@@ -146,10 +146,10 @@ pub fn nominal_steps<'a>(
 ) -> impl Iterator<Item = NominalStep> + 'a {
     let f = timing.rate_hz;
     let mut row: u64 = 0;
-    let mut previous = cyclogram.steps.first().map_or(0, |s| s.position);
-    cyclogram.steps.iter().enumerate().map(move |(i, step)| {
+    let mut previous = cyclogram.steps().first().map_or(0, |s| s.position);
+    cyclogram.steps().iter().enumerate().map(move |(i, step)| {
         let move_s = if i == 0 {
-            rehome_move_s(cyclogram.move_s, timing.rehome_s)
+            rehome_move_s(cyclogram.move_s(), timing.rehome_s)
         } else {
             move_time_s(cyclogram, previous, step.position)
         };
@@ -173,11 +173,11 @@ pub fn nominal_steps<'a>(
 pub fn cycle_rows(cyclogram: &Cyclogram, rate_hz: f64, rehome_s: f64, settle_s: f64) -> (f64, f64) {
     let mut move_rows = 0.0;
     let mut other_rows = 0.0;
-    for (i, step) in cyclogram.steps.iter().enumerate() {
+    for (i, step) in cyclogram.steps().iter().enumerate() {
         let move_s = if i == 0 {
-            rehome_move_s(cyclogram.move_s, rehome_s)
+            rehome_move_s(cyclogram.move_s(), rehome_s)
         } else {
-            cyclogram.move_s.max
+            cyclogram.move_s().max
         };
         move_rows += rows_f64(move_s, rate_hz).max(1.0);
         other_rows += rows_f64(settle_s, rate_hz) + rows_f64(step.dwell_s, rate_hz).max(1.0);

@@ -125,7 +125,7 @@ impl Truth {
             scale_h: model.sensor.scale_h,
             scale_v: model.sensor.scale_v,
             rate_hz: model.output.rate_hz,
-            cyclogram: cyclogram.name.clone(),
+            cyclogram: cyclogram.name().to_string(),
             model: model.clone(),
             power_ons: Vec::new(),
             dwells: Vec::new(),

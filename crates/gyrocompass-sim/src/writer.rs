@@ -365,7 +365,8 @@ pub fn write_campaign(
     })?;
     let comment = format!(
         "gyrocompass log, simulated, preset {}, seed {seed}, cyclogram {}\ntruth: {TRUTH_FILE}",
-        model.preset, cyclogram.name
+        model.preset,
+        cyclogram.name()
     );
     let mut sink = DirSink {
         dir,

@@ -3,7 +3,7 @@
 
 mod common;
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::preset;
 use gyrocompass_sim::writer::{Columns, Layout};
 

@@ -5,8 +5,9 @@ mod common;
 
 use gyrocompass_core::earth::earth_rate_dph;
 use gyrocompass_core::reduction::Reduction;
-use gyrocompass_io::pipeline::{process_paths, SegmentationChoice};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_io::process::process_paths;
+use gyrocompass_pipeline::pipeline::SegmentationChoice;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::{preset, writer::Layout};
 
 /// Number of simulated cycles.
@@ -45,7 +46,7 @@ fn tactical_cvg_white_noise_azimuth_scatter_matches_the_bound() {
     .unwrap();
     assert_eq!(report.cycles.len(), CYCLES as usize);
     let std_deg = report.summary.azimuth_std_deg.unwrap();
-    let dwell_s = c.steps[0].dwell_s;
+    let dwell_s = c.steps()[0].dwell_s;
     let sigma_d = 60.0 * m.sensor.arw_deg_per_rt_h / dwell_s.sqrt();
     let horizontal = m.sensor.scale_h * earth_rate_dph() * m.site.latitude_deg.to_radians().cos();
     let predicted_deg = (sigma_d / (2f64.sqrt() * horizontal)).to_degrees();

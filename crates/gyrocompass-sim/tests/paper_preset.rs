@@ -8,8 +8,8 @@
 
 mod common;
 
-use gyrocompass_io::pipeline::process_paths;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_io::process::process_paths;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::{preset, writer::Layout};
 
 /// Overall σ_A: the paper's 0.506°; with 24 cycles a sample σ has a ~15 % standard error and
@@ -109,7 +109,7 @@ fn cvg43_paper_campaign_lands_where_the_paper_does() {
             &c,
             m.site.latitude_deg,
             gyrocompass_core::reduction::Reduction::Paper,
-            gyrocompass_io::pipeline::SegmentationChoice::Label,
+            gyrocompass_pipeline::pipeline::SegmentationChoice::Label,
         );
         options.estimate.k_ratio = s1.k_ratio;
         let second = process_paths(&w.logs, &options).unwrap();

@@ -3,7 +3,7 @@
 
 mod common;
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::preset;
 use gyrocompass_sim::writer::{Columns, Layout};
 
@@ -39,7 +39,7 @@ fn table_readings_are_steady_at_the_position_in_dwells_and_move_between() {
         let (label, az, el): (&str, f64, f64) =
             (f[2], f[3].parse().unwrap(), f[4].parse().unwrap());
         if label.is_empty() {
-            let at_rest = c.positions.iter().any(|p| {
+            let at_rest = c.positions().iter().any(|p| {
                 p.elevation_deg == el
                     && (p.theta_deg.rem_euclid(360.0) == az || p.elevation_deg.abs() == 90.0)
             });
@@ -51,7 +51,7 @@ fn table_readings_are_steady_at_the_position_in_dwells_and_move_between() {
                 "{line}"
             );
         } else {
-            let p = &c.positions[c.position_of(label).unwrap()];
+            let p = &c.positions()[c.position_of(label).unwrap()];
             assert_eq!(el, p.elevation_deg, "{line}");
             assert_eq!(az, p.theta_deg.rem_euclid(360.0), "{line}");
         }
@@ -105,11 +105,12 @@ fn paper_layout(labels: bool, table_angles: bool) -> Layout {
 
 fn compare_segmentation(
     layout: Layout,
-    segmentation: gyrocompass_io::pipeline::SegmentationChoice,
+    segmentation: gyrocompass_pipeline::pipeline::SegmentationChoice,
     settle_s: f64,
 ) {
     use gyrocompass_core::reduction::Reduction;
-    use gyrocompass_io::pipeline::{process_paths, SegmentationChoice};
+    use gyrocompass_io::process::process_paths;
+    use gyrocompass_pipeline::pipeline::SegmentationChoice;
     let mut m = preset::cvg43_paper();
     m.campaign.power_ons = 1;
     m.campaign.cycles_per_power_on = 4;
@@ -139,7 +140,7 @@ fn table_angle_log_segments_like_the_labelled_one() {
     let settle_s = preset::cvg43_paper().table.settle_s;
     compare_segmentation(
         paper_layout(false, true),
-        gyrocompass_io::pipeline::SegmentationChoice::Table,
+        gyrocompass_pipeline::pipeline::SegmentationChoice::Table,
         settle_s,
     );
 }
@@ -148,7 +149,7 @@ fn table_angle_log_segments_like_the_labelled_one() {
 fn unlabelled_log_segments_like_the_labelled_one() {
     compare_segmentation(
         paper_layout(false, false),
-        gyrocompass_io::pipeline::SegmentationChoice::Inferred,
+        gyrocompass_pipeline::pipeline::SegmentationChoice::Inferred,
         0.0,
     );
 }
@@ -157,7 +158,8 @@ fn unlabelled_log_segments_like_the_labelled_one() {
 fn integer_counts_process_with_the_stated_scale() {
     use gyrocompass_core::reduction::Reduction;
     use gyrocompass_core::units::RateUnit;
-    use gyrocompass_io::pipeline::{process_paths, SegmentationChoice};
+    use gyrocompass_io::process::process_paths;
+    use gyrocompass_pipeline::pipeline::SegmentationChoice;
     let mut m = preset::cvg43_paper();
     m.campaign.power_ons = 1;
     m.campaign.cycles_per_power_on = 2;

@@ -12,13 +12,13 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use gyrocompass_io::Cyclogram;
 use gyrocompass_live::clock::ScaledClock;
 use gyrocompass_live::emulator::grbl::{GrblEmulator, GrblFaults};
 use gyrocompass_live::emulator::kvh::KvhEmulator;
 use gyrocompass_live::emulator::signal::Signal;
 use gyrocompass_live::table::motion::SharedMotion;
 use gyrocompass_live::table::Pose;
+use gyrocompass_pipeline::Cyclogram;
 use serde_json::Value;
 
 /// The simulator's site (presets `cvg43-paper`, `tactical-cvg`): the truth of the runs.
@@ -252,7 +252,7 @@ fn bench(faults: GrblFaults) -> Bench {
     )
     .unwrap();
     let grbl =
-        GrblEmulator::spawn(&table, clock, motion, Cyclogram::paper().move_s, faults).unwrap();
+        GrblEmulator::spawn(&table, clock, motion, Cyclogram::paper().move_s(), faults).unwrap();
     Bench {
         out: tmp.path().join("campaign"),
         _tmp: tmp,

@@ -373,7 +373,7 @@ fn check_identifiable(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::earth::{site_projection_dph, Site};
+    use crate::earth::{site_projection_dph, Site, SiteDeg};
     use crate::estimate::paper;
     use crate::geometry::Axis;
     use crate::units::rad_to_deg;
@@ -411,7 +411,10 @@ mod tests {
 
     #[test]
     fn exact_recovery_with_each_model() {
-        let site = Site::from_deg(-33.0, 251.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: -33.0,
+            azimuth_deg: 251.0,
+        });
         for model in BiasModel::ALL {
             let obs = cycle(&site, |t| 7.0 + 0.001 * t, 1.05, 1.05);
             let opts = LsqOptions {
@@ -435,7 +438,10 @@ mod tests {
 
     #[test]
     fn const_hv_on_six_positions_is_the_paper_closed_form() {
-        let site = Site::from_deg(50.429, 18.887);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.429,
+            azimuth_deg: 18.887,
+        });
         let obs = cycle(&site, |t| -38.0 + 1e-4 * (t * 0.37).sin(), 1.021, 1.28);
         let six = [obs[0], obs[1], obs[2], obs[3], obs[5], obs[6]];
         let lsq = solve(&six, &LsqOptions::default()).unwrap();
@@ -458,7 +464,10 @@ mod tests {
 
     #[test]
     fn drift_without_repeats_is_degenerate() {
-        let site = Site::from_deg(45.0, 10.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 45.0,
+            azimuth_deg: 10.0,
+        });
         let obs = cycle(&site, |_| 1.0, 1.0, 1.0);
         let four = [obs[0], obs[1], obs[2], obs[3]];
         let opts = LsqOptions {
@@ -482,7 +491,10 @@ mod tests {
 
     #[test]
     fn stated_sigma_gives_white_noise_bound() {
-        let site = Site::from_deg(50.0, 30.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.0,
+            azimuth_deg: 30.0,
+        });
         let mut obs = cycle(&site, |_| 0.0, 1.0, 1.0);
         obs.iter_mut().for_each(|o| o.sigma_dph = Some(0.01));
         let four = [obs[0], obs[1], obs[2], obs[3]];
@@ -499,7 +511,10 @@ mod tests {
     fn eight_horizontal_positions_give_the_azimuth_with_every_model() {
         // Every 45°, twice round (so that the drift terms are determined), no vertical dwell:
         // the azimuth is exact, latitude and scale are not observable, and const-hv is const.
-        let site = Site::from_deg(47.0, 123.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 47.0,
+            azimuth_deg: 123.0,
+        });
         let obs: [Observation; 16] = core::array::from_fn(|i| {
             let axis = Axis::horizontal_deg(45.0 * (i % 8) as f64);
             let t = 60.0 + 130.0 * i as f64;

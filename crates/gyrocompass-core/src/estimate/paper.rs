@@ -198,7 +198,7 @@ pub fn bias_scale(rates: &PaperRates, latitude_rad: f64) -> BiasScale {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::earth::{site_projection_dph, Site};
+    use crate::earth::{site_projection_dph, Site, SiteDeg};
     use crate::geometry::Axis;
     use crate::units::{deg_to_rad, rad_to_deg};
 
@@ -219,7 +219,10 @@ mod tests {
     /// docs/method.md §5 prints U1 = −28.89 and U6 = −52.71 to two decimals.
     #[test]
     fn paper_eq10_numbers_by_hand() {
-        let site = Site::from_deg(50.429, 18.887);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.429,
+            azimuth_deg: 18.887,
+        });
         let r = rates(&site, -38.15, 1.021, -37.87, 1.280);
         let printed = 0.005;
         assert!((r.u1_dph - -28.89).abs() < printed, "U1 = {}", r.u1_dph);
@@ -247,7 +250,10 @@ mod tests {
 
     #[test]
     fn typeset_form_differs_from_physical() {
-        let site = Site::from_deg(50.429, 18.887);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.429,
+            azimuth_deg: 18.887,
+        });
         let r = rates(&site, 0.0, 1.0, 0.0, 1.0);
         let sol = solve(&r, None).unwrap();
         let typeset = rad_to_deg(sol.latitude_as_typeset_rad(1.0).unwrap());
@@ -279,7 +285,10 @@ mod tests {
 
     #[test]
     fn white_noise_sigmas_match_domain_closed_forms() {
-        let site = Site::from_deg(50.0, 40.0);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.0,
+            azimuth_deg: 40.0,
+        });
         let kh = 1.1;
         let kv = 0.9;
         let sol = solve(&rates(&site, 3.0, kh, 2.0, kv), Some(kh / kv)).unwrap();

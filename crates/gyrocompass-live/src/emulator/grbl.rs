@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use gyrocompass_io::cyclogram::MoveTime;
+use gyrocompass_pipeline::cyclogram::MoveTime;
 
 use super::Pty;
 use crate::clock::Clock;

@@ -6,8 +6,8 @@
 //! flicker bank, temperature drift): the live chain is tested on the physics that the
 //! estimators see, with noise, not on a bit-exact replay of `simulate`.
 
-use gyrocompass_core::earth::Site;
-use gyrocompass_core::geometry::Axis;
+use gyrocompass_core::earth::{Site, SiteDeg};
+use gyrocompass_core::geometry::{Axis, AxisDeg};
 use gyrocompass_core::units::rad_per_s_to_dph;
 use gyrocompass_sim::engine::quantize;
 use gyrocompass_sim::noise::{normal, stream, GaussMarkovProcess, Source};
@@ -34,7 +34,10 @@ impl Signal {
     /// The signal of `model` at `rate_hz`, seeded with `seed` (ChaCha8 streams of the
     /// simulator's first power-on).
     pub fn new(model: &Model, rate_hz: f64, seed: u64) -> Self {
-        let site = Site::from_deg(model.site.latitude_deg, model.site.azimuth_deg);
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: model.site.latitude_deg,
+            azimuth_deg: model.site.azimuth_deg,
+        });
         let s = &model.sensor;
         let mut gm_rng = stream(seed, 0, Source::GaussMarkov);
         let gauss_markov = s
@@ -58,7 +61,11 @@ impl Signal {
 
     /// The noise-free output at `pose`: bias + k(d)·(d·Ω), °/h.
     pub fn expected_dph(&self, pose: Pose) -> f64 {
-        let d = Axis::from_deg(pose.azimuth_deg, pose.elevation_deg).unit_vector();
+        let d = Axis::from_deg(AxisDeg {
+            theta_deg: pose.azimuth_deg,
+            elevation_deg: pose.elevation_deg,
+        })
+        .unit_vector();
         let dz2 = d[2] * d[2];
         let k = self.scale_h * (1.0 - dz2) + self.scale_v * dz2;
         let w = d[0] * self.earth_dph[0] + d[1] * self.earth_dph[1] + d[2] * self.earth_dph[2];

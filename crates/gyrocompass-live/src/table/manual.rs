@@ -6,7 +6,7 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 
 use super::{ErrorKind, Pose, Status, Table};
 
@@ -103,9 +103,9 @@ impl ManualTable {
             }
         });
         let positions = cyclogram
-            .labels
+            .labels()
             .iter()
-            .zip(&cyclogram.positions)
+            .zip(cyclogram.positions())
             .map(|(l, p)| (l.clone(), Pose::new(p.theta_deg, p.elevation_deg)))
             .collect();
         Self {

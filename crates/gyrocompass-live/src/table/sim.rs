@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use gyrocompass_io::cyclogram::MoveTime;
+use gyrocompass_pipeline::cyclogram::MoveTime;
 use gyrocompass_sim::Model;
 
 use super::motion::SharedMotion;

@@ -184,8 +184,8 @@ impl TableSegmenter {
             }
         }
         let tol = options.tolerance_deg.to_radians();
-        for (i, a) in cyclogram.positions.iter().enumerate() {
-            for (j, b) in cyclogram.positions.iter().enumerate().skip(i + 1) {
+        for (i, a) in cyclogram.positions().iter().enumerate() {
+            for (j, b) in cyclogram.positions().iter().enumerate().skip(i + 1) {
                 let d = axis_angle_rad(
                     a.theta_deg.to_radians(),
                     a.elevation_deg.to_radians(),
@@ -195,15 +195,15 @@ impl TableSegmenter {
                 if d <= 2.0 * tol {
                     return Err(invalid(format!(
                         "positions {} and {} are {:.3}° apart, not more than twice the table tolerance {}°: a reading could match both",
-                        cyclogram.labels[i],
-                        cyclogram.labels[j],
+                        cyclogram.labels()[i],
+                        cyclogram.labels()[j],
                         d.to_degrees(),
                         options.tolerance_deg
                     )));
                 }
             }
         }
-        let move_s = cyclogram.move_s;
+        let move_s = cyclogram.move_s();
         let default_gap = if move_s.min > 0.0 {
             move_s.min
         } else if move_s.max > 0.0 {
@@ -213,8 +213,8 @@ impl TableSegmenter {
         };
         Ok(Self {
             path: path.to_string(),
-            labels: cyclogram.labels.clone(),
-            positions: cyclogram.positions.clone(),
+            labels: cyclogram.labels().to_vec(),
+            positions: cyclogram.positions().to_vec(),
             options,
             gap_s: options.gap_s.unwrap_or(default_gap),
             unmatched_max_s: options.unmatched_max_s.unwrap_or(2.0 * move_s.max),

@@ -7,10 +7,11 @@ use std::path::Path;
 
 use gyrocompass_core::estimate::least_squares::BiasModel;
 use gyrocompass_core::reduction::Reduction;
-use gyrocompass_io::cycle::{EstimateOptions, Estimator};
-use gyrocompass_io::dwell::DwellOptions;
-use gyrocompass_io::pipeline::{process_paths, ProcessOptions, ProcessReport, SegmentationChoice};
-use gyrocompass_io::Cyclogram;
+use gyrocompass_io::process::process_paths;
+use gyrocompass_pipeline::cycle::{EstimateOptions, Estimator};
+use gyrocompass_pipeline::dwell::DwellOptions;
+use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport, SegmentationChoice};
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::writer::{self, Layout, Written};
 use gyrocompass_sim::Model;
 

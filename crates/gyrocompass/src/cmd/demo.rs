@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gyrocompass_accuracy::demo::{paper_campaign, DemoNumbers, DemoRow};
-use gyrocompass_io::pipeline::process_paths;
+use gyrocompass_io::process::process_paths;
 use serde::Serialize;
 
 /// Arguments of `gyrocompass demo`.

@@ -8,10 +8,11 @@ use anyhow::Context;
 use clap::Args;
 use gyrocompass_accuracy::design::{self, Candidate, DesignOptions, DesignResult};
 use gyrocompass_accuracy::noise::NoiseModel;
-use gyrocompass_io::cyclogram::MoveTime;
+use gyrocompass_pipeline::cyclogram::MoveTime;
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
+use super::model_args::PlanSiteArgs;
 use super::numbers;
 use crate::exit::usage;
 
@@ -37,19 +38,13 @@ EXIT STATUS:
   0  success
   1  bad data (a noise file that does not parse; nothing fits the budget)
   2  bad usage")]
+#[command(mut_arg("azimuth", |a| a.help(
+    "True azimuth of U1, degrees (the bound depends on it weakly through the repeats)"
+)))]
 pub struct DesignArgs {
-    /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
-    pub latitude: f64,
-    /// True azimuth of U1, degrees (the bound depends on it weakly through the repeats).
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        value_name = "DEG",
-        allow_negative_numbers = true,
-        value_parser = numbers::finite
-    )]
-    pub azimuth: f64,
+    /// The site.
+    #[command(flatten)]
+    pub site: PlanSiteArgs,
     /// Take the noise (and the scale factors) of a simulator preset.
     #[arg(long, value_name = "NAME")]
     pub preset: Option<String>,
@@ -147,7 +142,7 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
         crate::files::check_output_file(path, "-o", &inputs)?;
     }
     let noise = args.noise.apply(base)?;
-    let geometry = super::predict::geometry(args.latitude, args.azimuth, scale_h, scale_v)?;
+    let geometry = args.site.geometry(scale_h, scale_v)?;
     args.reduction.check()?;
     if !(args.move_min.is_finite() && args.move_min >= 0.0 && args.move_max >= args.move_min) {
         return Err(usage("--move-min/--move-max: need 0 <= min <= max seconds"));
@@ -180,7 +175,7 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
             "# Designed by `gyrocompass design`: {}; predicted GLS σ_A {:.5}° at latitude {}°.\n{}",
             r.best.description,
             r.best.azimuth_sigma_deg,
-            args.latitude,
+            args.site.latitude,
             r.best.cyclogram.to_toml()
         );
         std::fs::write(path, text)
@@ -190,8 +185,8 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
         match args.format {
             FormatArg::Json => {
                 let report = Report {
-                    latitude_deg: args.latitude,
-                    azimuth_deg: args.azimuth,
+                    latitude_deg: args.site.latitude,
+                    azimuth_deg: args.site.azimuth,
                     budget_s,
                     noise: &noise,
                     evaluated: r.evaluated,

@@ -1,15 +1,17 @@
 //! Clap blocks shared by the subcommands that start from a simulator model: `ModelArgs`
 //! (`--preset`, `--model`) and `SiteArgs` (`--latitude`, `--azimuth` overriding the model's
 //! site). A command whose help says something else changes it with `mut_arg`, so the flags stay
-//! one definition. `predict` and `design` take a required latitude and an azimuth of 0 by default
-//! (no model to default from): their flags are their own.
+//! one definition. `predict` and `design` plan a schedule with no model to default from: they
+//! share `PlanSiteArgs`, a required latitude and an azimuth of 0 by default.
 
 use std::path::PathBuf;
 
 use clap::Args;
+use gyrocompass_accuracy::predict::{self, Geometry};
 use gyrocompass_sim::Model;
 
 use super::numbers;
+use crate::exit::usage;
 
 /// `--preset NAME` and `--model FILE.toml`.
 #[derive(Debug, Clone, Args)]
@@ -45,5 +47,37 @@ impl SiteArgs {
     /// Sets the model's site from the flags given (bad values are bad usage).
     pub fn apply(&self, model: &mut Model) -> anyhow::Result<()> {
         super::simulate::set_site(model, self.latitude, self.azimuth)
+    }
+}
+
+/// `--latitude DEG` (required) and `--azimuth DEG` (default 0) of the commands that plan a
+/// schedule without a model: `predict` and `design`.
+#[derive(Debug, Clone, Args)]
+pub struct PlanSiteArgs {
+    /// Site latitude, degrees.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
+    pub latitude: f64,
+    /// True azimuth of U1, degrees.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "DEG",
+        allow_negative_numbers = true,
+        value_parser = numbers::finite
+    )]
+    pub azimuth: f64,
+}
+
+impl PlanSiteArgs {
+    /// The geometry of the flags with the scale factors, checked (a bad value is bad usage).
+    pub fn geometry(&self, scale_h: f64, scale_v: f64) -> anyhow::Result<Geometry> {
+        let g = Geometry {
+            latitude_deg: self.latitude,
+            azimuth_deg: self.azimuth,
+            scale_h,
+            scale_v,
+        };
+        predict::check_geometry(&g).map_err(|e| usage(format!("--{e}")))?;
+        Ok(g)
     }
 }

@@ -12,7 +12,7 @@ use gyrocompass_accuracy::montecarlo::{self, Config, McResult};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{Bound, Geometry, Setup};
 use gyrocompass_accuracy::schedule::ScheduleOptions;
-use gyrocompass_io::dwell::DwellOptions;
+use gyrocompass_pipeline::dwell::DwellOptions;
 use gyrocompass_sim::Model;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -217,7 +217,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
                     elapsed_s,
                     cycles_per_s: args.runs as f64 / elapsed_s,
                     preset: &model.preset,
-                    cyclogram: &cyclogram.name,
+                    cyclogram: cyclogram.name(),
                     latitude_deg: model.site.latitude_deg,
                     azimuth_deg: model.site.azimuth_deg,
                     noise: &noise,
@@ -233,7 +233,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
                     "{} runs of {} on cyclogram {} (seed {}), {} threads, {:.1} s ({:.0} cycles/s)",
                     result.runs,
                     model.preset,
-                    cyclogram.name,
+                    cyclogram.name(),
                     result.seed,
                     threads,
                     elapsed_s,

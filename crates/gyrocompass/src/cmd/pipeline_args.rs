@@ -8,14 +8,14 @@ use gyrocompass_core::estimate::least_squares::BiasModel;
 use gyrocompass_core::reduction::Reduction;
 use gyrocompass_core::units::RateUnit;
 use gyrocompass_io::calibration::Calibration;
-use gyrocompass_io::cycle::{EstimateOptions, Estimator};
-use gyrocompass_io::dwell::DwellOptions;
 use gyrocompass_io::log::{LogOptions, LogReader, TimeUnit};
-use gyrocompass_io::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
-use gyrocompass_io::segment::inferred::InferredOptions;
-use gyrocompass_io::segment::table::TableOptions;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::cycle::{EstimateOptions, Estimator};
+use gyrocompass_pipeline::dwell::DwellOptions;
+use gyrocompass_pipeline::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
+use gyrocompass_pipeline::segment::inferred::InferredOptions;
+use gyrocompass_pipeline::segment::table::TableOptions;
 use gyrocompass_pipeline::session::Session;
+use gyrocompass_pipeline::Cyclogram;
 
 use crate::exit::usage;
 use crate::files::Inputs;
@@ -293,11 +293,11 @@ impl PipelineArgs {
             _ => {}
         }
         if estimator == Estimator::Paper
-            && !gyrocompass_io::cycle::PaperRoles::of(&cyclogram).has_horizontal()
+            && !gyrocompass_pipeline::cycle::PaperRoles::of(&cyclogram).has_horizontal()
         {
             return Err(usage(format!(
                 "the cyclogram {:?} has no positions at 0, 90, 180 and 270 degrees for the paper's estimator: use --estimator lsq-const-hv (or another lsq-*)",
-                cyclogram.name
+                cyclogram.name()
             )));
         }
         let reduction = match self.reduction {
@@ -373,7 +373,7 @@ impl PipelineArgs {
     pub fn run(
         &self,
         reread: bool,
-    ) -> anyhow::Result<(gyrocompass_io::pipeline::ProcessReport, Inputs)> {
+    ) -> anyhow::Result<(gyrocompass_pipeline::pipeline::ProcessReport, Inputs)> {
         let options = self.to_options()?;
         let inputs = Inputs::prepare(&self.logs, reread)?;
         let gls = self
@@ -388,19 +388,19 @@ impl PipelineArgs {
         }
         let report = if inputs.as_given() {
             // Files open one at a time, as the pipeline reaches them.
-            gyrocompass_io::pipeline::process_paths_with(&inputs.paths, session)?
+            gyrocompass_io::process::process_paths_with(&inputs.paths, session)?
         } else {
             let readers = (0..inputs.paths.len())
                 .map(|i| {
                     Ok(LogReader::from_reader(
                         inputs.open(i)?,
                         &inputs.names[i],
-                        &options.cyclogram.labels,
+                        options.cyclogram.labels(),
                         &options.log,
                     )?)
                 })
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            gyrocompass_io::pipeline::process_readers_with(readers, session)?
+            gyrocompass_io::process::process_readers_with(readers, session)?
         };
         Ok((report, inputs))
     }

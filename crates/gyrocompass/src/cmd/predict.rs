@@ -10,6 +10,7 @@ use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
 use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
+use super::model_args::PlanSiteArgs;
 use super::numbers;
 use crate::exit::usage;
 
@@ -36,18 +37,9 @@ EXIT STATUS:
   1  bad data (a noise or cyclogram file that does not parse; a schedule that cannot give azimuth)
   2  bad usage")]
 pub struct PredictArgs {
-    /// Site latitude, degrees.
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true, value_parser = numbers::finite)]
-    pub latitude: f64,
-    /// True azimuth of U1, degrees.
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        value_name = "DEG",
-        allow_negative_numbers = true,
-        value_parser = numbers::finite
-    )]
-    pub azimuth: f64,
+    /// The site.
+    #[command(flatten)]
+    pub site: PlanSiteArgs,
     /// The noise.
     #[command(flatten)]
     pub noise: NoiseArgs,
@@ -86,26 +78,9 @@ struct Report<'a> {
     prediction: &'a Prediction,
 }
 
-/// The geometry of the flags, checked.
-pub fn geometry(
-    latitude_deg: f64,
-    azimuth_deg: f64,
-    scale_h: f64,
-    scale_v: f64,
-) -> anyhow::Result<Geometry> {
-    let g = Geometry {
-        latitude_deg,
-        azimuth_deg,
-        scale_h,
-        scale_v,
-    };
-    predict::check_geometry(&g).map_err(|e| usage(format!("--{e}")))?;
-    Ok(g)
-}
-
 /// Runs `predict`.
 pub fn run(args: PredictArgs) -> anyhow::Result<()> {
-    let geometry = geometry(args.latitude, args.azimuth, args.scale_h, args.scale_v)?;
+    let geometry = args.site.geometry(args.scale_h, args.scale_v)?;
     if !args.noise.any() {
         return Err(usage(
             "no noise given: use --arw, --bias-instability, --rrw, --drift or --noise FILE",
@@ -132,7 +107,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
                     azimuth_deg: geometry.azimuth_deg,
                     scale_h: geometry.scale_h,
                     scale_v: geometry.scale_v,
-                    cyclogram: &cyclogram.name,
+                    cyclogram: cyclogram.name(),
                     reduction: options.reduction.name(),
                     rate_hz: options.rate_hz,
                     noise: &noise,
@@ -166,7 +141,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
                     c(p.crlb.latitude_sigma_deg)
                 )?;
             }
-            FormatArg::Table => write_table(out, &cyclogram.name, &geometry, &p)?,
+            FormatArg::Table => write_table(out, cyclogram.name(), &geometry, &p)?,
         }
         Ok(())
     })

@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use gyrocompass_io::pipeline::ProcessReport;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 
 use super::pipeline_args::{PipelineArgs, ScaleRatioArgs};
 use crate::output;

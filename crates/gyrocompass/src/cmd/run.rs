@@ -11,10 +11,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, ValueEnum};
-use gyrocompass_io::cycle::{CycleReport, Estimator};
-use gyrocompass_io::dwell::DwellReport;
-use gyrocompass_io::pipeline::ProcessReport;
-use gyrocompass_io::Cyclogram;
 use gyrocompass_live::clock::{Clock, ScaledClock};
 use gyrocompass_live::emulator::signal::Signal;
 use gyrocompass_live::gyro::source::{DeviceSource, GyroSource, SimSource, SourceEvent};
@@ -32,7 +28,11 @@ use gyrocompass_live::table::sim::SimTable;
 use gyrocompass_live::table::{Pose, Status, Table};
 use gyrocompass_live::transport::SerialPort;
 use gyrocompass_live::uri::{GyroUri, NmeaUri, TableUri};
+use gyrocompass_pipeline::cycle::{CycleReport, Estimator};
+use gyrocompass_pipeline::dwell::DwellReport;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 use gyrocompass_pipeline::session::Session;
+use gyrocompass_pipeline::Cyclogram;
 
 use super::pipeline_args::{
     BiasModelArg, LatitudeFormArg, PipelineArgs, ReductionArg, ScaleRatioArgs,
@@ -265,7 +265,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
 
     let cyclogram = options.cyclogram.clone();
-    let (mut journal, resume) = Journal::open(&args.out, args.resume, cyclogram.steps.len())
+    let (mut journal, resume) = Journal::open(&args.out, args.resume, cyclogram.steps().len())
         .map_err(|e| match e {
             JournalError::NotEmpty { .. } | JournalError::NothingToResume { .. } => {
                 usage(e.to_string())
@@ -375,7 +375,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             TableUri::Sim => drive.run(SimTable::from_model(
                 clock.clone(),
                 motion.clone(),
-                cyclogram.move_s,
+                cyclogram.move_s(),
                 &model,
             )),
             TableUri::Grbl { path, baud } => {
@@ -413,7 +413,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         Ok(r) => Some(r),
         // No cycle yet is not an error of a stopped or failed run; a refused dwell is.
         Err(gyrocompass_live::session::SinkError::Input(e))
-            if matches!(e.kind(), gyrocompass_io::InputErrorKind::NoDwells) =>
+            if matches!(e.kind(), gyrocompass_pipeline::InputErrorKind::NoDwells) =>
         {
             None
         }
@@ -439,7 +439,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 
 /// The nominal duration of a cycle, s: the dwells and the longest move per step.
 fn nominal_cycle_s(c: &Cyclogram) -> f64 {
-    c.steps.iter().map(|s| s.dwell_s + c.move_s.max).sum()
+    c.steps().iter().map(|s| s.dwell_s + c.move_s().max).sum()
 }
 
 /// The runner's collaborators except the table, whose type the `--table` URI chooses.
@@ -696,7 +696,7 @@ impl View {
         Self {
             mode,
             steps: cyclogram
-                .steps
+                .steps()
                 .iter()
                 .map(|s| (s.label.clone(), s.dwell_s))
                 .collect(),

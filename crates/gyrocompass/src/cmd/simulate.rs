@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use gyrocompass_io::Cyclogram;
+use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::writer::{self, Columns, Layout};
 use gyrocompass_sim::{preset, Model, SimError};
 
@@ -222,7 +222,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.seed,
             written.truth.power_ons.len(),
             written.truth.dwells.len(),
-            written.truth.dwells.len() / cyclogram.steps.len().max(1),
+            written.truth.dwells.len() / cyclogram.steps().len().max(1),
             model.output.rate_hz
         )?;
         for log in &logs {

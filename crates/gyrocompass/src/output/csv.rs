@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use gyrocompass_io::pipeline::ProcessReport;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 
 /// Column names of the per-cycle CSV.
 pub const CYCLE_COLUMNS: [&str; 22] = [

@@ -7,7 +7,7 @@ use std::io::Read;
 use std::path::Path;
 
 use anyhow::Context;
-use gyrocompass_io::pipeline::ProcessReport;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 use sha2::{Digest, Sha256};
 
 use super::plots::{NamedPlot, PlotGroup};

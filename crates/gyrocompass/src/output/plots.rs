@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gyrocompass_core::geometry::is_vertical_deg;
-use gyrocompass_io::campaign::CampaignStats;
-use gyrocompass_io::cycle::CycleReport;
 use gyrocompass_io::log::LogReader;
-use gyrocompass_io::pipeline::{ProcessOptions, ProcessReport};
+use gyrocompass_pipeline::campaign::CampaignStats;
+use gyrocompass_pipeline::cycle::CycleReport;
+use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
 use gyrocompass_plot::{
     CampaignChart, CampaignPoint, CampaignSet, CycleSeries, DwellDetail, DwellSpan, Plot,
     Reference, SeriesBand,
@@ -161,7 +161,7 @@ fn reread_cycles(
     for (file, ranges) in by_file {
         let Some(path) = logs.get(file) else { continue };
         let last = ranges.iter().map(|r| r.2).max().unwrap_or(0);
-        let mut reader = LogReader::open(path, &options.cyclogram.labels, &options.log)?;
+        let mut reader = LogReader::open(path, options.cyclogram.labels(), &options.log)?;
         while let Some(s) = reader.next_sample()? {
             if s.line > last {
                 break;

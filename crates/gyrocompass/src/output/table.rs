@@ -3,8 +3,8 @@
 
 use std::io::Write;
 
-use gyrocompass_io::campaign::CampaignStats;
-use gyrocompass_io::pipeline::ProcessReport;
+use gyrocompass_pipeline::campaign::CampaignStats;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 
 use super::{opt, pm};
 

@@ -9,9 +9,10 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use gyrocompass_io::cyclogram::Cyclogram;
 use gyrocompass_io::log::LogReader;
-use gyrocompass_io::pipeline::{process_readers, ProcessOptions, SegmentationChoice};
+use gyrocompass_io::process::process_readers;
+use gyrocompass_pipeline::cyclogram::Cyclogram;
+use gyrocompass_pipeline::pipeline::{ProcessOptions, SegmentationChoice};
 
 /// The longest error message accepted (the path, a location, a 40-character excerpt and prose).
 pub const MAX_MESSAGE_CHARS: usize = 600;
@@ -32,7 +33,7 @@ pub fn check_message(message: &str) {
 
 fn paper_options(lenient: bool, segmentation: SegmentationChoice) -> ProcessOptions {
     // Short dwells, so that small inputs reach the reduction and the estimators.
-    let dwell = gyrocompass_io::dwell::DwellOptions {
+    let dwell = gyrocompass_pipeline::dwell::DwellOptions {
         min_dwell_s: 2.0,
         settle_s: 0.0,
         ..Default::default()
@@ -48,7 +49,7 @@ fn reader(data: &[u8], options: &ProcessOptions) -> Result<LogReader, String> {
     LogReader::from_reader(
         Box::new(Cursor::new(data.to_vec())),
         "fuzz.csv",
-        &options.cyclogram.labels,
+        options.cyclogram.labels(),
         &options.log,
     )
     .map_err(|e| e.to_string())

@@ -267,11 +267,11 @@ impl InferredSegmenter {
             }
         }
         let bins = |s: f64| (s / o.bin_s).round() as usize;
-        let dwell_bins: Vec<usize> = cyclogram.steps.iter().map(|s| bins(s.dwell_s)).collect();
+        let dwell_bins: Vec<usize> = cyclogram.steps().iter().map(|s| bins(s.dwell_s)).collect();
         let level_bins = bins(o.level_window_s).max(2);
         let half_bins = bins(o.smooth_s / 2.0);
         if let Some(s) = cyclogram
-            .steps
+            .steps()
             .iter()
             .find(|s| bins(s.dwell_s) < 2 * level_bins)
         {
@@ -280,17 +280,17 @@ impl InferredSegmenter {
                 o.level_window_s, s.label, s.dwell_s
             )));
         }
-        let first = cyclogram.steps.first().map_or(0, |s| s.position);
-        let last = cyclogram.steps.last().map_or(0, |s| s.position);
-        let move_lo_bins = (cyclogram.move_s.min / o.bin_s).floor() as usize;
-        let move_hi_bins = ((cyclogram.move_s.max + o.extra_move_s) / o.bin_s).ceil() as usize;
+        let first = cyclogram.steps().first().map_or(0, |s| s.position);
+        let last = cyclogram.steps().last().map_or(0, |s| s.position);
+        let move_lo_bins = (cyclogram.move_s().min / o.bin_s).floor() as usize;
+        let move_hi_bins = ((cyclogram.move_s().max + o.extra_move_s) / o.bin_s).ceil() as usize;
         let wrap_hi_bins = move_hi_bins.max((o.cycle_gap_max_s / o.bin_s).ceil() as usize);
         Ok(Self {
             path: path.to_string(),
             options,
-            labels: cyclogram.steps.iter().map(|s| s.label.clone()).collect(),
+            labels: cyclogram.steps().iter().map(|s| s.label.clone()).collect(),
             steps: cyclogram
-                .steps
+                .steps()
                 .iter()
                 .map(|s| (s.position, bins(s.dwell_s)))
                 .collect(),
