@@ -12,12 +12,15 @@
 //! degrees and °/h.
 //!
 //! ```
-//! use gyrocompass_core::earth::{site_projection_dph, Site};
+//! use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
 //! use gyrocompass_core::estimate::paper::{self, PaperRates};
 //! use gyrocompass_core::geometry::Axis;
 //!
 //! // A noise-free gyro with bias -38 °/h and scale 1.02 at 50.429° N, axis U1 at 18.887°.
-//! let site = Site::from_deg(crate::earth::SiteDeg { latitude_deg: 50.429, azimuth_deg: 18.887 });
+//! let site = Site::from_deg(SiteDeg {
+//!     latitude_deg: 50.429,
+//!     azimuth_deg: 18.887,
+//! });
 //! let u = |axis: Axis| -38.0 + 1.02 * site_projection_dph(&site, &axis);
 //! let rates = PaperRates {
 //!     u1_dph: u(Axis::horizontal_deg(0.0)),

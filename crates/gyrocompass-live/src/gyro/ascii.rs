@@ -6,14 +6,13 @@
 
 use gyrocompass_core::units::RateUnit;
 
-use super::{emit_line, DecodeCounters, Decoded, Decoder, LineSplitter, Reading};
+use super::{DecodeCounters, Decoded, Decoder, LineDecoder, Reading};
 
 /// The incremental decoder.
 #[derive(Debug)]
 pub struct AsciiDecoder {
     unit: RateUnit,
-    lines: LineSplitter,
-    counters: DecodeCounters,
+    lines: LineDecoder,
 }
 
 impl AsciiDecoder {
@@ -21,8 +20,7 @@ impl AsciiDecoder {
     pub fn new(unit: RateUnit) -> Self {
         Self {
             unit,
-            lines: LineSplitter::default(),
-            counters: DecodeCounters::default(),
+            lines: LineDecoder::default(),
         }
     }
 }
@@ -60,9 +58,8 @@ fn parse_line(line: &str) -> Result<Option<(Option<f64>, f64)>, String> {
 impl Decoder for AsciiDecoder {
     fn feed(&mut self, bytes: &[u8], out: &mut Vec<Decoded>) {
         let unit = self.unit;
-        let counters = &mut self.counters;
-        self.lines.feed(bytes, |line| {
-            let parsed = line.and_then(parse_line).map(|r| {
+        self.lines.feed(bytes, out, |line| {
+            parse_line(line).map(|r| {
                 r.map(|(time_s, rate)| Reading {
                     rate_dph: rate * unit.to_dph_factor(),
                     valid: true,
@@ -70,13 +67,12 @@ impl Decoder for AsciiDecoder {
                     temperature_c: None,
                     device_time_s: time_s,
                 })
-            });
-            emit_line(counters, out, parsed);
+            })
         });
     }
 
     fn counters(&self) -> DecodeCounters {
-        self.counters
+        self.lines.counters()
     }
 
     fn reset(&mut self) {

@@ -8,7 +8,7 @@
 
 use gyrocompass_core::units::RateUnit;
 
-use super::{emit_line, DecodeCounters, Decoded, Decoder, LineSplitter, Reading};
+use super::{DecodeCounters, Decoded, Decoder, LineDecoder, Reading};
 use crate::uri::OutputMode;
 
 /// The incremental decoder.
@@ -17,8 +17,7 @@ pub struct Dsp3000Decoder {
     mode: OutputMode,
     unit: RateUnit,
     interval_s: f64,
-    lines: LineSplitter,
-    counters: DecodeCounters,
+    lines: LineDecoder,
 }
 
 impl Dsp3000Decoder {
@@ -28,8 +27,7 @@ impl Dsp3000Decoder {
             mode,
             unit,
             interval_s,
-            lines: LineSplitter::default(),
-            counters: DecodeCounters::default(),
+            lines: LineDecoder::default(),
         }
     }
 }
@@ -61,9 +59,8 @@ fn parse_line(line: &str) -> Result<Option<(f64, bool)>, String> {
 impl Decoder for Dsp3000Decoder {
     fn feed(&mut self, bytes: &[u8], out: &mut Vec<Decoded>) {
         let (mode, unit, interval_s) = (self.mode, self.unit, self.interval_s);
-        let counters = &mut self.counters;
-        self.lines.feed(bytes, |line| {
-            let parsed = line.and_then(parse_line).map(|r| {
+        self.lines.feed(bytes, out, |line| {
+            parse_line(line).map(|r| {
                 r.map(|(value, valid)| {
                     let per_s = match mode {
                         OutputMode::Rate => value,
@@ -77,13 +74,12 @@ impl Decoder for Dsp3000Decoder {
                         device_time_s: None,
                     }
                 })
-            });
-            emit_line(counters, out, parsed);
+            })
         });
     }
 
     fn counters(&self) -> DecodeCounters {
-        self.counters
+        self.lines.counters()
     }
 
     fn reset(&mut self) {

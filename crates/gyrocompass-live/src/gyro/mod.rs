@@ -109,28 +109,6 @@ pub(crate) struct LineSplitter {
 /// The longest line a line format accepts, bytes.
 pub(crate) const MAX_LINE: usize = 256;
 
-/// Records the outcome of one parsed line: a reading, nothing (blank line), or a bad line.
-pub(crate) fn emit_line(
-    counters: &mut DecodeCounters,
-    out: &mut Vec<Decoded>,
-    parsed: Result<Option<Reading>, String>,
-) {
-    match parsed {
-        Ok(None) => {}
-        Ok(Some(reading)) => {
-            counters.readings += 1;
-            if !reading.valid {
-                counters.invalid += 1;
-            }
-            out.push(Decoded::Reading(reading));
-        }
-        Err(message) => {
-            counters.bad_lines += 1;
-            out.push(Decoded::BadLine(message));
-        }
-    }
-}
-
 impl LineSplitter {
     pub(crate) fn feed(&mut self, bytes: &[u8], mut line: impl FnMut(Result<&str, String>)) {
         for &b in bytes {
@@ -162,5 +140,53 @@ impl LineSplitter {
     pub(crate) fn reset(&mut self) {
         self.buf.clear();
         self.overflow = false;
+    }
+}
+
+/// The common part of the one-reading-per-line formats: the line splitter, the counters, and
+/// the bookkeeping of each line's outcome; the format gives what a line means.
+#[derive(Debug, Default)]
+pub(crate) struct LineDecoder {
+    lines: LineSplitter,
+    counters: DecodeCounters,
+}
+
+impl LineDecoder {
+    /// Feeds bytes; `parse` reads one complete line: a reading, nothing (a blank or comment
+    /// line), or why the line is bad.
+    pub(crate) fn feed(
+        &mut self,
+        bytes: &[u8],
+        out: &mut Vec<Decoded>,
+        mut parse: impl FnMut(&str) -> Result<Option<Reading>, String>,
+    ) {
+        let counters = &mut self.counters;
+        self.lines.feed(bytes, |line| {
+            let parsed = line.and_then(&mut parse);
+            match parsed {
+                Ok(None) => {}
+                Ok(Some(reading)) => {
+                    counters.readings += 1;
+                    if !reading.valid {
+                        counters.invalid += 1;
+                    }
+                    out.push(Decoded::Reading(reading));
+                }
+                Err(message) => {
+                    counters.bad_lines += 1;
+                    out.push(Decoded::BadLine(message));
+                }
+            }
+        });
+    }
+
+    /// What the lines fed so far gave.
+    pub(crate) fn counters(&self) -> DecodeCounters {
+        self.counters
+    }
+
+    /// Drops a partial line (after a reconnection).
+    pub(crate) fn reset(&mut self) {
+        self.lines.reset();
     }
 }
