@@ -15,7 +15,7 @@ use std::fmt;
 
 use gyrocompass_core::estimate::least_squares::BiasModel;
 
-use crate::campaign::{CampaignStats, StatsAccumulator};
+use crate::campaign::{cycle_outliers, CampaignStats, CycleOutlier, StatsAccumulator};
 use crate::cycle::{
     estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator,
     PaperRoles,
@@ -104,6 +104,9 @@ pub enum Warning {
         /// The labels of the missing steps.
         missing: Vec<String>,
     },
+    /// A whole cycle whose azimuth, latitude, bias or scale is far from the campaign's robust
+    /// centre (see [`campaign::cycle_outliers`](crate::campaign::cycle_outliers)).
+    CycleOutlier(CycleOutlier),
 }
 
 impl fmt::Display for Warning {
@@ -120,6 +123,7 @@ impl fmt::Display for Warning {
                 "series {series} cycle {cycle} is incomplete (missing {})",
                 missing.join(" ")
             ),
+            Warning::CycleOutlier(o) => write!(f, "{o}"),
         }
     }
 }
@@ -662,6 +666,12 @@ fn build_report(
             );
         }
     }
+    // Whole cycles far from the rest are named, not dropped: the statistics keep their meaning.
+    warnings.extend(
+        cycle_outliers(&parts.cycles)
+            .into_iter()
+            .map(|o| Warning::CycleOutlier(o).to_string()),
+    );
     let series = per_series
         .into_iter()
         .map(|(s, acc)| {
