@@ -22,41 +22,6 @@ pub(super) struct Noise {
     pub(super) sigma_level: f64,
 }
 
-/// The segmenter's smoothing of `v` (bins weighted by `counts`): a centred moving average of
-/// 2h + 1 bins over the bins with samples, then one over the first pass's values; a bin no first
-/// window reaches stays 0.
-fn smooth_twice(v: &[f64], counts: &[f64], h: usize) -> Vec<f64> {
-    let n = v.len();
-    let (mut ps, mut pc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-    for j in 0..n {
-        ps[j + 1] = ps[j] + v[j] * counts[j];
-        pc[j + 1] = pc[j] + counts[j];
-    }
-    let (mut zs, mut zc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-    for j in 0..n {
-        let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
-        let c = pc[b] - pc[a];
-        let (z, w) = if c > 0.0 {
-            ((ps[b] - ps[a]) / c, 1.0)
-        } else {
-            (0.0, 0.0)
-        };
-        zs[j + 1] = zs[j] + z;
-        zc[j + 1] = zc[j] + w;
-    }
-    (0..n)
-        .map(|j| {
-            let (a, b) = (j.saturating_sub(h), (j + h + 1).min(n));
-            let c = zc[b] - zc[a];
-            if c > 0.0 {
-                (zs[b] - zs[a]) / c
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
 /// Fraction of a move's accelerating (and decelerating) time in the model of
 /// [`InferredSegmenter::locate_move`]: a trapezoidal speed profile, as indexing tables move.
 const MOVE_ACCEL_FRACTION: f64 = 0.25;
@@ -77,14 +42,15 @@ fn trapezoid_move(x: f64) -> (f64, f64) {
 }
 
 /// Residual sum of squares of the least-squares fit of `y` by the four `basis` vectors over
-/// `[lo, hi)`, bins without samples within `reach` excluded; `None` if the fit is degenerate.
+/// `[lo, hi)`, bins without samples within `reach` excluded, and the number of bins compared;
+/// `None` if the fit is degenerate.
 fn least_squares_rss(
     basis: &[Vec<f64>; 4],
     y: &[f64],
     counts: &[f64],
     (lo, hi): (usize, usize),
     reach: usize,
-) -> Option<f64> {
+) -> Option<(f64, usize, [f64; 4])> {
     let mut has = vec![0.0; counts.len() + 1];
     for (j, c) in counts.iter().enumerate() {
         has[j + 1] = has[j] + if *c > 0.0 { 1.0 } else { 0.0 };
@@ -96,7 +62,9 @@ fn least_squares_rss(
     let mut ata = [[0.0; 4]; 4];
     let mut aty = [0.0; 4];
     let mut yy = 0.0;
+    let mut compared = 0;
     for j in (lo..hi).filter(|&j| full(j)) {
+        compared += 1;
         for r in 0..4 {
             aty[r] += basis[r][j] * y[j];
             for c in 0..4 {
@@ -107,7 +75,34 @@ fn least_squares_rss(
     }
     let x = solve4(ata, aty)?;
     let fitted: f64 = (0..4).map(|r| x[r] * aty[r]).sum();
-    Some((yy - fitted).max(0.0))
+    Some(((yy - fitted).max(0.0), compared, x))
+}
+
+/// The four basis vectors of [`InferredSegmenter::locate_move`]'s model of `n` bins with a move
+/// over `[pl, ql)` (window bins), filtered by `smooth`: the level before, the level after (both
+/// ramping through the move with the swept angle), the trapezoidal transient and the bow.
+fn move_basis(
+    n: usize,
+    (pl, ql): (usize, usize),
+    smooth: &dyn Fn(&[f64]) -> Vec<f64>,
+) -> [Vec<f64>; 4] {
+    let l = (ql - pl) as f64;
+    let mut raw = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    for j in 0..n {
+        let v = if j < pl {
+            [1.0, 0.0, 0.0, 0.0]
+        } else if j >= ql {
+            [0.0, 1.0, 0.0, 0.0]
+        } else {
+            let x = ((j - pl) as f64 + 0.5) / l;
+            let (trapezoid, swept) = trapezoid_move(x);
+            [1.0 - swept, swept, trapezoid, 4.0 * x * (1.0 - x)]
+        };
+        for (r, v) in raw.iter_mut().zip(v) {
+            r[j] = v;
+        }
+    }
+    raw.map(|r| smooth(&r))
 }
 
 /// Solves the 4×4 symmetric system `a·x = b` by Gaussian elimination with partial pivoting;
@@ -296,24 +291,32 @@ impl InferredSegmenter {
     }
 
     /// Places the dwell span at index `i` of `fit` (window offset `from`) from the moves located
-    /// next to it: its end is the start of the move after it (a move starts right at a dwell's
-    /// end), its start its cyclogram time earlier, but not before the end of the move before it
-    /// or the record's start. A dwell without a located move after it but ending with the data
-    /// ends there. Absolute bins, and whether the start is only the end of the move before.
+    /// next to it. The dwell lasts its cyclogram time d exactly and a move starts right at a
+    /// dwell's end, so the start p of the move after it and the end q of the move before it
+    /// (each known within an interval, see [`InferredSegmenter::locate_move`]) bound the dwell
+    /// both ways: its end lies at or after max(p_lo, q_lo + d) and its start at or before
+    /// min(p_hi − d, q_hi + settling), settling being at most
+    /// [`extra_move_s`](super::InferredOptions::extra_move_s) and unseen. The dwell kept is
+    /// between those bounds (cut to the record), so that it holds no sample of either move
+    /// unless the true move lies outside its interval; `None` without any located move next
+    /// to it or when nothing is left.
     pub(super) fn locate_dwell(
         &self,
         rec: &Record,
         fit: &Fit,
         i: usize,
         from: usize,
-    ) -> Option<(usize, usize, bool)> {
+    ) -> Option<LocatedDwell> {
         let span = fit.spans.get(i)?;
         let Kind::Dwell(k) = span.kind else {
             return None;
         };
-        let d = self.dwell_bins[k];
+        // The dwell's length, at its shortest and longest.
+        let d_lo = self.dwell_bins[k].saturating_sub(self.slack_bins);
+        let d_hi = self.dwell_bins[k] + self.slack_bins;
+        let settle = (self.options.extra_move_s / self.options.bin_s).ceil() as usize;
         let abs = |j: usize| j + from;
-        let near = |m: usize| -> Option<(usize, usize)> {
+        let near = |m: usize| -> Option<LocatedMove> {
             let (left, mv, right) = (
                 fit.spans.get(m.checked_sub(1)?)?,
                 fit.spans.get(m)?,
@@ -329,46 +332,68 @@ impl InferredSegmenter {
             let hi = abs(right.end).min(rec.end());
             self.locate_move(rec, (lo, hi), abs(mv.start), self.move_into(next))
         };
-        let before = i.checked_sub(1).and_then(near).map(|(_, q)| q);
-        let record_start = rec.base.max(abs(span.start));
-        let floor = before.unwrap_or(record_start);
-        let end = match near(i + 1) {
-            Some((p, _)) => p,
-            None if abs(span.end) >= rec.end() && before.is_some() => rec.end(),
-            None => return None,
-        };
-        let start = end.saturating_sub(d);
-        if before.is_none() && start < record_start && span.start > 0 {
+        // The move into the first step is the re-homing (a full turn and back, or anything a
+        // table does between cycles), which the one-move model does not describe past its
+        // start: its end bounds nothing.
+        let before = i.checked_sub(1).filter(|_| k != 0).and_then(near);
+        let after = near(i + 1);
+        if before.is_none() && after.is_none() {
             return None;
         }
-        (end > floor).then_some((start.max(floor), end, start <= floor && before.is_some()))
+        let record = (rec.base.max(abs(span.start)), rec.end());
+        // Upper bounds of the true start and lower bounds of the true end.
+        let start_bounds = [
+            after.map(|a| a.p_hi.saturating_sub(d_lo)),
+            before.map(|b| b.q_hi + settle),
+        ];
+        // A dwell that the fit runs to the end of the data (or to the last bins, which the
+        // smoothing leaves without weight), with no move after it: it lasts as long as its
+        // bins stay at its level.
+        let edge = 2 * self.half_bins + 1;
+        let runs_to_end = after.is_none()
+            && fit.spans.len() <= i + 2
+            && (span.truncated || abs(span.end) + edge >= rec.end());
+        let end_bounds = [
+            after.map(|a| a.p_lo),
+            before.map(|b| b.q_lo + d_lo),
+            runs_to_end
+                .then(|| {
+                    self.end_of_level(rec, (record.0, rec.end()), abs(span.end).min(rec.end()))
+                })
+                .flatten(),
+        ];
+        let kept_start = start_bounds.iter().flatten().copied().min()?.max(record.0);
+        let mut kept_end = end_bounds.iter().flatten().copied().max()?.min(record.1);
+        if after.is_none() && abs(span.end) < rec.end() && !span.truncated {
+            // A move follows that could not be located: end no later than the fit puts it.
+            kept_end = kept_end.min(abs(span.end));
+        }
+        // The dwell as placed, for the note: from the best estimates.
+        let placed_end = after.map_or(
+            before.map_or(kept_end, |b| (b.q + d_hi).min(rec.end())),
+            |a| a.p,
+        );
+        let placed_start = match (after, before) {
+            (Some(a), _) => a.p.saturating_sub(d_lo),
+            (None, Some(b)) => b.q,
+            (None, None) => placed_end.saturating_sub(d_hi),
+        };
+        (kept_end > kept_start).then_some(LocatedDwell {
+            placed: (placed_start.min(kept_start), placed_end.max(kept_end)),
+            kept: (kept_start, kept_end),
+        })
     }
 
-    /// Locates a move from the evidence: the raw bins of `[lo, hi)` (absolute) are modelled as
-    /// one level, a move from bin p to q, and another level; during the move the level ramps
-    /// between the two (the axis sweeps) with a trapezoidal transient (the table's rate through
-    /// cross-coupling) and a bow (the projection's curvature) of free amplitudes. The model is
-    /// smoothed exactly as the data are and compared with the smoothed data away from the
-    /// segment's ends; the (p, q) with the least squared residual win, p within twice the
-    /// smoothing's half width of `p_guess`, q − p within `len_range`. Unlike the template fit on
-    /// the smoothed bins, this does not blur the move's ends by the smoothing's width.
-    fn locate_move(
-        &self,
-        rec: &Record,
-        (lo, hi): (usize, usize),
-        p_guess: usize,
-        (len_lo, len_hi): (usize, usize),
-    ) -> Option<(usize, usize)> {
-        let h = self.half_bins;
-        let reach = 2 * h;
-        let n = hi.checked_sub(lo)?;
+    /// The first bin from `from` on (absolute) whose filtered value leaves the level of the
+    /// dwell `[a, b)` (its bins before `from`, away from its start), or `b`; `None` if the
+    /// dwell has too few bins for a level.
+    fn end_of_level(&self, rec: &Record, (a, b): (usize, usize), from: usize) -> Option<usize> {
         let bins: Vec<Bin> = rec
             .bins
-            .range(lo - rec.base..hi - rec.base)
+            .range(a - rec.base..b - rec.base)
             .copied()
             .collect();
         let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
-        let smooth = |v: &[f64]| smooth_twice(v, &counts, h);
         let means: Vec<f64> = bins
             .iter()
             .map(|b| {
@@ -379,50 +404,292 @@ impl InferredSegmenter {
                 }
             })
             .collect();
+        let period = ripple_period_bins(&means, &counts, 2 * self.half_bins + 1);
+        let y = box_filter(&means, &counts, period);
+        let reach = 2 * self.half_bins;
+        let mut v: Vec<f64> = (reach + period..from.checked_sub(a)?)
+            .filter(|&j| counts[j] > 0.0)
+            .map(|j| y[j])
+            .collect();
+        let m = median(&mut v)?;
+        let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+        let floor = self.options.noise_floor_ratio * y_range(&y, &counts);
+        let sigma = median(&mut dev)
+            .map_or(0.0, |d| MAD_TO_SIGMA * d)
+            .max(floor)
+            .max(f64::MIN_POSITIVE);
+        let mut j = from - a;
+        while j < y.len() && (counts[j] == 0.0 || (y[j] - m).abs() <= LEVEL_SIGMAS * sigma) {
+            j += 1;
+        }
+        Some(a + j)
+    }
+
+    /// Locates a move from the evidence: the raw bins of `[lo, hi)` (absolute) are modelled as
+    /// one level, a move from bin p to q, and another level; during the move the level ramps
+    /// between the two (the axis sweeps) with a trapezoidal transient (the table's rate through
+    /// cross-coupling) and a bow (the projection's curvature) of free amplitudes. The model is
+    /// smoothed exactly as the data are and compared with the smoothed data away from the
+    /// segment's ends; the (p, q) with the least squared residual win, p within twice the
+    /// smoothing's half width of `p_guess`, q − p within `len_range`. Unlike the template fit on
+    /// the smoothed bins, this does not blur the move's ends by the smoothing's width.
+    ///
+    /// The uncertainty of p and q is the profile of that residual: every (p, q) whose residual
+    /// exceeds the least by at most [`LOCATE_SIGMAS`]² times the residual's variance per
+    /// independent bin (its mean square times the smoothing's correlation length) is as good
+    /// within the noise, and p's and q's ranges over those are their intervals. A move that
+    /// only ramps the level slowly (an elevation move seen through the Earth rate alone) has a
+    /// flat profile and a wide interval; one with a transient a narrow one.
+    pub(super) fn locate_move(
+        &self,
+        rec: &Record,
+        (lo, hi): (usize, usize),
+        p_guess: usize,
+        (len_lo, len_hi): (usize, usize),
+    ) -> Option<LocatedMove> {
+        let h = self.half_bins;
+        let reach = 2 * h;
+        let n = hi.checked_sub(lo)?;
+        let bins: Vec<Bin> = rec
+            .bins
+            .range(lo - rec.base..hi - rec.base)
+            .copied()
+            .collect();
+        let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
+        let means: Vec<f64> = bins
+            .iter()
+            .map(|b| {
+                if b.count > 0 {
+                    b.sum / f64::from(b.count)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        // Not the fit's 2·smooth_s triangle, which blurs a move's ends over ten bins: a moving
+        // average over one period of the ripple, which removes a periodic ripple whole and
+        // leaves the move as sharp as the period allows.
+        let period = ripple_period_bins(&means, &counts, 2 * h + 1);
+        let smooth = |v: &[f64]| box_filter(v, &counts, period);
         let y = smooth(&means);
         let (cmp_lo, cmp_hi) = (reach, n.saturating_sub(reach));
         let p_lo = p_guess.saturating_sub(reach).max(lo + reach + 2);
         let p_hi = (p_guess + reach).min(hi.saturating_sub(reach + 2));
-        let mut best: Option<(f64, usize, usize)> = None;
+        let mut tried: Vec<(f64, usize, usize)> = Vec::new();
+        let mut compared = 0usize;
         for p in p_lo..=p_hi {
             for len in len_lo.max(1)..=len_hi.max(1) {
                 let q = p + len;
                 if q + reach + 2 > hi {
                     break;
                 }
-                let (pl, ql) = (p - lo, q - lo);
-                let basis = |f: &dyn Fn(f64) -> [f64; 4]| -> [Vec<f64>; 4] {
-                    let mut raw = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-                    for j in 0..n {
-                        let v = if j < pl {
-                            [1.0, 0.0, 0.0, 0.0]
-                        } else if j >= ql {
-                            [0.0, 1.0, 0.0, 0.0]
-                        } else {
-                            f((j - pl) as f64 + 0.5)
-                        };
-                        for (r, v) in raw.iter_mut().zip(v) {
-                            r[j] = v;
-                        }
-                    }
-                    raw.map(|r| smooth(&r))
-                };
-                let l = len as f64;
-                let b = basis(&|t| {
-                    let x = t / l;
-                    let (trapezoid, swept) = trapezoid_move(x);
-                    [1.0 - swept, swept, trapezoid, 4.0 * x * (1.0 - x)]
-                });
-                let Some(rss) = least_squares_rss(&b, &y, &counts, (cmp_lo, cmp_hi), reach) else {
+                let b = move_basis(n, (p - lo, q - lo), &smooth);
+                let Some((rss, m, _)) = least_squares_rss(&b, &y, &counts, (cmp_lo, cmp_hi), reach)
+                else {
                     continue;
                 };
-                if best.is_none_or(|(r, _, _)| rss < r) {
-                    best = Some((rss, p, q));
-                }
+                compared = compared.max(m);
+                tried.push((rss, p, q));
             }
         }
-        best.map(|(_, p, q)| (p, q))
+        let &(best, p, q) = tried.iter().min_by(|a, b| a.0.total_cmp(&b.0))?;
+        // Mean square of the residual per bin (4 parameters fitted), times the number of bins
+        // one independent value of the smoothed noise spans.
+        let per_bin = best / (compared.saturating_sub(4).max(1)) as f64;
+        let allowed = best + LOCATE_SIGMAS * LOCATE_SIGMAS * per_bin * period as f64;
+        let near: Vec<&(f64, usize, usize)> = tried.iter().filter(|t| t.0 <= allowed).collect();
+        let range = |f: fn(&(f64, usize, usize)) -> usize| {
+            let lo = near.iter().map(|t| f(t)).min().unwrap_or(0);
+            let hi = near.iter().map(|t| f(t)).max().unwrap_or(0);
+            (lo, hi)
+        };
+        let (pi_lo, pi_hi) = range(|t| t.1);
+        let (qi_lo, qi_hi) = range(|t| t.2);
+        // An interval that reaches the end of the searched range may go on beyond it: the
+        // bound there is widened by the smoothing's reach (for q no further than the longest
+        // move from the latest start).
+        let q_max = tried.iter().map(|t| t.2).max().unwrap_or(q);
+        let p_lo_bound = if pi_lo == p_lo {
+            pi_lo.saturating_sub(reach)
+        } else {
+            pi_lo
+        };
+        let q_hi_bound = if qi_hi == q_max {
+            (qi_hi + reach).min(pi_hi + len_hi.max(1)).max(qi_hi)
+        } else {
+            qi_hi
+        };
+        // The model is a sketch: where a move starts or ends very gently (an elevation move
+        // off the vertical changes the projection with the fourth power of time) its best
+        // fit can still be a bin or two late. The data say it directly: the dwell's bins next
+        // to the move must sit at the dwell's level, within the filtered noise.
+        let floor = self.options.noise_floor_ratio * y_range(&y, &counts);
+        let rel = |abs: usize| abs - lo;
+        let level_of = |a: usize, b: usize| -> Option<(f64, f64)> {
+            let mut v: Vec<f64> = (a..b).filter(|&j| counts[j] > 0.0).map(|j| y[j]).collect();
+            let m = median(&mut v)?;
+            let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+            let s = median(&mut dev).map_or(0.0, |d| MAD_TO_SIGMA * d);
+            Some((m, s.max(floor).max(f64::MIN_POSITIVE)))
+        };
+        let at_level =
+            |j: usize, (m, s): (f64, f64)| counts[j] == 0.0 || (y[j] - m).abs() <= LEVEL_SIGMAS * s;
+        let mut p_safe = p_lo_bound;
+        if let Some(left) = level_of(reach + period, rel(p_lo_bound).saturating_sub(reach)) {
+            while p_safe > lo + reach + period && !at_level(rel(p_safe) - 1, left) {
+                p_safe -= 1;
+            }
+        }
+        let mut q_safe = q_hi_bound;
+        if let Some(right) = level_of(rel(q_hi_bound) + reach + period, n.saturating_sub(reach)) {
+            while q_safe + period < hi.saturating_sub(reach)
+                && !at_level(rel(q_safe) + period - 1, right)
+            {
+                q_safe += 1;
+            }
+        }
+        // How many bins the best model's own onset stays within the noise of the level before:
+        // a move that starts that gently could have started as many bins before its fit.
+        let mut onset = 0;
+        if let (Some(left), Some((_, _, x))) = (
+            level_of(reach + period, rel(p_lo_bound).saturating_sub(reach)),
+            least_squares_rss(
+                &move_basis(n, (rel(p), rel(q)), &smooth),
+                &y,
+                &counts,
+                (cmp_lo, cmp_hi),
+                reach,
+            ),
+        ) {
+            let b = move_basis(n, (rel(p), rel(q)), &smooth);
+            let model = |j: usize| (0..4).map(|r| x[r] * b[r][j]).sum::<f64>();
+            while rel(p) + onset < rel(q)
+                && (model(rel(p) + onset) - x[0]).abs() <= LEVEL_SIGMAS * left.1
+            {
+                onset += 1;
+            }
+        }
+        let p_safe = p_safe.min(p.saturating_sub(onset.min((q - p) / 2)));
+        // The filter must have left the move standing clear of the noise: a ripple it does not
+        // remove (periods that are no whole number of bins) leaves nothing to locate, and the
+        // dwell is then placed by the template fit.
+        let left = level_of(reach + period, rel(p_lo_bound).saturating_sub(reach))?;
+        let right = level_of(rel(q_hi_bound) + reach + period, n.saturating_sub(reach))?;
+        let peak = (rel(p)..rel(q) + period)
+            .filter(|&j| j < n && counts[j] > 0.0)
+            .map(|j| (y[j] - left.0).abs().min((y[j] - right.0).abs()))
+            .fold((right.0 - left.0).abs(), f64::max);
+        if peak <= LOCATE_CLEAR_SIGMAS * left.1.max(right.1) {
+            return None;
+        }
+        Some(LocatedMove {
+            p,
+            q,
+            p_lo: p_safe,
+            p_hi: pi_hi,
+            q_lo: qi_lo,
+            q_hi: q_safe,
+        })
     }
+}
+
+/// Largest minus smallest of the bins with samples (0 without any).
+fn y_range(y: &[f64], counts: &[f64]) -> f64 {
+    let (lo, hi) = y
+        .iter()
+        .zip(counts)
+        .filter(|(_, c)| **c > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (v, _)| {
+            (lo.min(*v), hi.max(*v))
+        });
+    if hi >= lo {
+        hi - lo
+    } else {
+        0.0
+    }
+}
+
+/// A located move is used only if its level change or its transient stands this many robust σ
+/// of the filtered dwells clear of the noise (a ripple the filter does not remove leaves
+/// nothing to locate).
+const LOCATE_CLEAR_SIGMAS: f64 = 20.0;
+
+/// A dwell's bin next to a located move is at the dwell's level if it lies within this many
+/// robust σ (of the filtered bins inside the dwell) of their median; the located end of the
+/// dwell moves back past every bin that is not.
+const LEVEL_SIGMAS: f64 = 5.0;
+
+/// Half-width, in standard errors, of the interval of a located move's start and end: a
+/// (p, q) within [`LOCATE_SIGMAS`]² residual variances of the best is kept in the interval.
+/// The residual is not only noise (the model's ramp is a sketch of the projection, the ripple
+/// is not white), so the value is set on the simulator's presets: the smallest that keeps every
+/// move sample out of every dwell at the measured seeds (`docs/segmentation.md`).
+pub(super) const LOCATE_SIGMAS: f64 = 3.0;
+
+/// The lag, 1 to `max` bins, over which the bins with samples differ least (a robust spread
+/// of the differences, so that the few bins of moves in the window do not count): the period of
+/// a periodic ripple (a 2 s square wave read at 1 Hz alternates two values; differences two bins
+/// apart are noise alone), or 1 for white noise, where every lag is alike. A longer lag is taken
+/// only if it is clearly better (by a fifth), so that white noise keeps the sharpest filter.
+fn ripple_period_bins(v: &[f64], counts: &[f64], max: usize) -> usize {
+    let spread = |lag: usize| {
+        let mut d: Vec<f64> = (lag..v.len())
+            .filter(|&j| counts[j] > 0.0 && counts[j - lag] > 0.0)
+            .map(|j| (v[j] - v[j - lag]).abs())
+            .collect();
+        median(&mut d)
+    };
+    let mut best: Option<(usize, f64)> = None;
+    for lag in 1..=max.max(1) {
+        if let Some(s) = spread(lag) {
+            if best.is_none_or(|(_, b)| s < 0.8 * b) {
+                best = Some((lag, s));
+            }
+        }
+    }
+    best.map_or(1, |(lag, _)| lag)
+}
+
+/// Moving average of `p` bins ending at each bin, over the bins with samples (weighted by
+/// `counts`); a bin no window reaches stays 0. `p` = 1 gives the bins.
+fn box_filter(v: &[f64], counts: &[f64], p: usize) -> Vec<f64> {
+    let n = v.len();
+    let (mut ps, mut pc) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for j in 0..n {
+        ps[j + 1] = ps[j] + v[j] * counts[j];
+        pc[j + 1] = pc[j] + counts[j];
+    }
+    (0..n)
+        .map(|j| {
+            let a = (j + 1).saturating_sub(p.max(1));
+            let c = pc[j + 1] - pc[a];
+            if c > 0.0 {
+                (ps[j + 1] - ps[a]) / c
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// A move located by [`InferredSegmenter::locate_move`], absolute bins: its best start and end
+/// and the intervals they lie in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct LocatedMove {
+    p: usize,
+    q: usize,
+    p_lo: usize,
+    p_hi: usize,
+    q_lo: usize,
+    q_hi: usize,
+}
+
+/// A dwell placed by [`InferredSegmenter::locate_dwell`], absolute bins `[start, end)`: as the
+/// best estimates place it, and the part kept (inside every bound).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct LocatedDwell {
+    pub(super) placed: (usize, usize),
+    pub(super) kept: (usize, usize),
 }
 
 pub(super) fn push_capped(pool: &mut VecDeque<f64>, v: f64) {

@@ -140,7 +140,7 @@ impl Default for InferredOptions {
             smooth_s: 10.0,
             level_window_s: 30.0,
             margin_s: 8.0,
-            locate_moves: false,
+            locate_moves: true,
             located_margin_s: 1.0,
             extra_move_s: 5.0,
             cycle_gap_max_s: 60.0,

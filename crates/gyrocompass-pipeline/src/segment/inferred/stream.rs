@@ -4,7 +4,9 @@
 
 use std::collections::VecDeque;
 
-use super::evidence::{push_capped, InferredEvidence, Noise, PhaseEvidence, Placement};
+use super::evidence::{
+    push_capped, InferredEvidence, LocatedDwell, Noise, PhaseEvidence, Placement,
+};
 use super::template::{fit_template, Elem, Fit, Kind, Window};
 use super::{Bin, Held, InferredSegmenter};
 use crate::error::{InputError, InputErrorKind};
@@ -95,10 +97,9 @@ struct Decided {
     after: Option<f64>,
     move_before_bins: Option<usize>,
     inside: Option<(f64, usize, f64)>,
-    /// The dwell placed from the moves located next to it (see [`InferredSegmenter::locate_move`]),
-    /// absolute bins `[start, end)`, and whether its start is only the end of the move before
-    /// (settling there is unseen).
-    located: Option<(usize, usize, bool)>,
+    /// The dwell placed from the moves located next to it (see
+    /// [`InferredSegmenter::locate_dwell`]).
+    located: Option<LocatedDwell>,
 }
 
 impl InferredSegmenter {
@@ -398,15 +399,19 @@ impl InferredSegmenter {
         rec.dwells += 1;
         let (mut trim_before_s, mut trim_after_s) = (trim_s + weak_before_s, trim_s + weak_after_s);
         let (mut start_s, mut end_s) = (start_s, end_s);
-        if let (true, Some((a, b, settle_unseen))) = (anchored, d.located) {
-            // Placed from the located moves: only their uncertainty is trimmed, and at the start
-            // the settling the gyro does not see if the start is only the end of the move before.
-            (start_s, end_s) = (
-                self.time_of(rec, a),
-                self.time_of(rec, b).min(rec.last_time_s + o.bin_s),
-            );
-            trim_before_s = o.located_margin_s + if settle_unseen { o.extra_move_s } else { 0.0 };
-            trim_after_s = o.located_margin_s;
+        if let (true, Some(located)) = (anchored, d.located) {
+            // Placed from the located moves: the dwell is trimmed to the bounds their intervals
+            // give (see `locate_dwell`), and only by the bin more.
+            let (a, b) = located.placed;
+            let (ka, kb) = located.kept;
+            let end_cap = rec.last_time_s + o.bin_s;
+            (start_s, end_s) = (self.time_of(rec, a), self.time_of(rec, b).min(end_cap));
+            trim_before_s = self.time_of(rec, ka) - start_s + o.located_margin_s;
+            // The end gives up two bins more: the bins in which the next move starts hold the
+            // table barely moving, which nothing tells from the dwell (one bin left move
+            // samples in a dwell at seed 7 of `segment_sim`, 0.3 s at 100 Hz).
+            trim_after_s =
+                end_s - self.time_of(rec, kb).min(end_cap) + o.located_margin_s + 2.0 * o.bin_s;
             placement = Placement::LocatedMoves;
         }
         let ta = start_s + trim_before_s;
