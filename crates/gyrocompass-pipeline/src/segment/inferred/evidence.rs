@@ -388,9 +388,22 @@ impl InferredSegmenter {
     /// dwell `[a, b)` (its bins before `from`, away from its start), or `b`; `None` if the
     /// dwell has too few bins for a level.
     fn end_of_level(&self, rec: &Record, (a, b): (usize, usize), from: usize) -> Option<usize> {
+        let f = self.filtered(rec, (a, b));
+        let reach = 2 * self.half_bins;
+        let level = f.level((reach + f.period, from.checked_sub(a)?))?;
+        let mut j = from - a;
+        while j < f.y.len() && f.at_level(j, level) {
+            j += 1;
+        }
+        Some(a + j)
+    }
+
+    /// The raw bins of `[lo, hi)` (absolute), their counts, and their values filtered over one
+    /// period of the ripple (see [`ripple_period_bins`]).
+    fn filtered(&self, rec: &Record, (lo, hi): (usize, usize)) -> Filtered {
         let bins: Vec<Bin> = rec
             .bins
-            .range(a - rec.base..b - rec.base)
+            .range(lo - rec.base..hi - rec.base)
             .copied()
             .collect();
         let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
@@ -406,23 +419,13 @@ impl InferredSegmenter {
             .collect();
         let period = ripple_period_bins(&means, &counts, 2 * self.half_bins + 1);
         let y = box_filter(&means, &counts, period);
-        let reach = 2 * self.half_bins;
-        let mut v: Vec<f64> = (reach + period..from.checked_sub(a)?)
-            .filter(|&j| counts[j] > 0.0)
-            .map(|j| y[j])
-            .collect();
-        let m = median(&mut v)?;
-        let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
         let floor = self.options.noise_floor_ratio * y_range(&y, &counts);
-        let sigma = median(&mut dev)
-            .map_or(0.0, |d| MAD_TO_SIGMA * d)
-            .max(floor)
-            .max(f64::MIN_POSITIVE);
-        let mut j = from - a;
-        while j < y.len() && (counts[j] == 0.0 || (y[j] - m).abs() <= LEVEL_SIGMAS * sigma) {
-            j += 1;
+        Filtered {
+            counts,
+            y,
+            period,
+            floor,
         }
-        Some(a + j)
     }
 
     /// Locates a move from the evidence: the raw bins of `[lo, hi)` (absolute) are modelled as
@@ -450,28 +453,12 @@ impl InferredSegmenter {
         let h = self.half_bins;
         let reach = 2 * h;
         let n = hi.checked_sub(lo)?;
-        let bins: Vec<Bin> = rec
-            .bins
-            .range(lo - rec.base..hi - rec.base)
-            .copied()
-            .collect();
-        let counts: Vec<f64> = bins.iter().map(|b| f64::from(b.count)).collect();
-        let means: Vec<f64> = bins
-            .iter()
-            .map(|b| {
-                if b.count > 0 {
-                    b.sum / f64::from(b.count)
-                } else {
-                    0.0
-                }
-            })
-            .collect();
         // Not the fit's 2·smooth_s triangle, which blurs a move's ends over ten bins: a moving
         // average over one period of the ripple, which removes a periodic ripple whole and
         // leaves the move as sharp as the period allows.
-        let period = ripple_period_bins(&means, &counts, 2 * h + 1);
-        let smooth = |v: &[f64]| box_filter(v, &counts, period);
-        let y = smooth(&means);
+        let f = self.filtered(rec, (lo, hi));
+        let (counts, period, y) = (&f.counts, f.period, &f.y);
+        let smooth = |v: &[f64]| box_filter(v, counts, period);
         let (cmp_lo, cmp_hi) = (reach, n.saturating_sub(reach));
         let p_lo = p_guess.saturating_sub(reach).max(lo + reach + 2);
         let p_hi = (p_guess + reach).min(hi.saturating_sub(reach + 2));
@@ -484,7 +471,7 @@ impl InferredSegmenter {
                     break;
                 }
                 let b = move_basis(n, (p - lo, q - lo), &smooth);
-                let Some((rss, m, _)) = least_squares_rss(&b, &y, &counts, (cmp_lo, cmp_hi), reach)
+                let Some((rss, m, _)) = least_squares_rss(&b, y, counts, (cmp_lo, cmp_hi), reach)
                 else {
                     continue;
                 };
@@ -523,17 +510,9 @@ impl InferredSegmenter {
         // off the vertical changes the projection with the fourth power of time) its best
         // fit can still be a bin or two late. The data say it directly: the dwell's bins next
         // to the move must sit at the dwell's level, within the filtered noise.
-        let floor = self.options.noise_floor_ratio * y_range(&y, &counts);
         let rel = |abs: usize| abs - lo;
-        let level_of = |a: usize, b: usize| -> Option<(f64, f64)> {
-            let mut v: Vec<f64> = (a..b).filter(|&j| counts[j] > 0.0).map(|j| y[j]).collect();
-            let m = median(&mut v)?;
-            let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
-            let s = median(&mut dev).map_or(0.0, |d| MAD_TO_SIGMA * d);
-            Some((m, s.max(floor).max(f64::MIN_POSITIVE)))
-        };
-        let at_level =
-            |j: usize, (m, s): (f64, f64)| counts[j] == 0.0 || (y[j] - m).abs() <= LEVEL_SIGMAS * s;
+        let level_of = |a: usize, b: usize| f.level((a, b));
+        let at_level = |j: usize, level: (f64, f64)| f.at_level(j, level);
         let mut p_safe = p_lo_bound;
         if let Some(left) = level_of(reach + period, rel(p_lo_bound).saturating_sub(reach)) {
             while p_safe > lo + reach + period && !at_level(rel(p_safe) - 1, left) {
@@ -555,8 +534,8 @@ impl InferredSegmenter {
             level_of(reach + period, rel(p_lo_bound).saturating_sub(reach)),
             least_squares_rss(
                 &move_basis(n, (rel(p), rel(q)), &smooth),
-                &y,
-                &counts,
+                y,
+                counts,
                 (cmp_lo, cmp_hi),
                 reach,
             ),
@@ -590,6 +569,34 @@ impl InferredSegmenter {
             q_lo: qi_lo,
             q_hi: q_safe,
         })
+    }
+}
+
+/// Bins of a stretch of a record filtered over one ripple period.
+struct Filtered {
+    counts: Vec<f64>,
+    y: Vec<f64>,
+    period: usize,
+    /// Floor of the noise scale: a fraction of the range of `y`.
+    floor: f64,
+}
+
+impl Filtered {
+    /// Median and robust σ (floored) of the filtered bins with samples in `[a, b)`.
+    fn level(&self, (a, b): (usize, usize)) -> Option<(f64, f64)> {
+        let mut v: Vec<f64> = (a..b.min(self.y.len()))
+            .filter(|&j| self.counts[j] > 0.0)
+            .map(|j| self.y[j])
+            .collect();
+        let m = median(&mut v)?;
+        let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+        let s = median(&mut dev).map_or(0.0, |d| MAD_TO_SIGMA * d);
+        Some((m, s.max(self.floor).max(f64::MIN_POSITIVE)))
+    }
+
+    /// Whether bin `j` is empty or within [`LEVEL_SIGMAS`] of `level` (median, σ).
+    fn at_level(&self, j: usize, (m, s): (f64, f64)) -> bool {
+        self.counts[j] == 0.0 || (self.y[j] - m).abs() <= LEVEL_SIGMAS * s
     }
 }
 
