@@ -185,6 +185,18 @@ fn simulated_paper_cycles_at_100_hz() {
 /// Goal of the mean fraction of a true dwell's samples that its found dwell keeps (Issue 10).
 const MEAN_COVERAGE: f64 = 0.95;
 
+/// Goal of the smallest fraction of a true dwell's samples that its found dwell keeps (Issue
+/// 10). The measured figures are exact counts of samples at fixed seeds, so the goal itself is
+/// the tolerance: 90 % of a 120 s dwell at 1 Hz is 108 samples, and `tactical-cvg` keeps exactly
+/// that many of its worst dwell.
+const MIN_COVERAGE: f64 = 0.90;
+
+/// `mems` misses the goal (see `docs/segmentation.md`): its elevation moves show level changes
+/// of 2–8σ only, so U5 between two of them is placed by timing alone (49 % kept) and seed 11 is
+/// refused (two dwells in a row without a boundary of 5σ). Its mean is pinned at the measured
+/// value less a point, so that a change that loses coverage there is seen.
+const MEMS_MEAN_COVERAGE: f64 = 0.86;
+
 /// Mean and smallest fraction of each labelled dwell's samples kept by the found dwell, and the
 /// number of found samples outside the labelled dwell (moves, settling).
 fn coverage(found: &[FoundDwell], sink: &Collect) -> (f64, f64, usize) {
@@ -217,41 +229,45 @@ fn coverage(found: &[FoundDwell], sink: &Collect) -> (f64, f64, usize) {
     (sum / found.len() as f64, min, foreign)
 }
 
-/// Every preset, two seeds, two power-ons of three cycles at 1 Hz, measured against the labels.
-/// The default placement keeps no move or settling sample in any dwell; the located placement
-/// (`locate_moves`) keeps at least [`MEAN_COVERAGE`] of the dwells on average except on `mems`,
-/// which is refused at some seeds (its elevation moves show neither a transient nor a level
-/// change of 5σ in 30 s windows) and where it keeps 91 %.
-/// Issue 10's goal (both at once, and ≥ 90 % of every dwell) is not reached yet; the figures are
-/// in `docs/segmentation.md`.
+/// Every preset, two seeds, two power-ons of three cycles at 1 Hz, measured against the labels,
+/// with the default placement (from the located moves) and, for comparison, the template fit's
+/// placement with its fixed trims (`locate_moves: false`, the default before). Neither keeps a
+/// move or settling sample in any dwell; the default meets Issue 10's goal (mean ≥
+/// [`MEAN_COVERAGE`], every dwell ≥ [`MIN_COVERAGE`]) on every preset but `mems`. The figures
+/// are in `docs/segmentation.md` (`SEGMENT_DEBUG=1` prints every dwell).
 #[test]
 fn coverage_of_the_true_dwells_on_every_preset() {
     for name in preset::NAMES {
         for seed in [11, 12] {
-            let default = InferredOptions::default();
-            let located = InferredOptions {
-                locate_moves: true,
-                ..default
+            let located = InferredOptions::default();
+            let template = InferredOptions {
+                locate_moves: false,
+                ..located
             };
-            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, default);
-            let Ok(found) = found else {
-                assert_eq!(name, "mems", "{found:?}");
+            let (found_t, sink_t) = run_preset(name, 1.0, 2, 3, seed, template);
+            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, located);
+            let (Ok(found), Ok(found_t)) = (found, found_t) else {
+                assert_eq!((name, seed), ("mems", 11), "refused");
+                eprintln!("{name:12} seed {seed}: refused");
                 continue;
             };
+            let (mean_t, min_t, foreign_t) = coverage(&found_t, &sink_t);
             let (mean, min, foreign) = coverage(&found, &sink);
-            let (found_l, sink_l) = run_preset(name, 1.0, 2, 3, seed, located);
-            let (mean_l, min_l, foreign_l) = coverage(&found_l.unwrap(), &sink_l);
             eprintln!(
-                "{name:12} seed {seed}: {} dwells; default: mean {:.1} %, min {:.1} %, foreign {foreign}; located: mean {:.1} %, min {:.1} %, foreign {foreign_l}",
+                "{name:12} seed {seed}: {} dwells; template fit: mean {:.1} %, min {:.1} %, foreign {foreign_t}; located (default): mean {:.1} %, min {:.1} %, foreign {foreign}",
                 found.len(),
+                100.0 * mean_t,
+                100.0 * min_t,
                 100.0 * mean,
                 100.0 * min,
-                100.0 * mean_l,
-                100.0 * min_l,
             );
+            assert_eq!(foreign_t, 0, "{name} seed {seed}: template fit");
             assert_eq!(foreign, 0, "{name} seed {seed}");
-            if name != "mems" {
-                assert!(mean_l >= MEAN_COVERAGE, "{name} seed {seed}: {mean_l}");
+            if name == "mems" {
+                assert!(mean >= MEMS_MEAN_COVERAGE, "{name} seed {seed}: {mean}");
+            } else {
+                assert!(mean >= MEAN_COVERAGE, "{name} seed {seed}: mean {mean}");
+                assert!(min >= MIN_COVERAGE, "{name} seed {seed}: min {min}");
             }
         }
     }

@@ -364,7 +364,7 @@ impl InferredSegmenter {
         ];
         let kept_start = start_bounds.iter().flatten().copied().min()?.max(record.0);
         let mut kept_end = end_bounds.iter().flatten().copied().max()?.min(record.1);
-        if after.is_none() && abs(span.end) < rec.end() && !span.truncated {
+        if after.is_none() && !runs_to_end && abs(span.end) < rec.end() && !span.truncated {
             // A move follows that could not be located: end no later than the fit puts it.
             kept_end = kept_end.min(abs(span.end));
         }

@@ -55,6 +55,15 @@
 //!    unseen) by half the smoothing length more, and an end next to a boundary scoring below
 //!    twice [`InferredOptions::min_score`] by half the move-time range more. A dwell cut by a record's start or end is
 //!    kept only if [`InferredOptions::min_partial_s`] of it is left.
+//! 8. **Located moves** ([`InferredOptions::locate_moves`], the default). Each move next to an
+//!    anchored dwell is located on the bins filtered over one period of the ripple (not the
+//!    10 s triangle): a model of level, move and level is fitted, and every start p and end q
+//!    whose residual is within a few standard errors of the best bounds the move. A dwell
+//!    lasts its cyclogram time and a move starts at a dwell's end, so the move after bounds
+//!    the dwell's end from below (p's interval) and its start from above (p − d), and the move
+//!    before bounds its start (q's interval plus unseen settling) and its end (q + d); the
+//!    dwell keeps what lies inside every bound, less one bin (two at the end). The dwell's last
+//!    bins must sit at its level, or the end moves back past them.
 //!
 //! # Memory
 //! The samples of at most one cycle (the cyclogram's dwell time plus its longest moves) are held,
@@ -95,13 +104,16 @@ pub struct InferredOptions {
     /// `docs/segmentation.md`), and up to 3 s of settling after a move look like the dwell.
     pub margin_s: f64,
     /// Place each dwell from the moves located next to it by a model fit (see
-    /// `InferredSegmenter::locate_move`) instead of the template fit's placement with its trims.
-    /// Default false: on the simulator's presets it keeps 96–98 % of each dwell instead of 86 %,
-    /// but some moves are still located 2–7 s late, which lets move samples into dwells (see
-    /// `docs/segmentation.md`).
+    /// `InferredSegmenter::locate_dwell`) instead of the template fit's placement with its
+    /// trims. Default true: on the simulator's presets it keeps 95–96 % of each dwell on average
+    /// (at least 90 %) instead of 86 % (78 %), with no move sample in any dwell (see
+    /// `docs/segmentation.md`). A dwell next to no move that can be located (a ripple the
+    /// filter does not remove, a move too weak to stand clear of the noise) keeps the template
+    /// fit's placement.
     pub locate_moves: bool,
-    /// Trimmed from both ends of a dwell placed from the located moves, s. Default 1 s (the
-    /// bin).
+    /// Trimmed from both ends of a dwell placed from the located moves, beyond the bounds the
+    /// moves' intervals give, s; the end gives up two bins more (the bins in which the next move
+    /// starts). Default 1 s (the bin).
     pub located_margin_s: f64,
     /// Settling beyond the cyclogram's longest move that may precede a dwell, s. Default 5 s.
     pub extra_move_s: f64,
