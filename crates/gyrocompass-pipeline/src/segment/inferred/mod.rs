@@ -90,6 +90,9 @@ use stream::Record;
 
 use gyrocompass_core::stats::{median, MAD_TO_SIGMA};
 
+/// The default of [`InferredOptions::margin_s`], s.
+pub const DEFAULT_MARGIN_S: f64 = 8.0;
+
 /// Options of the inferred segmenter. Every time is in seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InferredOptions {
@@ -102,6 +105,9 @@ pub struct InferredOptions {
     /// Trimmed from both ends of every dwell, s. Default 8 s: the boundaries are found to about
     /// 2 s where a move shows a transient, to about 7 s where only the level ramps (see
     /// `docs/segmentation.md`), and up to 3 s of settling after a move look like the dwell.
+    /// A dwell placed from the located moves ([`locate_moves`](Self::locate_moves)) is
+    /// trimmed by what exceeds [`DEFAULT_MARGIN_S`] on top of its own bounds, so that a larger
+    /// margin (`--segment-margin`) trims every dwell more.
     pub margin_s: f64,
     /// Place each dwell from the moves located next to it by a model fit (see
     /// `InferredSegmenter::locate_dwell`) instead of the template fit's placement with its
@@ -151,7 +157,7 @@ impl Default for InferredOptions {
             bin_s: 1.0,
             smooth_s: 10.0,
             level_window_s: 30.0,
-            margin_s: 8.0,
+            margin_s: DEFAULT_MARGIN_S,
             locate_moves: true,
             located_margin_s: 1.0,
             extra_move_s: 5.0,

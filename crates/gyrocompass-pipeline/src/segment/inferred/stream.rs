@@ -406,12 +406,16 @@ impl InferredSegmenter {
             let (ka, kb) = located.kept;
             let end_cap = rec.last_time_s + o.bin_s;
             (start_s, end_s) = (self.time_of(rec, a), self.time_of(rec, b).min(end_cap));
-            trim_before_s = self.time_of(rec, ka) - start_s + o.located_margin_s;
+            // A margin asked beyond the default trims these dwells too.
+            let extra_s = (o.margin_s - super::DEFAULT_MARGIN_S).max(0.0);
+            trim_before_s = self.time_of(rec, ka) - start_s + o.located_margin_s + extra_s;
             // The end gives up two bins more: the bins in which the next move starts hold the
             // table barely moving, which nothing tells from the dwell (one bin left move
             // samples in a dwell at seed 7 of `segment_sim`, 0.3 s at 100 Hz).
-            trim_after_s =
-                end_s - self.time_of(rec, kb).min(end_cap) + o.located_margin_s + 2.0 * o.bin_s;
+            trim_after_s = end_s - self.time_of(rec, kb).min(end_cap)
+                + o.located_margin_s
+                + 2.0 * o.bin_s
+                + extra_s;
             placement = Placement::LocatedMoves;
         }
         let ta = start_s + trim_before_s;
