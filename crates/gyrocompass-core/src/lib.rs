@@ -59,6 +59,7 @@ pub mod math;
 pub mod reduction;
 pub mod stats;
 pub mod text;
+pub mod tilt;
 pub mod units;
 
 pub use error::CoreError;
