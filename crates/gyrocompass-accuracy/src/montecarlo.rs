@@ -131,6 +131,7 @@ impl Sink for SessionSink<'_> {
             table_elevation_deg: None,
             run: None,
             temperature_c: None,
+            tilt: None,
         };
         let r = self.session.push(&sample, &mut self.events);
         if self.events.is_empty() && r.is_ok() {

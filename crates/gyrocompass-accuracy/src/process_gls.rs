@@ -41,9 +41,14 @@ fn solve_cycle(
             }
         })
         .collect();
-    let axes: Vec<_> = dwells.iter().map(|d| d.axis).collect();
+    let mut axes: Vec<_> = dwells.iter().map(|d| d.axis).collect();
     let times: Vec<f64> = c.dwells.iter().map(|d| d.mid_time_s()).collect();
-    let values: Vec<f64> = c.dwells.iter().map(|d| d.value_dph).collect();
+    let mut values: Vec<f64> = c.dwells.iter().map(|d| d.value_dph).collect();
+    // With a measured tilt, the cycle's observations in the level frame (docs/method.md §7.1).
+    if let Some(t) = c.tilt.as_ref().filter(|t| t.levelled.len() == axes.len()) {
+        axes = t.levelled.iter().map(|o| o.axis).collect();
+        values = t.levelled.iter().map(|o| o.value_dph).collect();
+    }
     let schedule = Schedule {
         dwells,
         cycle_s: c.end_s - c.start_s,

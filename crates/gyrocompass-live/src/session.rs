@@ -257,6 +257,7 @@ impl<O: Observer> SampleSink for SessionSink<'_, O> {
             table_elevation_deg: s.pose.map(|p| p.elevation_deg),
             run: Some(self.run),
             temperature_c: s.temperature_c,
+            tilt: None,
         };
         self.next_line += 1;
         self.last_time_s = s.time_s;

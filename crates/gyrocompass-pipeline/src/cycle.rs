@@ -367,6 +367,10 @@ pub struct CycleReport {
     pub k_ratio: Option<f64>,
     /// The least-squares solution with `--bias-model`.
     pub lsq: Option<LsqReport>,
+    /// The measured tilt and how it was used (only with tilt columns; not in the JSON
+    /// otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<crate::tilt::CycleTilt>,
     /// The headline estimator's numbers.
     pub headline: Headline,
     /// Quality warnings (weak signal, estimator failures), written as their text.
@@ -447,8 +451,22 @@ pub fn estimate_cycle(
         .iter()
         .filter_map(|d| d.outliers.clone().map(CycleWarning::Outliers))
         .collect();
-    let obs = observations(&cycle.dwells, cyclogram, options.dwell_sigma_dph);
+    let mut obs = observations(&cycle.dwells, cyclogram, options.dwell_sigma_dph);
     let kappa = options.k_ratio.unwrap_or(1.0);
+    let mut cycle = cycle;
+    let tilt =
+        match crate::tilt::measure(&cycle.dwells, &obs, cyclogram, options.latitude_deg, kappa) {
+            None => None,
+            Some(Ok(t)) => {
+                obs.clone_from(&t.levelled);
+                crate::tilt::annotate(&mut cycle.dwells, &t, cyclogram);
+                Some(t)
+            }
+            Some(Err(e)) => {
+                warnings.push(CycleWarning::Tilt(e));
+                None
+            }
+        };
     let lsq_with = |model: BiasModel, k: f64| {
         least_squares::solve(
             &obs,
@@ -483,7 +501,14 @@ pub fn estimate_cycle(
                 .map(|d| d.value_dph)
         })
     };
+    let role_dwells = roles
+        .positions
+        .map(|p| p.and_then(|p| cycle.dwells.iter().position(|d| d.position == p)));
+    let levelled_rates = tilt
+        .as_ref()
+        .map(|_| gyrocompass_core::tilt::paper_rates(&obs, &role_dwells, kappa));
     let rates = match (value_of(0), value_of(1), value_of(2), value_of(3)) {
+        _ if levelled_rates.is_some() => levelled_rates.flatten(),
         (Some(u1), Some(u2), Some(u3), Some(u4)) => Some(PaperRates {
             u1_dph: u1,
             u2_dph: u2,
@@ -555,6 +580,7 @@ pub fn estimate_cycle(
         scale_v: bias_scale.and_then(|b| b.scale_v),
         k_ratio: bias_scale.and_then(|b| b.k_ratio()),
         lsq: lsq_report,
+        tilt,
         headline: Headline::empty(estimator.name()),
         warnings,
     };

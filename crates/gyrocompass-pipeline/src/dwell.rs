@@ -79,6 +79,10 @@ pub struct DwellReport {
     pub value_sigma_dph: Option<f64>,
     /// Mean temperature, °C.
     pub temperature_c: Option<f64>,
+    /// The tilt sensor's means over the dwell and the sensing axis in the level frame (only
+    /// when the log has tilt columns; `tilt` in the JSON).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<DwellTilt>,
     /// How the dwell was found: `label`, `table` or `inferred`.
     pub segmentation: SegmentationMode,
     /// Evidence for an inferred dwell, written as its text.
@@ -104,6 +108,45 @@ pub struct DwellReport {
     /// Run identifier of the dwell, if the log has a `run` column.
     #[serde(skip)]
     pub run: Option<usize>,
+}
+
+/// A dwell's tilt-sensor means and, once its cycle is estimated, its sensing axis in the level
+/// frame (`dwells[].tilt` in the JSON).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DwellTilt {
+    /// Mean of `accel_along_mps2`, m/s².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accel_along_mps2: Option<f64>,
+    /// Mean of `accel_cross_mps2`, m/s².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accel_cross_mps2: Option<f64>,
+    /// Mean of `base_tilt_x_deg`, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_tilt_x_deg: Option<f64>,
+    /// Mean of `base_tilt_y_deg`, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_tilt_y_deg: Option<f64>,
+    /// Table angle of the sensing axis in the level frame, degrees (from the cycle's tilt).
+    pub level_theta_deg: Option<f64>,
+    /// Elevation of the sensing axis in the level frame, degrees.
+    pub level_elevation_deg: Option<f64>,
+}
+
+impl DwellTilt {
+    /// The means of a dwell's tilt readings, `None` without readings.
+    pub fn of(sums: &crate::segment::TiltSums) -> Option<Self> {
+        use crate::source::TiltColumns;
+        let (kind, [a, b]) = sums.mean()?;
+        let accel = kind == TiltColumns::Accel;
+        Some(Self {
+            accel_along_mps2: accel.then_some(a),
+            accel_cross_mps2: accel.then_some(b),
+            base_tilt_x_deg: (!accel).then_some(a),
+            base_tilt_y_deg: (!accel).then_some(b),
+            level_theta_deg: None,
+            level_elevation_deg: None,
+        })
+    }
 }
 
 impl DwellReport {
@@ -299,6 +342,7 @@ pub fn reduce_dwell(
         value_sigma_dph: r.value_sigma,
         temperature_c: (dwell.temperature_count > 0)
             .then(|| dwell.temperature_sum_c / dwell.temperature_count as f64),
+        tilt: DwellTilt::of(&dwell.tilt),
         segmentation: mode,
         segmentation_note: evidence,
         settle_cut: cut,

@@ -22,4 +22,5 @@ pub mod plausibility;
 pub mod segment;
 pub mod session;
 pub mod text;
+pub mod tilt;
 pub mod warning;

@@ -844,6 +844,7 @@ mod tests {
                     table_elevation_deg: None,
                     run: None,
                     temperature_c: None,
+                    tilt: None,
                 });
                 t += 1.0;
             }

@@ -28,6 +28,43 @@ pub mod columns {
     pub const RUN: &str = "run";
     /// Sensor temperature, °C.
     pub const TEMPERATURE_C: &str = "temperature_c";
+    /// Accelerometer along the sensitive axis, on the turning mount, m/s².
+    pub const ACCEL_ALONG_MPS2: &str = "accel_along_mps2";
+    /// Accelerometer horizontal and 90° clockwise of the sensitive axis, on the mount, m/s².
+    pub const ACCEL_CROSS_MPS2: &str = "accel_cross_mps2";
+    /// Inclinometer on the table base, towards θ = 0 (positive: that end lower), degrees.
+    pub const BASE_TILT_X_DEG: &str = "base_tilt_x_deg";
+    /// Inclinometer on the table base, towards θ = 90° (positive: that end lower), degrees.
+    pub const BASE_TILT_Y_DEG: &str = "base_tilt_y_deg";
+}
+
+/// A tilt sensor's reading on one row (docs/log-format.md, "Measured tilt").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TiltReading {
+    /// Accelerometers on the turning mount (`accel_along_mps2`, `accel_cross_mps2`).
+    Accel {
+        /// Along the sensitive axis, m/s² (+g with the axis up).
+        along_mps2: f64,
+        /// Horizontal, 90° clockwise of the sensitive axis, m/s².
+        cross_mps2: f64,
+    },
+    /// A two-axis inclinometer on the base (`base_tilt_x_deg`, `base_tilt_y_deg`).
+    Base {
+        /// The θ = 0 end lower than level by this, degrees.
+        x_deg: f64,
+        /// The θ = 90° end lower than level by this, degrees.
+        y_deg: f64,
+    },
+}
+
+/// Which tilt sensor a log carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TiltColumns {
+    /// `accel_along_mps2`, `accel_cross_mps2`.
+    Accel,
+    /// `base_tilt_x_deg`, `base_tilt_y_deg`.
+    Inclinometer,
 }
 
 /// How to read a log's columns.
@@ -119,6 +156,8 @@ pub struct Sample {
     pub run: Option<usize>,
     /// Temperature, °C.
     pub temperature_c: Option<f64>,
+    /// Tilt sensor reading, if the log has tilt columns.
+    pub tilt: Option<TiltReading>,
 }
 
 /// Rows that were skipped in lenient mode, by reason, with the first few messages.
@@ -192,6 +231,9 @@ pub struct LogLayout {
     pub has_run: bool,
     /// Whether there is a `temperature_c` column.
     pub has_temperature: bool,
+    /// The tilt sensor's columns, if any (not in the JSON without them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt_columns: Option<TiltColumns>,
     /// Header columns that are not used.
     pub ignored_columns: Vec<String>,
 }
@@ -208,6 +250,7 @@ impl LogLayout {
             has_table_angles: false,
             has_run: false,
             has_temperature: false,
+            tilt_columns: None,
             ignored_columns: Vec::new(),
         }
     }

@@ -25,6 +25,8 @@ pub enum CycleWarning {
     /// The measured Earth rate fails the plausibility check (the text of
     /// [`plausibility::warning`](crate::plausibility::warning)).
     ImplausibleEarthRate(String),
+    /// The cycle's tilt readings could not be used; it was solved as level.
+    Tilt(crate::tilt::TiltError),
     /// A headline estimator beyond the built-in ones failed on this cycle.
     Estimator {
         /// The estimator's name.
@@ -47,6 +49,12 @@ impl fmt::Display for CycleWarning {
                 "weak horizontal signal: the azimuth is not clearly above its uncertainty",
             ),
             CycleWarning::Paper(error) => write!(f, "paper: {error}"),
+            CycleWarning::Tilt(error) => {
+                write!(
+                    f,
+                    "tilt: {error}; the cycle is solved as if the table were level"
+                )
+            }
             CycleWarning::Estimator { name, message } => write!(f, "{name}: {message}"),
         }
     }

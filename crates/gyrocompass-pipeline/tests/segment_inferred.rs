@@ -200,6 +200,7 @@ impl Synth {
                 table_elevation_deg: None,
                 run: None,
                 temperature_c: Some(21.0),
+                tilt: None,
             });
         }
         truth.retain(|d| d.start_s >= self.skip_s);

@@ -67,6 +67,7 @@ impl Sink for Collect {
             table_elevation_deg: None,
             run: Some(self.power_on),
             temperature_c: Some(row.temperature_c),
+            tilt: None,
         });
         Ok(())
     }

@@ -65,6 +65,7 @@ impl Sink for Collect {
             table_elevation_deg: (!self.drop_elevation).then_some(row.table_elevation_deg),
             run: None,
             temperature_c: Some(row.temperature_c),
+            tilt: None,
         });
         Ok(())
     }

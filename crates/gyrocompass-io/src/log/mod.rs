@@ -36,7 +36,8 @@ use gyrocompass_core::units::RateUnit;
 use crate::error::{InputError, InputErrorKind};
 
 pub use gyrocompass_pipeline::source::{
-    columns, LogLayout, LogOptions, Sample, SkipLog, TimeUnit, SKIP_MESSAGES_KEPT,
+    columns, LogLayout, LogOptions, Sample, SkipLog, TiltColumns, TiltReading, TimeUnit,
+    SKIP_MESSAGES_KEPT,
 };
 
 /// Column indices found in the header.
@@ -49,6 +50,8 @@ pub(crate) struct Columns {
     pub(crate) table_elevation: Option<usize>,
     pub(crate) run: Option<usize>,
     pub(crate) temperature: Option<usize>,
+    /// The tilt sensor's pair of columns: (sensor, first, second).
+    pub(crate) tilt: Option<(TiltColumns, usize, usize)>,
 }
 
 /// Bytes read per block: large enough to amortise the thread hand-off, small enough that the
@@ -408,6 +411,7 @@ impl LogReader {
             table_elevation_deg: row.table_elevation_deg(),
             run,
             temperature_c: row.temperature_c(),
+            tilt: row.tilt(),
         })
     }
 }
@@ -538,6 +542,7 @@ fn resolve_columns(
         table_elevation: find(columns::TABLE_ELEVATION_DEG),
         run: find(columns::RUN),
         temperature: find(columns::TEMPERATURE_C),
+        tilt: tilt_columns(path, &find)?,
     };
     let used = [
         Some(columns.time),
@@ -547,6 +552,8 @@ fn resolve_columns(
         columns.table_elevation,
         columns.run,
         columns.temperature,
+        columns.tilt.map(|t| t.1),
+        columns.tilt.map(|t| t.2),
     ];
     let ignored_columns = header
         .iter()
@@ -562,9 +569,58 @@ fn resolve_columns(
         has_table_angles: columns.table_azimuth.is_some() || columns.table_elevation.is_some(),
         has_run: columns.run.is_some(),
         has_temperature: columns.temperature.is_some(),
+        tilt_columns: columns.tilt.map(|t| t.0),
         ignored_columns,
     };
     Ok((columns, layout, options.rate_scale * unit.to_dph_factor()))
+}
+
+/// The tilt sensor's pair of columns, if the header has one: both columns of a pair, and one pair
+/// only (docs/log-format.md, "Measured tilt").
+fn tilt_columns(
+    path: &str,
+    find: &dyn Fn(&str) -> Option<usize>,
+) -> Result<Option<(TiltColumns, usize, usize)>, InputError> {
+    let pairs = [
+        (
+            TiltColumns::Accel,
+            columns::ACCEL_ALONG_MPS2,
+            columns::ACCEL_CROSS_MPS2,
+        ),
+        (
+            TiltColumns::Inclinometer,
+            columns::BASE_TILT_X_DEG,
+            columns::BASE_TILT_Y_DEG,
+        ),
+    ];
+    let mut found = None;
+    for (kind, a, b) in pairs {
+        match (find(a), find(b)) {
+            (None, None) => {}
+            (Some(ca), Some(cb)) => {
+                if found.is_some() {
+                    return Err(InputError::file(
+                        path,
+                        InputErrorKind::Invalid(
+                            "the header has both accelerometer and inclinometer tilt columns: keep one pair"
+                                .into(),
+                        ),
+                    ));
+                }
+                found = Some((kind, ca, cb));
+            }
+            (Some(_), None) | (None, Some(_)) => {
+                let (have, missing) = if find(a).is_some() { (a, b) } else { (b, a) };
+                return Err(InputError::file(
+                    path,
+                    InputErrorKind::Invalid(format!(
+                        "the header has {have} but not {missing}: tilt columns come in pairs"
+                    )),
+                ));
+            }
+        }
+    }
+    Ok(found)
 }
 
 #[cfg(test)]

@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use super::{read_more, Columns};
 use crate::error::InputErrorKind;
+use gyrocompass_pipeline::source::{TiltColumns, TiltReading};
 
 /// A field of the `run` column: a byte range of the block, or (from a quoted line) an owned copy.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,9 +23,9 @@ pub(crate) enum RunField {
     Extra(u32),
 }
 
-/// A parsed row before the time-order check, packed into 64 bytes (rows are the bulk of what
+/// A parsed row before the time-order check, packed into 80 bytes (rows are the bulk of what
 /// crosses between threads): absent optional numbers are NaN (parsed values are always finite),
-/// an absent position is `u32::MAX`.
+/// an absent position is `u32::MAX`; the tilt pair is NaN without tilt columns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Row {
     pub line: u64,
@@ -38,6 +39,10 @@ pub(crate) struct Row {
     run_b: u32,
     /// 0: no run, 1: `Block(run_a, run_b)`, 2: `Extra(run_a)`.
     run_kind: u8,
+    /// 0: no tilt reading, 1: accelerometers, 2: inclinometer.
+    tilt_kind: u8,
+    /// The tilt pair (along, cross m/s²; or x, y degrees).
+    tilt: [f64; 2],
 }
 
 fn packed(v: Option<f64>) -> f64 {
@@ -59,6 +64,7 @@ impl Row {
         table_elevation_deg: Option<f64>,
         temperature_c: Option<f64>,
         run: Option<RunField>,
+        tilt: Option<TiltReading>,
     ) -> Self {
         let (run_kind, run_a, run_b) = match run {
             None => (0, 0, 0),
@@ -77,6 +83,31 @@ impl Row {
             run_a,
             run_b,
             run_kind,
+            tilt_kind: match tilt {
+                None => 0,
+                Some(TiltReading::Accel { .. }) => 1,
+                Some(TiltReading::Base { .. }) => 2,
+            },
+            tilt: match tilt {
+                None => [f64::NAN; 2],
+                Some(TiltReading::Accel {
+                    along_mps2,
+                    cross_mps2,
+                }) => [along_mps2, cross_mps2],
+                Some(TiltReading::Base { x_deg, y_deg }) => [x_deg, y_deg],
+            },
+        }
+    }
+
+    pub fn tilt(&self) -> Option<TiltReading> {
+        let [a, b] = self.tilt;
+        match self.tilt_kind {
+            1 => Some(TiltReading::Accel {
+                along_mps2: a,
+                cross_mps2: b,
+            }),
+            2 => Some(TiltReading::Base { x_deg: a, y_deg: b }),
+            _ => None,
         }
     }
 
@@ -593,6 +624,30 @@ impl RowParser {
             let table_azimuth_deg = optional(c.table_azimuth)?;
             let table_elevation_deg = optional(c.table_elevation)?;
             let temperature_c = optional(c.temperature)?;
+            let tilt = match c.tilt {
+                None => None,
+                Some((kind, ca, cb)) => match (optional(Some(ca))?, optional(Some(cb))?) {
+                    (None, None) => None,
+                    (Some(_), None) => {
+                        return Err((cb, InputErrorKind::EmptyField(self.names[cb].clone())))
+                    }
+                    (None, Some(_)) => {
+                        return Err((ca, InputErrorKind::EmptyField(self.names[ca].clone())))
+                    }
+                    (Some(a), Some(b)) => {
+                        Some(tilt_reading(kind, a, b).map_err(|(second, reason)| {
+                            let col = if second { cb } else { ca };
+                            (
+                                col,
+                                InputErrorKind::Invalid(format!(
+                                    "column {}: {reason}",
+                                    excerpt(&self.names[col])
+                                )),
+                            )
+                        })?)
+                    }
+                },
+            };
             let run = c.run.and_then(|col| {
                 let (a, b) = ranges[col];
                 let raw = &data[a..b];
@@ -618,11 +673,54 @@ impl RowParser {
                 table_elevation_deg,
                 temperature_c,
                 run,
+                tilt,
             ))
         })();
         match parsed {
             Ok(row) => Item::Row(row),
             Err((col, kind)) => bad(Some(col + 1), kind),
+        }
+    }
+}
+
+/// The largest |reading| of an accelerometer column accepted, m/s²: 10 g. A static table reads
+/// about 1 g; far more is a column in another unit.
+pub const MAX_ABS_ACCEL_MPS2: f64 = 98.066_5;
+
+/// The tilt reading of one row's pair, or which of the two is bad (`true`: the second) and why.
+fn tilt_reading(kind: TiltColumns, a: f64, b: f64) -> Result<TiltReading, (bool, String)> {
+    match kind {
+        TiltColumns::Accel => {
+            for (second, v) in [(false, a), (true, b)] {
+                if v.abs() > MAX_ABS_ACCEL_MPS2 {
+                    return Err((
+                        second,
+                        format!(
+                            "{} m/s² is beyond ±{} m/s² (10 g): not an accelerometer in m/s²",
+                            gyrocompass_core::text::Num(v),
+                            gyrocompass_core::text::Num(MAX_ABS_ACCEL_MPS2)
+                        ),
+                    ));
+                }
+            }
+            Ok(TiltReading::Accel {
+                along_mps2: a,
+                cross_mps2: b,
+            })
+        }
+        TiltColumns::Inclinometer => {
+            for (second, v) in [(false, a), (true, b)] {
+                if v.abs() >= 90.0 {
+                    return Err((
+                        second,
+                        format!(
+                            "a base tilt of {}° is not within (−90°, 90°)",
+                            gyrocompass_core::text::Num(v)
+                        ),
+                    ));
+                }
+            }
+            Ok(TiltReading::Base { x_deg: a, y_deg: b })
         }
     }
 }

@@ -92,6 +92,7 @@ mod tests {
             table_elevation_deg: None,
             run: None,
             temperature_c: Some(20.0),
+            tilt: None,
         }
     }
 

@@ -54,6 +54,47 @@ pub struct RawDwell {
     pub temperature_count: u64,
     /// Run identifier index of the dwell's first sample.
     pub run: Option<usize>,
+    /// Sums of the tilt readings and their count (see [`TiltSums`]).
+    pub tilt: TiltSums,
+}
+
+/// Sums of a dwell's tilt readings: the mean of each column over the samples that have it, as
+/// the temperature.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TiltSums {
+    /// Sensor of the readings (`None` while no sample had one).
+    pub kind: Option<crate::source::TiltColumns>,
+    /// Sums of the two readings (along, cross in m/s²; or x, y in degrees).
+    pub sum: [f64; 2],
+    /// Samples summed.
+    pub count: u64,
+}
+
+impl TiltSums {
+    /// Adds one reading.
+    #[inline]
+    pub fn push(&mut self, reading: &crate::source::TiltReading) {
+        use crate::source::{TiltColumns, TiltReading};
+        let (kind, a, b) = match *reading {
+            TiltReading::Accel {
+                along_mps2,
+                cross_mps2,
+            } => (TiltColumns::Accel, along_mps2, cross_mps2),
+            TiltReading::Base { x_deg, y_deg } => (TiltColumns::Inclinometer, x_deg, y_deg),
+        };
+        self.kind = Some(kind);
+        self.sum[0] += a;
+        self.sum[1] += b;
+        self.count += 1;
+    }
+
+    /// The mean reading, `None` without readings.
+    pub fn mean(&self) -> Option<(crate::source::TiltColumns, [f64; 2])> {
+        let n = self.count as f64;
+        self.kind
+            .filter(|_| self.count > 0)
+            .map(|k| (k, [self.sum[0] / n, self.sum[1] / n]))
+    }
 }
 
 impl RawDwell {
@@ -88,6 +129,9 @@ impl RawDwell {
         if let Some(t) = s.temperature_c {
             self.temperature_sum_c += t;
             self.temperature_count += 1;
+        }
+        if let Some(t) = &s.tilt {
+            self.tilt.push(t);
         }
     }
 

@@ -406,6 +406,7 @@ mod tests {
             table_elevation_deg: el,
             run: None,
             temperature_c: None,
+            tilt: None,
         }
     }
 

@@ -190,6 +190,7 @@ impl Held {
             table_elevation_deg: None,
             run: (self.run != u32::MAX).then_some(self.run as usize),
             temperature_c: (!self.temperature_c.is_nan()).then_some(self.temperature_c),
+            tilt: None,
         }
     }
 }
@@ -365,6 +366,7 @@ mod tests {
                 table_elevation_deg: None,
                 run: None,
                 temperature_c: None,
+                tilt: None,
             };
             seg.push(&s, &mut out).unwrap();
         }
