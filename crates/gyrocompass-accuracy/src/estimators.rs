@@ -82,6 +82,29 @@ pub fn estimate(
     }
 }
 
+/// [`estimate`] on the observations of a tilted table levelled by
+/// `gyrocompass_core::tilt::level_observations`: the closed forms through the level rates of
+/// `gyrocompass_core::tilt::paper_rates`, least squares on the levelled dwells, GLS as given
+/// (built for the levelled axes, [`Gls::for_axes`]).
+pub fn estimate_levelled(
+    kind: Estimator,
+    levelled: &[Observation],
+    roles: &[Option<usize>; 6],
+    gls: Option<&Gls>,
+) -> Option<Angles> {
+    match kind {
+        Estimator::Paper => {
+            let rates = gyrocompass_core::tilt::paper_rates(levelled, roles, 1.0)?;
+            let s = paper::solve(&rates, None).ok()?;
+            Some(Angles {
+                azimuth_rad: s.azimuth_rad,
+                latitude_rad: s.latitude_rad,
+            })
+        }
+        _ => estimate(kind, levelled, roles, gls),
+    }
+}
+
 /// The error of an azimuth against the truth, wrapped to (−π, π].
 pub fn azimuth_error_rad(estimate_rad: f64, truth_rad: f64) -> f64 {
     gyrocompass_core::math::wrap_pi(estimate_rad - truth_rad)

@@ -96,6 +96,16 @@ pub struct Gls {
     /// Covariance of the unknowns, (Hᵀ C⁻¹ H)⁻¹.
     pub covariance: DMatrix<f64>,
     has_vertical: bool,
+    /// What [`Gls::for_axes`] needs to build the estimator again for other axes.
+    inputs: Option<Box<GlsInputs>>,
+}
+
+/// The schedule's dwell times, covariance and κ, kept for [`Gls::for_axes`].
+#[derive(Debug, Clone)]
+struct GlsInputs {
+    times_s: Vec<f64>,
+    cov: DMatrix<f64>,
+    k_ratio: f64,
 }
 
 impl Gls {
@@ -145,7 +155,35 @@ impl Gls {
             gain,
             covariance,
             has_vertical,
+            inputs: Some(Box::new(GlsInputs {
+                times_s: times_s.to_vec(),
+                cov: cov.clone(),
+                k_ratio,
+            })),
         })
+    }
+
+    /// The same schedule's GLS with the dwells' axes replaced by `axes` (a measured tilt's
+    /// level-frame axes, docs/method.md §7.1): the covariance of the dwell values is unchanged,
+    /// the design matrix is the new axes'.
+    ///
+    /// # Errors
+    /// As [`Gls::new`]; [`AccuracyError::Degenerate`] when `axes` has another length.
+    pub fn for_axes(&self, axes: &[Axis]) -> Result<Self, AccuracyError> {
+        let inputs = self
+            .inputs
+            .as_ref()
+            .filter(|i| i.times_s.len() == axes.len())
+            .ok_or_else(|| {
+                AccuracyError::Degenerate("GLS: the axes are not the schedule's dwells".into())
+            })?;
+        Self::new(
+            axes,
+            &inputs.times_s,
+            &inputs.cov,
+            self.bias_model,
+            inputs.k_ratio,
+        )
     }
 
     /// The unknowns x̂ for dwell values `values_dph`.

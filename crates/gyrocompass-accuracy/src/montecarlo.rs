@@ -7,7 +7,7 @@
 //! is the same for any number of threads; rayon spreads the runs over the cores.
 
 use gyrocompass_core::estimate::Observation;
-use gyrocompass_pipeline::dwell::DwellOptions;
+use gyrocompass_pipeline::dwell::{DwellOptions, DwellReport};
 use gyrocompass_pipeline::pipeline::ProcessOptions;
 use gyrocompass_pipeline::session::{Event, PositionKind, Session, SourceEnd, SourceInfo};
 use gyrocompass_pipeline::source::{LogLayout, Sample};
@@ -38,6 +38,9 @@ pub struct Config {
     pub dwell: DwellOptions,
     /// The GLS estimator of the schedule (needed for `gls`).
     pub gls: Option<Gls>,
+    /// With a model that has a tilt sensor: the estimators' tilt correction takes the site's
+    /// latitude as known (as `process --latitude` does) instead of the vertical dwells' rate.
+    pub known_latitude: bool,
 }
 
 /// The seed of run `index`: SplitMix64 of the base seed and the index, so that neighbouring
@@ -65,6 +68,8 @@ struct SessionSink<'a> {
     cyclogram: &'a Cyclogram,
     events: Vec<Event>,
     observations: Vec<Observation>,
+    /// The reduced dwells themselves, kept when the model has a tilt sensor.
+    dwells: Option<Vec<DwellReport>>,
     error: Option<InputError>,
     line: u64,
     /// Address and length of the last label seen, and its position.
@@ -82,6 +87,9 @@ impl SessionSink<'_> {
                     value_dph: d.value_dph,
                     sigma_dph: None,
                 });
+                if let Some(dwells) = self.dwells.as_mut() {
+                    dwells.push(d);
+                }
             }
         }
         result.map_err(|e| {
@@ -131,7 +139,7 @@ impl Sink for SessionSink<'_> {
             table_elevation_deg: None,
             run: None,
             temperature_c: None,
-            tilt: None,
+            tilt: row.tilt,
         };
         let r = self.session.push(&sample, &mut self.events);
         if self.events.is_empty() && r.is_ok() {
@@ -170,21 +178,57 @@ pub fn simulate_cycle_with(
     options: &ProcessOptions,
     seed: u64,
 ) -> Result<Vec<Observation>, AccuracyError> {
+    simulate_dwells(model, options, seed).map(|(obs, _)| obs)
+}
+
+/// [`simulate_cycle_with`] that also returns the reduced dwells when the model has a tilt
+/// sensor (their tilt means level the observations, [`levelled`]).
+///
+/// # Errors
+/// As [`simulate_cycle`].
+pub fn simulate_dwells(
+    model: &Model,
+    options: &ProcessOptions,
+    seed: u64,
+) -> Result<(Vec<Observation>, Option<Vec<DwellReport>>), AccuracyError> {
     let mut sink = SessionSink {
         session: Session::new(options).dwells_only(),
         cyclogram: &options.cyclogram,
         events: Vec::new(),
         observations: Vec::with_capacity(options.cyclogram.steps.len()),
+        dwells: model
+            .tilt_sensor
+            .is_some()
+            .then(|| Vec::with_capacity(options.cyclogram.steps.len())),
         error: None,
         line: 0,
         last_label: None,
     };
     match gyrocompass_sim::simulate(model, &options.cyclogram, seed, &mut sink) {
-        Ok(_) => Ok(sink.observations),
+        Ok(_) => Ok((sink.observations, sink.dwells)),
         Err(e) => Err(match sink.error.take() {
             Some(input) => input.into(),
             None => e.into(),
         }),
+    }
+}
+
+/// The observations of a simulated cycle levelled with its tilt sensor's dwell means, as
+/// `process` levels a log's (`gyrocompass_pipeline::tilt::measure`); the latitude is the known
+/// one when given, else the vertical dwells' rate with κ = 1.
+///
+/// # Errors
+/// [`AccuracyError::Degenerate`] when the tilt does not level the cycle.
+pub fn levelled(
+    obs: &[Observation],
+    dwells: &[DwellReport],
+    cyclogram: &Cyclogram,
+    latitude_deg: Option<f64>,
+) -> Result<Vec<Observation>, AccuracyError> {
+    match gyrocompass_pipeline::tilt::measure(dwells, obs, cyclogram, latitude_deg, 1.0) {
+        None => Ok(obs.to_vec()),
+        Some(Ok(t)) => Ok(t.levelled),
+        Some(Err(e)) => Err(AccuracyError::Degenerate(format!("tilt: {e}"))),
     }
 }
 
@@ -286,16 +330,34 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
     let per_run: Vec<RunErrors> = (0..config.runs)
         .into_par_iter()
         .map(|i| {
-            let obs = simulate_cycle_with(&model, &options, run_seed(config.seed, i))?;
+            let (obs, dwells) = simulate_dwells(&model, &options, run_seed(config.seed, i))?;
             progress();
             if obs.len() != config.cyclogram.steps.len() {
                 return Ok(vec![None; config.estimators.len()]);
             }
+            // With a tilt sensor every estimator solves the levelled cycle (GLS rebuilt for
+            // its level axes); without one the path is the nominal one, unchanged.
+            let tilted = match &dwells {
+                None => None,
+                Some(d) => {
+                    let lat = config.known_latitude.then_some(model.site.latitude_deg);
+                    let lev = levelled(&obs, d, &config.cyclogram, lat)?;
+                    let axes: Vec<_> = lev.iter().map(|o| o.axis).collect();
+                    let gls = config.gls.as_ref().and_then(|g| g.for_axes(&axes).ok());
+                    Some((lev, gls))
+                }
+            };
             Ok(config
                 .estimators
                 .iter()
                 .map(|&k| {
-                    estimators::estimate(k, &obs, &roles, config.gls.as_ref()).map(|a| {
+                    match &tilted {
+                        None => estimators::estimate(k, &obs, &roles, config.gls.as_ref()),
+                        Some((lev, gls)) => {
+                            estimators::estimate_levelled(k, lev, &roles, gls.as_ref())
+                        }
+                    }
+                    .map(|a| {
                         (
                             estimators::azimuth_error_rad(a.azimuth_rad, az_true),
                             a.latitude_rad.map(|p| p - lat_true),

@@ -73,6 +73,7 @@ fn run(
             ..DwellOptions::default()
         },
         gls: Some(setup.gls),
+        known_latitude: false,
     };
     (montecarlo::run(&config, &|| ()).unwrap(), prediction)
 }

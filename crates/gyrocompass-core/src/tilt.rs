@@ -303,10 +303,14 @@ pub struct LevelCorrection {
 pub fn level_observations(
     nominal: &[Observation],
     frames: &[LevelFrame],
+    measured_dz: Option<&[f64]>,
     vertical: VerticalRate,
     out: &mut [Observation],
 ) -> Result<LevelCorrection, CoreError> {
-    if nominal.len() != frames.len() || nominal.len() != out.len() {
+    if nominal.len() != frames.len()
+        || nominal.len() != out.len()
+        || measured_dz.is_some_and(|m| m.len() != nominal.len())
+    {
         return Err(CoreError::InvalidParameter {
             name: "frames",
             reason: "one level frame and one output per observation",
@@ -321,9 +325,13 @@ pub fn level_observations(
         };
     }
     let correct = |out: &mut [Observation], vertical_rate_dph: f64| {
-        for ((o, f), dst) in nominal.iter().zip(frames).zip(out.iter_mut()) {
+        for (i, ((o, f), dst)) in nominal.iter().zip(frames).zip(out.iter_mut()).enumerate() {
             if o.axis.orientation() == Orientation::Horizontal {
-                let d = f.to_level(&o.axis.unit_vector());
+                let mut d = f.to_level(&o.axis.unit_vector());
+                if let Some(dz) = measured_dz.map(|m| m[i]).filter(|z| z.abs() < 1.0) {
+                    let h = math::sqrt(1.0 - dz * dz);
+                    d = [h, 0.0, dz];
+                }
                 dst.axis.elevation_rad = 0.0;
                 // The row is b + cos ε ĥ·g_h + sin ε g_z; divided by cos ε it is a level row
                 // whose bias is b/cos ε, equal for opposite positions (ε(θ + 180°) = −ε(θ)),
@@ -563,7 +571,7 @@ mod tests {
             },
         ] {
             let mut out = obs;
-            level_observations(&obs, &frames, vertical, &mut out).unwrap();
+            level_observations(&obs, &frames, None, vertical, &mut out).unwrap();
             let rates = paper_rates(&out, &roles, 1.0).unwrap();
             let s = crate::estimate::paper::solve(&rates, None).unwrap();
             assert!(
@@ -587,7 +595,7 @@ mod tests {
             },
         ] {
             let mut out = obs;
-            level_observations(&obs, &frames, vertical, &mut out).unwrap();
+            level_observations(&obs, &frames, None, vertical, &mut out).unwrap();
             let s = crate::estimate::paper::solve(&paper_rates(&out, &roles, 1.0).unwrap(), None)
                 .unwrap();
             assert!(
@@ -600,6 +608,7 @@ mod tests {
         let err = level_observations(
             &obs[..4],
             &frames[..4],
+            None,
             VerticalRate::VerticalDwells { k_ratio: 1.0 },
             &mut out,
         );
@@ -614,6 +623,7 @@ mod tests {
         level_observations(
             &obs,
             &[LevelFrame::LEVEL; 6],
+            None,
             VerticalRate::VerticalDwells { k_ratio: 1.0 },
             &mut out,
         )

@@ -106,6 +106,7 @@ fn measure_present(
     if means.iter().any(|m| m.accel_along_mps2.is_some() != accel) {
         return Err(TiltError::MixedSensors);
     }
+    let mut measured_dz: Option<Vec<f64>> = None;
     let (frames, mut report) = if accel {
         let horizontal: Vec<AccelDwell> = dwells
             .iter()
@@ -127,6 +128,23 @@ fn measure_present(
         // dX = −cos a da (x = (cos a, 0, −sin a)); Y ≈ −sin b to first order.
         let sd = |var: f64, c: f64| sigma.map(|s| rad_to_deg(s * var.max(0.0).sqrt() / c));
         let f = fit.tilt.frame();
+        // Each horizontal dwell's own elevation from its along reading less the fitted bias:
+        // the tilt and the dwell's indexing error in elevation, which turns the accelerometer
+        // with the gyro.
+        measured_dz = Some(
+            dwells
+                .iter()
+                .zip(&means)
+                .map(|(d, m)| {
+                    let horizontal = cyclogram.positions[d.position].axis().orientation()
+                        == Orientation::Horizontal;
+                    match (horizontal, m.accel_along_mps2) {
+                        (true, Some(a)) => (a - fit.bias_along_mps2) / STANDARD_GRAVITY_MPS2,
+                        _ => f64::NAN,
+                    }
+                })
+                .collect(),
+        );
         (
             vec![f; dwells.len()],
             CycleTilt {
@@ -144,15 +162,20 @@ fn measure_present(
             },
         )
     } else {
+        // The inclinometer reads the angles below the horizontal of the base's x and y axes:
+        // their elevation sines are −sin of them.
         let tilts: Vec<TableTilt> = means
             .iter()
             .map(|m| {
-                TableTilt::from_deg(
-                    m.base_tilt_x_deg.unwrap_or(f64::NAN),
-                    m.base_tilt_y_deg.unwrap_or(f64::NAN),
+                let sine = |v: Option<f64>| -deg_to_rad(v.unwrap_or(f64::NAN)).sin();
+                TableTilt::from_axis_sines(sine(m.base_tilt_x_deg), sine(m.base_tilt_y_deg)).ok_or(
+                    CoreError::InvalidParameter {
+                        name: "base tilt",
+                        reason: "the inclinometer's x and y are not the tilt of a plane",
+                    },
                 )
             })
-            .collect();
+            .collect::<Result<_, _>>()?;
         let n = tilts.len() as f64;
         let frames: Vec<LevelFrame> = tilts.iter().map(TableTilt::frame).collect();
         (
@@ -182,7 +205,13 @@ fn measure_present(
         None => (VerticalRate::VerticalDwells { k_ratio }, "vertical-dwells"),
     };
     let mut levelled = nominal.to_vec();
-    let correction = tilt::level_observations(nominal, &frames, vertical, &mut levelled)?;
+    let correction = tilt::level_observations(
+        nominal,
+        &frames,
+        measured_dz.as_deref(),
+        vertical,
+        &mut levelled,
+    )?;
     report.vertical_rate_dph = correction.vertical_rate_dph;
     report.vertical_rate_from = from;
     report.levelled = levelled;

@@ -56,6 +56,8 @@ pub struct Row<'a> {
     pub temperature_c: f64,
     /// Power-on number, from 1.
     pub power_on: u32,
+    /// The tilt sensor's reading, when the model has one.
+    pub tilt: Option<gyrocompass_pipeline::source::TiltReading>,
 }
 
 /// Where the rows go.
@@ -185,6 +187,8 @@ struct PowerOn<'a> {
     ring: Option<(f64, f64, f64)>,
     /// The output row counter.
     n: u64,
+    /// The tilt sensor, when the model has one.
+    tilt_sensor: Option<crate::tilt_sensor::TiltSensor>,
 }
 
 /// The part of one row's value that is fixed over a static stretch.
@@ -257,6 +261,10 @@ impl<'a> PowerOn<'a> {
             actual: home,
             ring: None,
             n: start_row,
+            tilt_sensor: model
+                .tilt_sensor
+                .as_ref()
+                .map(|t| crate::tilt_sensor::TiltSensor::new(t, seed, index, rate_hz)),
         }
     }
 
@@ -524,10 +532,14 @@ impl<'a> PowerOn<'a> {
                     acc.scale = k;
                 }
             }
-            self.emit(sink, t, value, label, self.nominal, temperature_c)?;
+            let tilt = self.tilt_reading(self.actual, t);
+            self.emit(sink, t, value, label, self.nominal, temperature_c, tilt)?;
         }
         if let Some(acc) = acc {
             let n = count as f64;
+            if self.tilt_sensor.is_some() {
+                self.level_truth(acc, t_mid_dwell);
+            }
             acc.true_rate_dph = st.omega_dph;
             acc.expected_value_dph = sum_expected / n;
             acc.mean_bias_dph = sum_bias / n;
@@ -607,7 +619,16 @@ impl<'a> PowerOn<'a> {
                 theta_deg: wrap_360_deg(from_nominal.theta_deg + d_theta * pos),
                 elevation_deg: from_nominal.elevation_deg + d_elev * pos,
             };
-            self.emit(sink, t_mid, value, None, reading, temperature_c)?;
+            let tilt = if self.tilt_sensor.is_some() {
+                let pose = Pose {
+                    theta_deg: from_actual.theta_deg + d_theta_actual * pos,
+                    elevation_deg: from_actual.elevation_deg + d_elev_actual * pos,
+                };
+                self.tilt_reading(pose, t_mid)
+            } else {
+                None
+            };
+            self.emit(sink, t_mid, value, None, reading, temperature_c, tilt)?;
         }
         self.nominal = Pose {
             theta_deg: wrap_360_deg(nominal.theta_deg),
@@ -623,7 +644,47 @@ impl<'a> PowerOn<'a> {
         Ok(())
     }
 
+    /// The true level-frame axis and tilt of a dwell at `t_s`, for the truth of a model with a
+    /// tilt sensor.
+    fn level_truth(&self, acc: &mut DwellTruth, t_s: f64) {
+        let r = self.level_frame(t_s);
+        let (_, level) = self.effective_axis(&AxisFrame::at(self.actual), &r);
+        let azimuth_rad = deg_to_rad(self.model.site.azimuth_deg);
+        let (sa, ca) = (libm::sin(azimuth_rad), libm::cos(azimuth_rad));
+        // x_L at azimuth A, y_L at A + 90°: north = x cos A − y sin A, east = x sin A + y cos A.
+        acc.level_axis_neu = Some([
+            level[0] * ca - level[1] * sa,
+            level[0] * sa + level[1] * ca,
+            level[2],
+        ]);
+        acc.level_axis = Some(level);
+        let t = &self.model.table;
+        let days = t_s / 86_400.0;
+        acc.tilt_deg = Some([
+            t.tilt_x_deg + t.tilt_creep_x_deg_per_day * days,
+            t.tilt_y_deg + t.tilt_creep_y_deg_per_day * days,
+        ]);
+    }
+
+    /// The tilt sensor's reading with the table at its real pose `pose` at time `t_s`.
+    fn tilt_reading(
+        &mut self,
+        pose: Pose,
+        t_s: f64,
+    ) -> Option<gyrocompass_pipeline::source::TiltReading> {
+        self.tilt_sensor.as_ref()?;
+        let r = self.level_frame(t_s);
+        let frame = AxisFrame::at(pose);
+        let (_, level) = self.effective_axis(&frame, &r);
+        let cross_z = frame.p[0] * r[0][2] + frame.p[1] * r[1][2] + frame.p[2] * r[2][2];
+        let table_z = [r[0][2], r[1][2]];
+        self.tilt_sensor
+            .as_mut()
+            .map(|s| s.read(level[2], cross_z, table_z))
+    }
+
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn emit<S: Sink>(
         &mut self,
         sink: &mut S,
@@ -632,6 +693,7 @@ impl<'a> PowerOn<'a> {
         label: Option<&str>,
         reading: Pose,
         temperature_c: f64,
+        tilt: Option<gyrocompass_pipeline::source::TiltReading>,
     ) -> Result<(), SimError> {
         let o = &self.model.output;
         let (rate_dph, counts) = if o.counts_per_dph > 0.0 {
@@ -650,6 +712,7 @@ impl<'a> PowerOn<'a> {
             table_elevation_deg: reading.elevation_deg,
             temperature_c,
             power_on: self.index + 1,
+            tilt,
         })
     }
 }

@@ -47,6 +47,7 @@ pub mod model;
 pub mod noise;
 pub mod preset;
 pub mod signal;
+pub mod tilt_sensor;
 pub mod timeline;
 pub mod truth;
 pub mod writer;

@@ -28,6 +28,9 @@ pub struct Model {
     pub output: OutputModel,
     /// How many power-ons, runs and cycles, and the gaps between them.
     pub campaign: CampaignModel,
+    /// The tilt sensor whose columns the logs carry (`None`: no tilt columns, the default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tilt_sensor: Option<crate::tilt_sensor::TiltSensorModel>,
 }
 
 /// The site: latitude and the true azimuth of the table's zero.
@@ -425,6 +428,9 @@ impl Model {
                 "output.internal_rate_hz",
                 "must be at least output.rate_hz and at most 1e6 Hz",
             );
+        }
+        if let Some((field, reason)) = self.tilt_sensor.as_ref().and_then(|t| t.invalid()) {
+            return bad(field, reason);
         }
         if c.power_ons == 0 {
             return bad("campaign.power_ons", "must be at least 1");

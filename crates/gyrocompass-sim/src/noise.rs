@@ -43,6 +43,8 @@ pub enum Source {
     Ringing = 8,
     /// Ripple phase.
     Ripple = 9,
+    /// The tilt sensor's biases and noise ([`crate::tilt_sensor`]).
+    TiltSensor = 10,
 }
 
 /// Power-on index used for draws that belong to the whole campaign (systematic indexing errors

@@ -108,6 +108,7 @@ pub fn ideal() -> Model {
             power_on_gap_s: 0.0,
             warmup_s: 0.0,
         },
+        tilt_sensor: None,
     }
 }
 

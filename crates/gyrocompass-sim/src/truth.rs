@@ -111,6 +111,17 @@ pub struct DwellTruth {
     pub expected_value_dph: f64,
     /// Mean sensor temperature, °C.
     pub temperature_c: f64,
+    /// The real sensing axis in the level frame at mid-dwell (x at the azimuth of U1, y 90°
+    /// clockwise of it, z up), written only when the model has a tilt sensor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level_axis: Option<[f64; 3]>,
+    /// The same axis in North–East–Up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level_axis_neu: Option<[f64; 3]>,
+    /// The table's tilt at mid-dwell (the θ = 0 and θ = 90° ends lowered by), degrees; only with
+    /// a tilt sensor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_deg: Option<[f64; 2]>,
 }
 
 impl Truth {

@@ -9,8 +9,10 @@ use gyrocompass_pipeline::Cyclogram;
 
 use crate::engine::{simulate, Row, Sink};
 use crate::model::Model;
+use crate::tilt_sensor::TiltSensorKind;
 use crate::truth::Truth;
 use crate::SimError;
+use gyrocompass_pipeline::source::TiltReading;
 
 /// Which optional columns a log has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,6 +123,16 @@ impl<W: Write> CsvSink<W> {
         }
         if columns.temperature {
             names.push(columns::TEMPERATURE_C);
+        }
+        // The tilt sensor's pair, after every other column, only when the model has one.
+        match model.tilt_sensor.map(|t| t.kind) {
+            Some(TiltSensorKind::Accelerometer) => {
+                names.extend([columns::ACCEL_ALONG_MPS2, columns::ACCEL_CROSS_MPS2]);
+            }
+            Some(TiltSensorKind::Inclinometer) => {
+                names.extend([columns::BASE_TILT_X_DEG, columns::BASE_TILT_Y_DEG]);
+            }
+            None => {}
         }
         header.push_str(&names.join(","));
         header.push('\n');
@@ -258,6 +270,20 @@ impl<W: Write> Sink for CsvSink<W> {
         if self.columns.temperature {
             self.buf.push(b',');
             push_fixed(&mut self.buf, row.temperature_c, 2);
+        }
+        if let Some(t) = &row.tilt {
+            // 10⁻⁷ m/s² (0.01 µg) and 10⁻⁸° (0.04 mas): far below any sensor's noise.
+            let (a, b, decimals) = match *t {
+                TiltReading::Accel {
+                    along_mps2,
+                    cross_mps2,
+                } => (along_mps2, cross_mps2, 7),
+                TiltReading::Base { x_deg, y_deg } => (x_deg, y_deg, 8),
+            };
+            self.buf.push(b',');
+            push_fixed(&mut self.buf, a, decimals);
+            self.buf.push(b',');
+            push_fixed(&mut self.buf, b, decimals);
         }
         self.buf.push(b'\n');
         if self.buf.len() >= BUFFER_BYTES {

@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use gyrocompass_sim::tilt_sensor::{self, TiltSensorKind, TiltSensorModel};
 use gyrocompass_sim::Model;
 
 use super::numbers;
@@ -20,13 +21,31 @@ pub struct ModelArgs {
     /// A TOML model file whose fields override the preset (layout of --print-model).
     #[arg(long, value_name = "FILE.toml")]
     pub model: Option<PathBuf>,
+    /// Give the logs a tilt sensor's columns (docs/log-format.md, "Measured tilt"): the
+    /// preset's accelerometer pair on the mount (accel_along_mps2, accel_cross_mps2; 50 µg/√Hz,
+    /// 1 mg bias) or a base inclinometer (base_tilt_x_deg, base_tilt_y_deg; 0.5 arcsec/√Hz,
+    /// 1 arcsec bias). A model file's [tilt_sensor] keeps its numbers. Off by default.
+    #[arg(long, value_name = "KIND", value_parser = ["accelerometer", "inclinometer"])]
+    pub tilt_sensor: Option<String>,
 }
 
 impl ModelArgs {
     /// The preset with the model file's overrides (an unknown preset is bad usage, a bad file
     /// bad data).
     pub fn load(&self) -> anyhow::Result<Model> {
-        super::simulate::load_model(&self.preset, self.model.as_deref())
+        let mut model = super::simulate::load_model(&self.preset, self.model.as_deref())?;
+        if let Some(name) = &self.tilt_sensor {
+            let kind = if name == "inclinometer" {
+                TiltSensorKind::Inclinometer
+            } else {
+                TiltSensorKind::Accelerometer
+            };
+            model.tilt_sensor = Some(match model.tilt_sensor {
+                Some(t) => TiltSensorModel { kind, ..t },
+                None => tilt_sensor::for_preset(&self.preset, kind),
+            });
+        }
+        Ok(model)
     }
 }
 

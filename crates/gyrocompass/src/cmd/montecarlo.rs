@@ -89,6 +89,10 @@ pub struct MonteCarloArgs {
     /// The reduction.
     #[command(flatten)]
     pub reduction: ReductionArgs,
+    /// With --tilt-sensor: the estimators' tilt correction takes the site's latitude as known
+    /// (as `process --latitude`) instead of the vertical dwells' rate with κ = 1.
+    #[arg(long)]
+    pub known_latitude: bool,
     /// Worker threads (default: all cores; the results do not depend on it).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -189,6 +193,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             max_gap_s: None,
         },
         gls: setup.map(|s| s.gls),
+        known_latitude: args.known_latitude,
     };
     let threads = match args.threads {
         Some(0) => return Err(usage("--threads: must be at least 1")),
