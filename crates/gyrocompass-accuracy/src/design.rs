@@ -323,7 +323,9 @@ fn evaluate(
         dwell_v,
         options.move_s,
     )?;
-    let setup = match Setup::new(&c, noise, &options.schedule) {
+    let setup = match Setup::new(&c, noise, &options.schedule)
+        .and_then(|s| s.with_tilt_noise(noise, geometry))
+    {
         Ok(s) => s,
         Err(AccuracyError::Degenerate(_)) => return Ok(None),
         Err(e) => return Err(e),

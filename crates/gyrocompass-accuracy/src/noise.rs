@@ -56,6 +56,15 @@ pub struct NoiseModel {
     pub rate_quantization_dph: f64,
     /// Angle quantization Q (IEEE Std 952), degrees.
     pub quantization_deg: f64,
+    /// White noise density of the tilt accelerometers on the mount, µg/√Hz (0: no measured
+    /// tilt). With it every horizontal dwell carries the error of its measured elevation,
+    /// k_h Ω sin φ · σ_e with σ_e = n/√(2T) (docs/accuracy.md §7); not in the JSON when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub accel_noise_ug_per_rt_hz: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for NoiseModel {
@@ -70,6 +79,7 @@ impl Default for NoiseModel {
             gauss_markov: Vec::new(),
             rate_quantization_dph: 0.0,
             quantization_deg: 0.0,
+            accel_noise_ug_per_rt_hz: 0.0,
         }
     }
 }
@@ -133,6 +143,10 @@ impl NoiseModel {
                 model.output.quantization_dph
             },
             quantization_deg: 0.0,
+            accel_noise_ug_per_rt_hz: model
+                .tilt_sensor
+                .filter(|t| t.kind == gyrocompass_sim::tilt_sensor::TiltSensorKind::Accelerometer)
+                .map_or(0.0, |t| t.accel_noise_ug_per_rt_hz),
         }
     }
 
@@ -211,6 +225,7 @@ impl NoiseModel {
             ("drift_dph_per_h", self.drift_dph_per_h),
             ("rate_quantization_dph", self.rate_quantization_dph),
             ("quantization_deg", self.quantization_deg),
+            ("accel_noise_ug_per_rt_hz", self.accel_noise_ug_per_rt_hz),
         ] {
             if !ok(v) {
                 return Err(AccuracyError::invalid(name, "must be a finite number >= 0"));

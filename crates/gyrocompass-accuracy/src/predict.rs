@@ -127,6 +127,48 @@ impl Setup {
         })
     }
 
+    /// The setup with the error of a measured tilt added (when `noise` has an accelerometer
+    /// noise): every horizontal dwell's levelled value carries the error of its measured
+    /// elevation sine, (a dwell mean of the along accelerometer less the fitted bias) times the
+    /// vertical Earth rate that the level correction multiplies it by, k_h Ω sin φ. The
+    /// accelerometer's noise density n (µg/√Hz) gives σ_e = n·10⁻⁶/√(2T) over a dwell of T s;
+    /// the error of the fitted bias is common to every horizontal dwell and cancels as a gyro
+    /// bias does. The term is independent between dwells: it is added to the diagonal of C, and
+    /// GLS and the bound are built again with it.
+    ///
+    /// # Errors
+    /// As [`Setup::new`].
+    pub fn with_tilt_noise(
+        mut self,
+        noise: &NoiseModel,
+        geometry: &Geometry,
+    ) -> Result<Self, AccuracyError> {
+        let n = noise.accel_noise_ug_per_rt_hz;
+        if n <= 0.0 {
+            return Ok(self);
+        }
+        let vertical_dph = geometry.scale_h
+            * gyrocompass_core::earth::earth_rate_dph()
+            * geometry.latitude_deg.to_radians().sin();
+        for (i, d) in self.schedule.dwells.iter().enumerate() {
+            if d.axis.orientation() == Orientation::Horizontal {
+                let t_s = d.weights.len() as f64 * d.interval_s;
+                let sigma = vertical_dph * n * 1e-6 / (2.0 * t_s).sqrt();
+                self.covariance[(i, i)] += sigma * sigma;
+            }
+        }
+        let axes: Vec<_> = self.schedule.dwells.iter().map(|d| d.axis).collect();
+        let times: Vec<f64> = self.schedule.dwells.iter().map(|d| d.mid_s()).collect();
+        self.gls = Gls::new(
+            &axes,
+            &times,
+            &self.covariance,
+            gls::default_bias_model(&axes),
+            1.0,
+        )?;
+        Ok(self)
+    }
+
     /// Noise-free observations of the schedule at `geometry` (bias 0).
     pub fn observations(&self, geometry: &Geometry) -> Vec<Observation> {
         let site = Site::from_deg(geometry.latitude_deg, geometry.azimuth_deg);
@@ -212,7 +254,7 @@ pub fn predict(
     options: &ScheduleOptions,
 ) -> Result<Prediction, AccuracyError> {
     check_geometry(geometry)?;
-    let setup = Setup::new(cyclogram, noise, options)?;
+    let setup = Setup::new(cyclogram, noise, options)?.with_tilt_noise(noise, geometry)?;
     Ok(setup.prediction(geometry))
 }
 

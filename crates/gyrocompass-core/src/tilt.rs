@@ -259,8 +259,13 @@ pub fn fit_accelerometers(
     })
 }
 
-/// Passes of the known-latitude correction (each shrinks the error by |τ| tan φ).
-const LATITUDE_PASSES: usize = 4;
+/// Most passes of the known-latitude correction: each shrinks the error by |τ| tan φ (0.1 for a
+/// 2° tilt at 70°), so that 20 reach rounding for any tilt a table stands at.
+const MAX_LATITUDE_PASSES: usize = 20;
+
+/// Relative change of the vertical rate and the bias (°/h, relative to at least 1 °/h) at which
+/// the passes stop: a few ulps.
+const LATITUDE_CONVERGED: f64 = 1e-15;
 
 /// Where the vertical Earth rate that a tilt mixes into the horizontal dwells comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -290,8 +295,9 @@ pub struct LevelCorrection {
 /// Turns the observations of a tilted table (`nominal`, table-frame axes) into those of a level
 /// one, written to `out` (as long as `nominal`): with `frames[i]` the table's frame during dwell
 /// i, every axis becomes its level-frame axis; a horizontal dwell, whose level axis has a small
-/// elevation ε, loses sin ε · ĝ_z from its value, is divided by cos ε and is then horizontal
-/// (ε = 0, its level θ kept), so that its row in any estimator is exactly the level table's. Vertical dwells keep
+/// elevation ε, loses sin ε · ĝ_z from its value, has its Earth-rate part divided by cos ε
+/// (about the preliminary solve's horizontal bias) and is then horizontal (ε = 0, its level θ
+/// kept), so that its row in any estimator is exactly the level table's. Vertical dwells keep
 /// their level axes (their small horizontal part enters the estimators' rows). ĝ_z is the
 /// vertical Earth rate as the horizontal scale sees it, from `vertical`.
 ///
@@ -324,7 +330,7 @@ pub fn level_observations(
             ..*o
         };
     }
-    let correct = |out: &mut [Observation], vertical_rate_dph: f64| {
+    let correct = |out: &mut [Observation], vertical_rate_dph: f64, bias_dph: f64| {
         for (i, ((o, f), dst)) in nominal.iter().zip(frames).zip(out.iter_mut()).enumerate() {
             if o.axis.orientation() == Orientation::Horizontal {
                 let mut d = f.to_level(&o.axis.unit_vector());
@@ -333,21 +339,24 @@ pub fn level_observations(
                     d = [h, 0.0, dz];
                 }
                 dst.axis.elevation_rad = 0.0;
-                // The row is b + cos ε ĥ·g_h + sin ε g_z; divided by cos ε it is a level row
-                // whose bias is b/cos ε, equal for opposite positions (ε(θ + 180°) = −ε(θ)),
-                // so that it cancels in their differences as b does.
-                dst.value_dph = (o.value_dph - d[2] * vertical_rate_dph) / math::hypot(d[0], d[1]);
+                // The row is b + cos ε ĥ·g_h + sin ε g_z: less sin ε g_z and the bias b̂ of the
+                // preliminary solve, divided by cos ε and b̂ added back, it is the level row
+                // b + ĥ·g_h up to (b − b̂)(1/cos ε − 1), a second-order product of two small
+                // numbers.
+                let h = math::hypot(d[0], d[1]);
+                dst.value_dph = (o.value_dph - d[2] * vertical_rate_dph - bias_dph) / h + bias_dph;
             }
         }
     };
-    let vertical_rate_dph = match vertical {
+    let (vertical_rate_dph, bias_dph) = match vertical {
         VerticalRate::KnownLatitude { latitude_rad } => {
             // |ĝ_h| of the corrected dwells, corrected with it again: each pass shrinks the
             // error by about |τ| tan φ (10⁻² for a 0.5° tilt), so a few are exact.
             let tan_phi = math::sin(latitude_rad) / math::cos(latitude_rad);
-            let mut rate = 0.0;
-            for _ in 0..LATITUDE_PASSES {
-                correct(out, rate);
+            let (mut rate, mut bias) = (0.0, 0.0);
+            for _ in 0..MAX_LATITUDE_PASSES {
+                let previous = (rate, bias);
+                correct(out, rate, bias);
                 let prelim = least_squares::solve(
                     out,
                     &least_squares::LsqOptions {
@@ -356,8 +365,16 @@ pub fn level_observations(
                     },
                 )?;
                 rate = math::hypot(prelim.g_dph[0], prelim.g_dph[1]) * tan_phi;
+                bias = prelim.bias_dph;
+                // The bias converges too: the correction divides the dwells about it.
+                let settled = |now: f64, before: f64| {
+                    (now - before).abs() <= LATITUDE_CONVERGED * now.abs().max(1.0)
+                };
+                if settled(rate, previous.0) && settled(bias, previous.1) {
+                    break;
+                }
             }
-            rate
+            (rate, bias)
         }
         VerticalRate::VerticalDwells { k_ratio } => {
             if !(k_ratio.is_finite() && k_ratio > 0.0) {
@@ -374,17 +391,17 @@ pub fn level_observations(
                     reason: "a measured tilt needs vertical dwells or a known latitude to remove its first harmonic",
                 });
             }
-            least_squares::solve(
+            let prelim = least_squares::solve(
                 out,
                 &least_squares::LsqOptions {
                     bias_model: least_squares::BiasModel::ConstHv,
                     k_ratio,
                 },
-            )?
-            .g_dph[2]
+            )?;
+            (prelim.g_dph[2], prelim.bias_dph)
         }
     };
-    correct(out, vertical_rate_dph);
+    correct(out, vertical_rate_dph, bias_dph);
     Ok(LevelCorrection { vertical_rate_dph })
 }
 

@@ -24,6 +24,10 @@ pub struct NoiseArgs {
     /// Linear drift, °/h per hour (in prediction: the RMS drift rate from cycle to cycle).
     #[arg(long, value_name = "DPH_PER_H", value_parser = super::numbers::non_negative)]
     pub drift: Option<f64>,
+    /// White noise of the tilt accelerometers on the mount, µg/√Hz: the prediction includes
+    /// the error of the measured tilt (docs/accuracy.md §7; a tactical MEMS part: 50).
+    #[arg(long, value_name = "UG_PER_SQRT_HZ", value_parser = super::numbers::non_negative)]
+    pub accel_noise: Option<f64>,
     /// Noise file: TOML (docs/accuracy.md) or the JSON of `gyrocompass allan --fit --format json`.
     #[arg(long, value_name = "FILE")]
     pub noise: Option<PathBuf>,
@@ -36,6 +40,7 @@ impl NoiseArgs {
             || self.bias_instability.is_some()
             || self.rrw.is_some()
             || self.drift.is_some()
+            || self.accel_noise.is_some()
             || self.noise.is_some()
     }
 
@@ -54,6 +59,11 @@ impl NoiseArgs {
             ),
             ("--rrw", self.rrw, &mut m.rrw_dph_per_rt_h),
             ("--drift", self.drift, &mut m.drift_dph_per_h),
+            (
+                "--accel-noise",
+                self.accel_noise,
+                &mut m.accel_noise_ug_per_rt_hz,
+            ),
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v >= 0.0) {

@@ -139,6 +139,9 @@ fn model_of(args: &MonteCarloArgs) -> anyhow::Result<Model> {
     if flags.drift.is_some() {
         s.drift_dph_per_h = n.drift_dph_per_h;
     }
+    if let (Some(a), Some(t)) = (flags.accel_noise, model.tilt_sensor.as_mut()) {
+        t.accel_noise_ug_per_rt_hz = a;
+    }
     model.validate("model")?;
     Ok(model)
 }
@@ -168,7 +171,8 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         scale_h: model.sensor.scale_h,
         scale_v: model.sensor.scale_v,
     };
-    let setup = Setup::new(&cyclogram, &noise, &options);
+    let setup =
+        Setup::new(&cyclogram, &noise, &options).and_then(|s| s.with_tilt_noise(&noise, &geometry));
     let setup = match (setup, kinds.contains(&Estimator::Gls)) {
         (Ok(s), _) => Some(s),
         (Err(e), true) => {
