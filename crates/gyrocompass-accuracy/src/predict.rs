@@ -333,6 +333,21 @@ mod tests {
         }
     }
 
+    /// Four 300 s horizontal dwells at 0, 90, 180, 270°.
+    fn four_positions() -> Cyclogram {
+        Cyclogram::from_toml_str(
+            "dwell_s = 300\nsequence = [\"U1\", \"U2\", \"U3\", \"U4\"]\n[positions]\nU1 = { theta_deg = 0 }\nU2 = { theta_deg = 90 }\nU3 = { theta_deg = 180 }\nU4 = { theta_deg = 270 }\n",
+            "four",
+        )
+        .unwrap()
+    }
+
+    /// σ_A of the four-position closed form, σ_d/(√2 k_h Ω cos φ) (docs/method.md §6.4), degrees.
+    fn four_position_sigma_deg(sigma_d: f64, scale_h: f64, latitude_deg: f64) -> f64 {
+        (sigma_d / (2f64.sqrt() * scale_h * earth_rate_dph() * latitude_deg.to_radians().cos()))
+            .to_degrees()
+    }
+
     /// Central differences of smooth functions against the closed forms.
     const CLOSED_FORM: f64 = 1e-7;
 
@@ -369,12 +384,34 @@ mod tests {
     }
 
     #[test]
+    fn a_measured_tilt_adds_its_elevation_error_to_each_horizontal_dwell() {
+        // Hand computation: four 300 s dwells, N = 0.01 °/√h, an accelerometer of
+        // n = 50 000 µg/√Hz (large, to see it): each dwell's elevation sine has σ = n·1e-6/√600
+        // and its value k_h Ω sin φ times that more, independently; the four-position σ_A is
+        // then the closed form with σ_d² = (60 N/√T)² + (k_h Ω sin φ σ_e)².
+        let c = four_positions();
+        let noise = NoiseModel {
+            arw_deg_per_rt_h: 0.01,
+            accel_noise_ug_per_rt_hz: 50_000.0,
+            ..NoiseModel::default()
+        };
+        let g = Geometry {
+            scale_h: 1.02,
+            ..geometry(35.0, 123.0)
+        };
+        let p = predict(&c, &noise, &g, &ScheduleOptions::default()).unwrap();
+        let sigma_gyro = 60.0 * 0.01 / 300f64.sqrt();
+        let sigma_e = 50_000.0 * 1e-6 / 600f64.sqrt();
+        let sigma_tilt = 1.02 * earth_rate_dph() * 35f64.to_radians().sin() * sigma_e;
+        let sigma_d = sigma_gyro.hypot(sigma_tilt);
+        let sa = four_position_sigma_deg(sigma_d, 1.02, 35.0);
+        assert!((p.crlb.azimuth_sigma_deg / sa - 1.0).abs() < 1e-9);
+        assert!(sigma_tilt > 0.3 * sigma_gyro, "the case must show the term");
+    }
+
+    #[test]
     fn four_positions_bound_is_the_closed_form() {
-        let c = Cyclogram::from_toml_str(
-            "dwell_s = 300\nsequence = [\"U1\", \"U2\", \"U3\", \"U4\"]\n[positions]\nU1 = { theta_deg = 0 }\nU2 = { theta_deg = 90 }\nU3 = { theta_deg = 180 }\nU4 = { theta_deg = 270 }\n",
-            "four",
-        )
-        .unwrap();
+        let c = four_positions();
         let noise = NoiseModel {
             arw_deg_per_rt_h: 0.01,
             ..NoiseModel::default()
@@ -385,8 +422,7 @@ mod tests {
         };
         let p = predict(&c, &noise, &g, &ScheduleOptions::default()).unwrap();
         let sigma_d = 60.0 * 0.01 / 300f64.sqrt();
-        let sa = (sigma_d / (2f64.sqrt() * 1.02 * earth_rate_dph() * 35f64.to_radians().cos()))
-            .to_degrees();
+        let sa = four_position_sigma_deg(sigma_d, 1.02, 35.0);
         assert!((p.crlb.azimuth_sigma_deg / sa - 1.0).abs() < 1e-9);
         assert!(p.crlb.latitude_sigma_deg.is_none());
     }
