@@ -37,7 +37,9 @@ pre-averaged); as .svg and .png (--plot-format).
 
 JSON fields (docs/output.md): cycles[] {series, index, start_s, end_s, complete, dwells[],
 azimuth_deg, azimuth_sigma_deg, latitude_deg, latitude_corrected_deg, latitude_sigma_deg,
-bias_h_dph, bias_v_dph, scale_h, scale_v, lsq {...}}, series[], summary, input.
+bias_h_dph, bias_v_dph, scale_h, scale_v, lsq {...}, tilt {...} (only for a log with tilt columns:
+accel_along_mps2/accel_cross_mps2 or base_tilt_x_deg/base_tilt_y_deg; every estimator then
+solves in the level frame, docs/log-format.md)}, series[], summary, input.
 
 EXIT STATUS: 0 success, 1 bad data (file:line:column named), 2 bad usage.")]
 pub struct ProcessArgs {

@@ -18,6 +18,7 @@ use super::model_args::{ModelArgs, SiteArgs};
   gyrocompass simulate --preset ideal --azimuth 123 --latitude -33 --rate-hz 100 -o ideal
   gyrocompass simulate --preset cvg43-paper --print-model > my-gyro.toml
   gyrocompass simulate --preset cvg43-paper --model my-gyro.toml --single-file --no-labels -o sim
+  gyrocompass simulate --preset cvg43-paper --tilt-sensor accelerometer -o sim-tilt
 
 Writes DIR/power-on-N.csv (one per power-on; DIR/campaign.csv with a `run` column with
 --single-file) in the log format of docs/log-format.md, and DIR/truth.json (every parameter per
