@@ -239,7 +239,15 @@ impl CycleEstimator for LeastSquares {
 
     fn headline(&self, c: &CycleReport, options: &ProcessOptions) -> Result<Headline, String> {
         let e = &options.estimate;
-        let obs = crate::cycle::observations(&c.dwells, &options.cyclogram, e.dwell_sigma_dph);
+        // With a measured tilt, the cycle's dwells in the level frame (docs/method.md §7.1).
+        let obs = match c
+            .tilt
+            .as_ref()
+            .filter(|t| t.levelled.len() == c.dwells.len())
+        {
+            Some(t) => t.levelled.clone(),
+            None => crate::cycle::observations(&c.dwells, &options.cyclogram, e.dwell_sigma_dph),
+        };
         let solve = |k_ratio: f64| {
             least_squares::solve(
                 &obs,

@@ -145,6 +145,18 @@ fn simulate_with_tilt_columns_then_process() {
         let el = e.level_elevation_deg.unwrap();
         assert!((el + first.tilt_x_deg).abs() < 1e-3, "{el}");
     }
+    // The headline of a least-squares estimator solves the levelled dwells too.
+    let r = process(
+        &accel,
+        &["--latitude", "50.429", "--estimator", "lsq-linear"],
+    );
+    for s in r.series.iter().chain([&r.summary]) {
+        assert!(
+            (s.azimuth_mean_deg - truth).abs() < 0.35,
+            "lsq-linear: {}",
+            s.azimuth_mean_deg
+        );
+    }
     // Without --latitude the vertical dwells give the vertical rate.
     let r = process(&accel, &[]);
     assert_eq!(
