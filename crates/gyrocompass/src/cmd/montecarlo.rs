@@ -89,6 +89,10 @@ pub struct MonteCarloArgs {
     /// The reduction.
     #[command(flatten)]
     pub reduction: ReductionArgs,
+    /// With --tilt-sensor: the estimators' tilt correction takes the site's latitude as known
+    /// (as `process --latitude`) instead of the vertical dwells' rate with κ = 1.
+    #[arg(long)]
+    pub known_latitude: bool,
     /// Worker threads (default: all cores; the results do not depend on it).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -135,6 +139,9 @@ fn model_of(args: &MonteCarloArgs) -> anyhow::Result<Model> {
     if flags.drift.is_some() {
         s.drift_dph_per_h = n.drift_dph_per_h;
     }
+    if let (Some(a), Some(t)) = (flags.accel_noise, model.tilt_sensor.as_mut()) {
+        t.accel_noise_ug_per_rt_hz = a;
+    }
     model.validate("model")?;
     Ok(model)
 }
@@ -164,7 +171,8 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         scale_h: model.sensor.scale_h,
         scale_v: model.sensor.scale_v,
     };
-    let setup = Setup::new(&cyclogram, &noise, &options);
+    let setup =
+        Setup::new(&cyclogram, &noise, &options).and_then(|s| s.with_tilt_noise(&noise, &geometry));
     let setup = match (setup, kinds.contains(&Estimator::Gls)) {
         (Ok(s), _) => Some(s),
         (Err(e), true) => {
@@ -189,6 +197,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             max_gap_s: None,
         },
         gls: setup.map(|s| s.gls),
+        known_latitude: args.known_latitude,
     };
     let threads = match args.threads {
         Some(0) => return Err(usage("--threads: must be at least 1")),
