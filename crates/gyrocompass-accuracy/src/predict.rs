@@ -78,6 +78,54 @@ pub struct Prediction {
     pub cycle_s: f64,
 }
 
+/// The document of `gyrocompass predict --format json` (and of the Python package's
+/// `predict`): the inputs beside the prediction.
+#[derive(Debug, Clone, Serialize)]
+pub struct PredictReport<'a> {
+    /// Latitude, degrees.
+    pub latitude_deg: f64,
+    /// True azimuth of U1, degrees.
+    pub azimuth_deg: f64,
+    /// Horizontal scale factor k_h.
+    pub scale_h: f64,
+    /// Vertical scale factor k_v.
+    pub scale_v: f64,
+    /// The cyclogram's name.
+    pub cyclogram: &'a str,
+    /// The reduction's name.
+    pub reduction: &'static str,
+    /// Output sample rate, Hz.
+    pub rate_hz: f64,
+    /// The noise model.
+    pub noise: &'a NoiseModel,
+    /// The prediction.
+    #[serde(flatten)]
+    pub prediction: &'a Prediction,
+}
+
+impl<'a> PredictReport<'a> {
+    /// The document of `prediction`, made for `cyclogram` with `noise`, `geometry` and `options`.
+    pub fn new(
+        cyclogram: &'a Cyclogram,
+        noise: &'a NoiseModel,
+        geometry: &Geometry,
+        options: &ScheduleOptions,
+        prediction: &'a Prediction,
+    ) -> Self {
+        Self {
+            latitude_deg: geometry.latitude_deg,
+            azimuth_deg: geometry.azimuth_deg,
+            scale_h: geometry.scale_h,
+            scale_v: geometry.scale_v,
+            cyclogram: &cyclogram.name,
+            reduction: options.reduction.name(),
+            rate_hz: options.rate_hz,
+            noise,
+            prediction,
+        }
+    }
+}
+
 /// Central-difference step on the dwell values, °/h: small against signals of ~10 °/h (O(ε²)
 /// truncation ≈ 1e-12 relative) and large against their rounding (1e-15/ε ≈ 1e-10 relative).
 const DIFF_STEP_DPH: f64 = 1e-5;

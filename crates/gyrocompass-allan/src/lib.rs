@@ -29,6 +29,7 @@
 //! - [`deviation`]: one statistic at one averaging factor, blocked and parallel (rayon).
 //! - [`taus`]: tau sets; [`noise_id`]: lag-1 ACF and B1 / R(n) identification; [`edf`]:
 //!   Greenhall's EDF and χ² intervals; [`analysis`]: all of it per tau; [`fit`]: IEEE 952 fit;
+//!   [`report`]: the document of an analysis (the CLI's JSON, the Python package's result);
 //!   [`input`]: text (gzip) and raw sample files; [`timed`]: a record from a log's
 //!   `(time_s, rate)` pairs (uniform steps, gaps, τ0).
 //!
@@ -44,6 +45,7 @@ pub mod fit;
 pub mod input;
 pub mod noise_id;
 pub mod phase;
+pub mod report;
 pub mod taus;
 pub mod timed;
 
@@ -51,5 +53,6 @@ pub use analysis::{analyse, Options, TauRow};
 pub use deviation::{deviation, DevPoint, Kind};
 pub use error::AllanError;
 pub use phase::{InputKind, PhaseRecord, SampleBuffer};
+pub use report::{AllanReport, AllanRow, RecordSummary};
 pub use taus::TauSet;
 pub use timed::{Timed, TimedError, TimedRecord};

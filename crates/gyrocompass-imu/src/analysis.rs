@@ -195,6 +195,27 @@ pub struct DetectionSettings {
     pub noise_batches: usize,
 }
 
+/// The document of `gyrocompass imu --format json` (and of the Python package's `imu`): what
+/// was read, then the report's fields.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImuDocument<'a> {
+    /// The input.
+    pub input: InputDocument<'a>,
+    /// The report.
+    #[serde(flatten)]
+    pub report: &'a ImuReport,
+}
+
+/// The `input` block of [`ImuDocument`].
+#[derive(Debug, Clone, Serialize)]
+pub struct InputDocument<'a> {
+    /// The record's path as given.
+    pub path: String,
+    /// Its format and columns.
+    #[serde(flatten)]
+    pub source: &'a crate::record::RecordSource,
+}
+
 /// The result of [`analyse`]: degrees, °/h, m/s² and seconds at this interface.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImuReport {

@@ -4,6 +4,10 @@
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use gyrocompass_core::units::{RateUnit, DPH_PER_RAD_PER_S};
+
+use crate::csv_log::AccelUnit;
+use crate::error::ImuError;
 use crate::psins::PsinsHeader;
 
 /// Where a record came from, kept for the report.
@@ -30,6 +34,13 @@ pub enum RecordSource {
         /// Header columns that were not used.
         unused_columns: Vec<String>,
     },
+    /// Columns in memory ([`ImuRecord::from_arrays`]: the Python package's arrays).
+    Arrays {
+        /// The gyro unit.
+        gyro_unit: String,
+        /// The accelerometer unit, if any.
+        accel_unit: Option<String>,
+    },
     /// Made by [`crate::sim`].
     Simulated {
         /// The simulator seed.
@@ -52,6 +63,80 @@ pub struct ImuRecord {
 }
 
 impl ImuRecord {
+    /// A record from columns in memory: times (s), gyro rows x, y, z in `gyro_unit` and
+    /// optionally accelerometer rows in `accel_unit`, checked as the CSV reader checks a log
+    /// (finite values, strictly increasing time). `name` stands for the file in messages, which
+    /// name `name:ROW:COLUMN` (ROW from 1; columns: 1 time, 2–4 gyro, 5–7 accelerometer).
+    ///
+    /// # Errors
+    /// [`ImuError::Parse`] for a non-finite value or rows of different counts,
+    /// [`ImuError::TimeNotIncreasing`].
+    pub fn from_arrays(
+        name: &str,
+        time_s: &[f64],
+        gyro: &[[f64; 3]],
+        gyro_unit: RateUnit,
+        accel: Option<(&[[f64; 3]], AccelUnit)>,
+    ) -> Result<Self, ImuError> {
+        let path = std::path::PathBuf::from(name);
+        let parse = |line: usize, column: u64, message: String| ImuError::Parse {
+            path: path.clone(),
+            line: line as u64 + 1,
+            column,
+            message,
+        };
+        let lengths_differ =
+            gyro.len() != time_s.len() || accel.is_some_and(|(a, _)| a.len() != time_s.len());
+        if lengths_differ {
+            return Err(parse(
+                0,
+                1,
+                format!(
+                    "{} times, {} gyro rows and {} accelerometer rows: every column needs one value per time",
+                    time_s.len(),
+                    gyro.len(),
+                    accel.map_or(0, |(a, _)| a.len())
+                ),
+            ));
+        }
+        let gyro_factor = gyro_unit.to_dph_factor() / DPH_PER_RAD_PER_S;
+        let mut previous: Option<f64> = None;
+        for (i, &t) in time_s.iter().enumerate() {
+            let row = std::iter::once(t)
+                .chain(gyro[i])
+                .chain(accel.map(|(a, _)| a[i]).into_iter().flatten());
+            if let Some(column) = row.clone().position(|v| !v.is_finite()) {
+                return Err(parse(i, column as u64 + 1, "a value is not finite".into()));
+            }
+            if let Some(p) = previous.filter(|&p| t <= p) {
+                return Err(ImuError::TimeNotIncreasing {
+                    path: path.clone(),
+                    line: i as u64 + 1,
+                    time_s: t,
+                    previous_s: p,
+                });
+            }
+            previous = Some(t);
+        }
+        Ok(Self {
+            time_s: time_s.to_vec(),
+            gyro_rad_s: gyro
+                .iter()
+                .map(|g| Vector3::new(g[0], g[1], g[2]) * gyro_factor)
+                .collect(),
+            accel_mps2: accel.map(|(a, unit)| {
+                let f = unit.to_mps2_factor();
+                a.iter()
+                    .map(|v| Vector3::new(v[0], v[1], v[2]) * f)
+                    .collect()
+            }),
+            source: RecordSource::Arrays {
+                gyro_unit: gyro_unit.name().to_owned(),
+                accel_unit: accel.map(|(_, u)| u.name().to_owned()),
+            },
+        })
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.time_s.len()

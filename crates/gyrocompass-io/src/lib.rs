@@ -10,6 +10,7 @@
 pub use gyrocompass_pipeline::{campaign, cycle, cyclogram, dwell, error, plausibility, segment};
 
 pub use cyclogram::Cyclogram;
+pub mod arrays;
 pub mod log;
 
 pub use error::{InputError, InputErrorKind, Location};

@@ -6,16 +6,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use gyrocompass_allan::fit::{self, NoiseFit};
+use gyrocompass_allan::fit;
 use gyrocompass_allan::timed::LOG_POSITION_LABELS;
 use gyrocompass_allan::{
-    analysis, AllanError, InputKind, Kind, Options, PhaseRecord, TauRow, TauSet, TimedRecord,
+    analysis, AllanError, AllanReport as Report, InputKind, Kind, Options, PhaseRecord,
+    RecordSummary, TauSet, TimedRecord,
 };
 use gyrocompass_allan::{input, noise_id};
-use gyrocompass_core::units::{RateUnit, S_PER_H};
+use gyrocompass_core::units::RateUnit;
 use gyrocompass_io::log::{LogOptions, LogReader};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::Serialize;
 
 use crate::exit::usage;
 
@@ -232,41 +232,14 @@ pub fn run(args: AllanArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let unit = if loaded.raw_units {
-        if args.kind == Kind::Tdev {
-            "s"
-        } else {
-            "raw"
-        }
-    } else if args.kind == Kind::Tdev {
-        "deg"
-    } else {
-        "dph"
-    };
-    // TDEV comes out in phase units, °/h·s: degrees are 1/3600 of that.
-    let scale = if args.kind == Kind::Tdev && !loaded.raw_units {
-        1.0 / S_PER_H
-    } else {
-        1.0
-    };
-    let report = Report {
-        kind: args.kind.name(),
-        unit,
+    let summary = RecordSummary {
         tau0_s: loaded.tau0_s,
         n_samples,
         n_gaps,
         rows_moving: loaded.rows_moving,
-        taus: {
-            let taus_s: Vec<f64> = rows.iter().map(|r| r.tau_s).collect();
-            let alphas: Vec<Option<i32>> = rows.iter().map(|r| r.noise_alpha).collect();
-            let smoothed = noise_id::smoothed_alphas(&taus_s, &alphas);
-            rows.iter()
-                .zip(smoothed)
-                .map(|(r, a)| JsonRow::new(r, scale, a))
-                .collect()
-        },
-        fit,
+        raw_units: loaded.raw_units,
     };
+    let report = Report::new(args.kind, summary, &rows, fit);
     if let (Some(path), Some(png)) = (&args.plot, plot_png) {
         write_plot(&report, path, png)?;
     }
@@ -454,61 +427,6 @@ impl Progress {
 
     fn finish(&self) {
         self.bar.finish_and_clear();
-    }
-}
-
-/// The JSON document.
-#[derive(Debug, Serialize)]
-struct Report {
-    kind: &'static str,
-    unit: &'static str,
-    tau0_s: f64,
-    n_samples: usize,
-    n_gaps: usize,
-    /// Log rows left out because the table was moving (empty `position`).
-    rows_moving: u64,
-    taus: Vec<JsonRow>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fit: Option<NoiseFit>,
-}
-
-/// One tau of the JSON document.
-#[derive(Debug, Serialize)]
-struct JsonRow {
-    tau_s: f64,
-    m: usize,
-    n_terms: usize,
-    deviation: f64,
-    ci_low: f64,
-    ci_high: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    ci95_low: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    ci95_high: Option<f64>,
-    edf: f64,
-    noise_alpha: Option<i32>,
-    /// α smoothed over neighbouring taus (`noise_id::smoothed_alphas`).
-    noise_alpha_smoothed: Option<i32>,
-    /// The smoothed type's name, power law and gyro noise.
-    noise: &'static str,
-}
-
-impl JsonRow {
-    fn new(r: &TauRow, scale: f64, noise_alpha_smoothed: Option<i32>) -> Self {
-        Self {
-            tau_s: r.tau_s,
-            m: r.m,
-            n_terms: r.n_terms,
-            deviation: r.deviation * scale,
-            ci_low: r.ci_low * scale,
-            ci_high: r.ci_high * scale,
-            ci95_low: r.ci_extra.map(|c| c.0 * scale),
-            ci95_high: r.ci_extra.map(|c| c.1 * scale),
-            edf: r.edf,
-            noise_alpha: r.noise_alpha,
-            noise_alpha_smoothed,
-            noise: noise_id::noise_label(noise_alpha_smoothed),
-        }
     }
 }
 

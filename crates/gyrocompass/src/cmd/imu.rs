@@ -7,13 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use gyrocompass_core::units::RateUnit;
-use gyrocompass_imu::analysis::{analyse, AnalysisConfig, ImuReport};
+use gyrocompass_imu::analysis::{analyse, AnalysisConfig, ImuDocument, ImuReport, InputDocument};
 use gyrocompass_imu::axes::AxisConvention;
 use gyrocompass_imu::bias::SensorCorrection;
 use gyrocompass_imu::csv_log::{AccelUnit, CsvOptions};
 use gyrocompass_imu::record::RecordSource;
 use gyrocompass_imu::{ImuError, InputFormat};
-use serde::Serialize;
 
 use crate::exit::usage;
 
@@ -204,21 +203,6 @@ fn triple<T: Clone>(v: &Option<Vec<T>>, flag: &str) -> anyhow::Result<Option<[T;
     }
 }
 
-/// The JSON document: the report plus what was read.
-#[derive(Serialize)]
-struct ImuJson<'a> {
-    input: InputJson<'a>,
-    #[serde(flatten)]
-    report: &'a ImuReport,
-}
-
-#[derive(Serialize)]
-struct InputJson<'a> {
-    path: String,
-    #[serde(flatten)]
-    source: &'a RecordSource,
-}
-
 /// Runs `imu`.
 pub fn run(args: ImuArgs) -> anyhow::Result<()> {
     crate::files::check_input(&args.log)?;
@@ -291,8 +275,8 @@ pub fn run(args: ImuArgs) -> anyhow::Result<()> {
     let mut out = stdout.lock();
     match args.format {
         ImuFormat::Json => {
-            let doc = ImuJson {
-                input: InputJson {
+            let doc = ImuDocument {
+                input: InputDocument {
                     path: args.log.display().to_string(),
                     source: &record.source,
                 },
@@ -336,6 +320,7 @@ fn write_table(
         RecordSource::Psins { .. } => "psins",
         RecordSource::Csv { .. } => "csv",
         RecordSource::Simulated { .. } => "simulated",
+        RecordSource::Arrays { .. } => "arrays",
     };
     writeln!(
         out,

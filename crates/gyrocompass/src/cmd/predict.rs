@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use clap::Args;
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
-use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
 use super::numbers;
@@ -71,21 +70,6 @@ pub struct PredictArgs {
     pub format: FormatArg,
 }
 
-/// The JSON document.
-#[derive(Debug, Serialize)]
-struct Report<'a> {
-    latitude_deg: f64,
-    azimuth_deg: f64,
-    scale_h: f64,
-    scale_v: f64,
-    cyclogram: &'a str,
-    reduction: &'static str,
-    rate_hz: f64,
-    noise: &'a NoiseModel,
-    #[serde(flatten)]
-    prediction: &'a Prediction,
-}
-
 /// The geometry of the flags, checked.
 pub fn geometry(
     latitude_deg: f64,
@@ -127,17 +111,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     crate::exit::to_stdout(|out| {
         match args.format {
             FormatArg::Json => {
-                let r = Report {
-                    latitude_deg: geometry.latitude_deg,
-                    azimuth_deg: geometry.azimuth_deg,
-                    scale_h: geometry.scale_h,
-                    scale_v: geometry.scale_v,
-                    cyclogram: &cyclogram.name,
-                    reduction: options.reduction.name(),
-                    rate_hz: options.rate_hz,
-                    noise: &noise,
-                    prediction: &p,
-                };
+                let r = predict::PredictReport::new(&cyclogram, &noise, &geometry, &options, &p);
                 serde_json::to_writer_pretty(&mut *out, &r)?;
                 writeln!(out)?;
             }
