@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use gyrocompass_sim::engine::{self, Row, Sink};
+use gyrocompass_sim::writer::LogPrecision;
 use gyrocompass_sim::{preset, Model, SimError};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -29,6 +30,7 @@ struct Rows {
 /// The sink that fills [`Rows`].
 struct Columns<'a> {
     rows: Rows,
+    precision: LogPrecision,
     labels: &'a [String],
     stop: &'a AtomicBool,
 }
@@ -46,16 +48,18 @@ impl Sink for Columns<'_> {
         if rows.time_s.len() as u64 % STOP_CHECK_SAMPLES == 0 && self.stop.load(Ordering::Relaxed) {
             return Err(SimError::write(std::io::Error::other(STOPPED)));
         }
-        rows.time_s.push(row.time_s);
-        rows.rate_dph.push(row.rate_dph);
+        // The values the CLI's log states, so that the arrays are its logs' numbers.
+        let logged = self.precision.logged(row);
+        rows.time_s.push(logged.time_s);
+        rows.rate_dph.push(logged.rate_dph);
         let label = row
             .label
             .and_then(|l| self.labels.iter().position(|k| k == l))
             .map_or(NO_LABEL, |k| k as u32);
         rows.position.push(label);
-        rows.table_azimuth_deg.push(row.table_azimuth_deg);
-        rows.table_elevation_deg.push(row.table_elevation_deg);
-        rows.temperature_c.push(row.temperature_c);
+        rows.table_azimuth_deg.push(logged.table_azimuth_deg);
+        rows.table_elevation_deg.push(logged.table_elevation_deg);
+        rows.temperature_c.push(logged.temperature_c);
         rows.power_on.push(i64::from(row.power_on));
         Ok(())
     }
@@ -152,7 +156,8 @@ fn model(
 ///     cyclogram: a cyclogram TOML file (default: the paper's).
 ///
 /// Returns:
-///     dict: NumPy arrays ``time_s``, ``rate_dph``, ``table_azimuth_deg``,
+///     dict: NumPy arrays (the numbers of the CLI's logs, to the last digit) ``time_s``,
+///     ``rate_dph``, ``table_azimuth_deg``,
 ///     ``table_elevation_deg``, ``temperature_c``, ``run`` (the power-on, from 1); ``position``
 ///     (list of str, None while the table moves); ``truth`` (the CLI's truth.json as a dict,
 ///     without its file names). The dict can be given to :func:`process` as it is.
@@ -189,6 +194,7 @@ pub fn simulate<'py>(
     let result = crate::interrupt::run(py, |stop| {
         let mut sink = Columns {
             rows: Rows::default(),
+            precision: LogPrecision::of(&model),
             labels: &labels,
             stop,
         };

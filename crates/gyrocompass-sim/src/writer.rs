@@ -76,16 +76,78 @@ fn decimals_of(step: f64) -> Option<usize> {
     (0..=9).find(|&d| step > 0.0 && (step * 10f64.powi(d as i32) - 1.0).abs() < 1e-9)
 }
 
-impl<W: Write> CsvSink<W> {
-    /// A sink for `model`'s rows with `columns`; `comment` is written as `#` lines first.
-    pub fn new(out: W, model: &Model, columns: Columns, comment: &str) -> Self {
+/// Decimals of the table angles in a log.
+const ANGLE_DECIMALS: usize = 4;
+/// Decimals of the temperature in a log.
+const TEMPERATURE_DECIMALS: usize = 2;
+
+/// How many decimals a log of a model prints (the rest of the row's values are printed exactly).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogPrecision {
+    /// Decimals of `time_s`.
+    pub time_decimals: usize,
+    /// Decimals of the rate when its quantization is a power of ten (fixed-point printing);
+    /// `None`: the shortest text that reads back as the same number.
+    pub rate_decimals: Option<usize>,
+}
+
+/// The values of a row as its log line states them: what a reader of the log gets back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoggedRow {
+    /// Time, s.
+    pub time_s: f64,
+    /// Rate, °/h.
+    pub rate_dph: f64,
+    /// Indexer reading of θ, degrees.
+    pub table_azimuth_deg: f64,
+    /// Indexer elevation, degrees.
+    pub table_elevation_deg: f64,
+    /// Temperature, °C.
+    pub temperature_c: f64,
+}
+
+impl LogPrecision {
+    /// The precision of `model`'s logs.
+    pub fn of(model: &Model) -> Self {
         let rate = model.output.rate_hz;
         // Row stamps are (n + ½)/rate: exact in d decimals when 10^d/(2 rate) is whole.
         let exact = (1..=9).find(|&d| {
             let q = 10f64.powi(d) / (2.0 * rate);
             (q - q.round()).abs() < 1e-9
         });
-        let time_decimals = exact.unwrap_or(9) as usize;
+        Self {
+            time_decimals: exact.unwrap_or(9) as usize,
+            rate_decimals: decimals_of(model.output.quantization_dph),
+        }
+    }
+
+    /// `row` as its log line states it (the simulator's arrays in the Python package are these,
+    /// so that they equal the logs `gyrocompass simulate` writes).
+    pub fn logged(&self, row: &Row<'_>) -> LoggedRow {
+        LoggedRow {
+            time_s: logged_fixed(row.time_s, self.time_decimals),
+            rate_dph: self
+                .rate_decimals
+                .map_or(row.rate_dph, |d| logged_fixed(row.rate_dph, d)),
+            table_azimuth_deg: logged_fixed(row.table_azimuth_deg, ANGLE_DECIMALS),
+            table_elevation_deg: logged_fixed(row.table_elevation_deg, ANGLE_DECIMALS),
+            temperature_c: logged_fixed(row.temperature_c, TEMPERATURE_DECIMALS),
+        }
+    }
+}
+
+/// The number that `push_fixed(x, decimals)`'s text reads back as: the ticks over 10^d, one
+/// correctly rounded division, which is the correctly rounded value of the decimal.
+fn logged_fixed(x: f64, decimals: usize) -> f64 {
+    let scale = POW10[decimals];
+    let ticks = (x * scale as f64).round() as i64;
+    ticks as f64 / scale as f64
+}
+
+impl<W: Write> CsvSink<W> {
+    /// A sink for `model`'s rows with `columns`; `comment` is written as `#` lines first.
+    pub fn new(out: W, model: &Model, columns: Columns, comment: &str) -> Self {
+        let precision = LogPrecision::of(model);
         let counts = model.output.counts_per_dph > 0.0;
         let mut header = String::new();
         for line in comment.lines() {
@@ -128,9 +190,9 @@ impl<W: Write> CsvSink<W> {
             out,
             buf: Vec::with_capacity(BUFFER_BYTES + 256),
             columns,
-            time_decimals,
+            time_decimals: precision.time_decimals,
             counts,
-            rate_decimals: decimals_of(model.output.quantization_dph),
+            rate_decimals: precision.rate_decimals,
             header,
         }
     }
@@ -246,9 +308,9 @@ impl<W: Write> Sink for CsvSink<W> {
         }
         if self.columns.table_angles {
             self.buf.push(b',');
-            push_fixed(&mut self.buf, row.table_azimuth_deg, 4);
+            push_fixed(&mut self.buf, row.table_azimuth_deg, ANGLE_DECIMALS);
             self.buf.push(b',');
-            push_fixed(&mut self.buf, row.table_elevation_deg, 4);
+            push_fixed(&mut self.buf, row.table_elevation_deg, ANGLE_DECIMALS);
         }
         if self.columns.run {
             self.buf.push(b',');
@@ -257,7 +319,7 @@ impl<W: Write> Sink for CsvSink<W> {
         }
         if self.columns.temperature {
             self.buf.push(b',');
-            push_fixed(&mut self.buf, row.temperature_c, 2);
+            push_fixed(&mut self.buf, row.temperature_c, TEMPERATURE_DECIMALS);
         }
         self.buf.push(b'\n');
         if self.buf.len() >= BUFFER_BYTES {
