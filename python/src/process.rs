@@ -571,5 +571,5 @@ pub fn process<'py>(
             .map(|report| serde_json::to_string(&report))
     })?;
     let text = result.map_err(Error::data)?.map_err(Error::data)?;
-    Ok(py.import("json")?.call_method1("loads", (text,))?)
+    py.import("json")?.call_method1("loads", (text,))
 }

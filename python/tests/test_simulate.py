@@ -47,7 +47,7 @@ def test_processing_the_arrays_is_processing_the_log(cli, campaign):
 
 def test_site_and_rate_arguments():
     sim = g.simulate("ideal", seed=2, latitude_deg=-33.0, azimuth_deg=123.0, cycles=1, rate_hz=10)
-    assert sim["truth"]["latitude_deg"] == -33.0 or sim["truth"]["site"]["latitude_deg"] == -33.0
+    assert (sim["truth"]["latitude_deg"], sim["truth"]["azimuth_deg"]) == (-33.0, 123.0)
     assert np.allclose(np.diff(sim["time_s"][:100]), 0.1)
 
 
