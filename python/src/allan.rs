@@ -32,7 +32,6 @@ struct Request {
 
 #[allow(clippy::too_many_arguments)]
 fn request(
-    py: Python<'_>,
     rate_hz: Option<f64>,
     tau0_s: Option<f64>,
     kind: &str,
@@ -49,7 +48,7 @@ fn request(
         (None, None) => return Err(Error::usage("give rate_hz or tau0_s")),
         (Some(_), Some(_)) => return Err(Error::usage("give rate_hz or tau0_s, not both")),
     };
-    let taus = tau_set(py, taus)?;
+    let taus = tau_set(taus)?;
     let input = choice(
         input,
         "input",
@@ -88,7 +87,7 @@ fn request(
 
 /// A tau set from a name (`"octave"`, `"log:10"`, …) or a sequence of seconds, parsed by the
 /// command line's parser.
-fn tau_set(py: Python<'_>, taus: Option<&Bound<'_, PyAny>>) -> Result<TauSet> {
+fn tau_set(taus: Option<&Bound<'_, PyAny>>) -> Result<TauSet> {
     let spec = match taus {
         None => "octave".to_string(),
         Some(t) => match t.extract::<String>() {
@@ -101,7 +100,6 @@ fn tau_set(py: Python<'_>, taus: Option<&Bound<'_, PyAny>>) -> Result<TauSet> {
             }
         },
     };
-    let _ = py;
     spec.parse().map_err(|e: AllanError| Error::usage(e))
 }
 
@@ -224,7 +222,7 @@ pub fn allan<'py>(
     gaps: bool,
     unit: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let req = request(py, rate_hz, tau0_s, kind, taus, input, unit, ci, gaps)?;
+    let req = request(rate_hz, tau0_s, kind, taus, input, unit, ci, gaps)?;
     let report = analyse(py, y, &req, false)?;
     let out = PyDict::new(py);
     let opt = |v: Option<i32>| v.map_or(f64::NAN, f64::from);
@@ -295,9 +293,7 @@ pub fn allan_fit<'py>(
     gaps: bool,
     unit: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = request(
-        py, rate_hz, tau0_s, kind, taus, input, unit, ONE_SIGMA, gaps,
-    )?;
+    let req = request(rate_hz, tau0_s, kind, taus, input, unit, ONE_SIGMA, gaps)?;
     if !matches!(req.kind, Kind::Adev | Kind::Oadev | Kind::Totdev) {
         return Err(Error::usage(format!(
             "the fit models the Allan variance: use kind=\"oadev\", \"adev\" or \"totdev\", not {:?}",

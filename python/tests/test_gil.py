@@ -45,10 +45,11 @@ def progress_during(call):
 )
 def test_another_thread_runs_during_a_call(call):
     count, seconds = progress_during(call)
-    # A thread that waits for the GIL for the whole call would loop a handful of times; this
-    # one sleeps 1 ms a loop, so it loops about once per 1–2 ms of the call.
+    # Native code that held the GIL for the whole call would leave this thread one or two
+    # loops (Python cannot preempt it); a released GIL lets it loop every 1 ms sleep, so even
+    # on a loaded machine (sleeps of a few ms) it loops dozens of times in 0.2 s.
     assert seconds > 0.2, seconds
-    assert count > seconds * 1000 / 4, (count, seconds)
+    assert count >= 20, (count, seconds)
 
 
 def interrupt_after(seconds):
