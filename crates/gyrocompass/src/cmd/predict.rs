@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use clap::Args;
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
-use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
 use super::model_args::PlanSiteArgs;
@@ -63,21 +62,6 @@ pub struct PredictArgs {
     pub format: FormatArg,
 }
 
-/// The JSON document.
-#[derive(Debug, Serialize)]
-struct Report<'a> {
-    latitude_deg: f64,
-    azimuth_deg: f64,
-    scale_h: f64,
-    scale_v: f64,
-    cyclogram: &'a str,
-    reduction: &'static str,
-    rate_hz: f64,
-    noise: &'a NoiseModel,
-    #[serde(flatten)]
-    prediction: &'a Prediction,
-}
-
 /// Runs `predict`.
 pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     let geometry = args.site.geometry(args.scale_h, args.scale_v)?;
@@ -102,17 +86,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     crate::exit::to_stdout(|out| {
         match args.format {
             FormatArg::Json => {
-                let r = Report {
-                    latitude_deg: geometry.latitude_deg,
-                    azimuth_deg: geometry.azimuth_deg,
-                    scale_h: geometry.scale_h,
-                    scale_v: geometry.scale_v,
-                    cyclogram: cyclogram.name(),
-                    reduction: options.reduction.name(),
-                    rate_hz: options.rate_hz,
-                    noise: &noise,
-                    prediction: &p,
-                };
+                let r = predict::PredictReport::new(&cyclogram, &noise, &geometry, &options, &p);
                 serde_json::to_writer_pretty(&mut *out, &r)?;
                 writeln!(out)?;
             }
