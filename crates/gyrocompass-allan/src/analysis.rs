@@ -144,10 +144,7 @@ fn finish_row(
     // Stretches separated by gaps are independent: their degrees of freedom add.
     let edf = record
         .segments()
-        .filter(|r| {
-            deviation::deviation_of_slice(&record.x()[r.clone()], record.tau0_s(), options.kind, m)
-                .is_some()
-        })
+        .filter(|r| deviation::term_count(r.len(), options.kind, m).is_some())
         .map(|r| edf::edf(options.kind, alpha, m, r.len()))
         .sum();
     let (ci_low, ci_high) = edf::confidence_interval(point.deviation, edf, ONE_SIGMA)?;

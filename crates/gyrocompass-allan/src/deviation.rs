@@ -134,24 +134,107 @@ fn block_sum(len: usize, f: impl Fn(std::ops::Range<usize>) -> f64 + Sync) -> f6
     total.total()
 }
 
-/// Σ (c_i − 2b_i + a_i)² with four independent accumulators (lets the compiler vectorise).
-#[inline]
+/// Accumulators of the second-difference kernel: `ROWS` rows of `WIDTH`, 32 lanes that are
+/// four AVX-512, eight AVX2 or sixteen SSE2 registers, enough independent chains to hide the
+/// adder's latency on each.
+const WIDTH: usize = 8;
+const ROWS: usize = 4;
+const LANES: usize = WIDTH * ROWS;
+
+/// Σ ((c_i − 2b_i) + a_i)² over the common length of the three slices.
+///
+/// The body runs in [`LANES`] accumulators, then the tail, then a fixed pairwise reduction. Every
+/// instruction set runs the same IEEE operations in the same order (no FMA, no reassociation), so
+/// the sum is the same bits on every machine; the wider paths only do more lanes per
+/// instruction. The OADEV passes spend nearly all their arithmetic here.
+#[allow(unsafe_code)]
 fn sum_sq_d2(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (a4, b4, c4) = (a.chunks_exact(4), b.chunks_exact(4), c.chunks_exact(4));
-    let (ar, br, cr) = (a4.remainder(), b4.remainder(), c4.remainder());
-    for ((a, b), c) in a4.zip(b4).zip(c4) {
-        for (k, acc) in acc.iter_mut().enumerate() {
-            let d = c[k] - 2.0 * b[k] + a[k];
-            *acc += d * d;
-        }
+    let len = a.len().min(b.len()).min(c.len());
+    let body = len - len % LANES;
+    let (ab, bb, cb) = (&a[..body], &b[..body], &c[..body]);
+    let mut acc = [[0.0f64; WIDTH]; ROWS];
+    #[cfg(target_arch = "x86_64")]
+    let done = if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F, checked just above; that is the only requirement of a
+        // `target_feature` function (its body is safe code). `dispatched_kernel_is_the_plain_
+        // kernel` tests it against the plain build.
+        unsafe { sum_sq_d2_body_avx512(ab, bb, cb, &mut acc) };
+        true
+    } else if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: as above, with AVX2 checked just above.
+        unsafe { sum_sq_d2_body_avx2(ab, bb, cb, &mut acc) };
+        true
+    } else {
+        false
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = false;
+    if !done {
+        sum_sq_d2_body(ab, bb, cb, &mut acc);
     }
+    finish_sum_sq_d2(&a[body..len], &b[body..len], &c[body..len], acc)
+}
+
+/// [`sum_sq_d2`] without the instruction-set dispatch (the reference of its test).
+#[cfg(test)]
+fn sum_sq_d2_plain(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
+    let len = a.len().min(b.len()).min(c.len());
+    let body = len - len % LANES;
+    let mut acc = [[0.0f64; WIDTH]; ROWS];
+    sum_sq_d2_body(&a[..body], &b[..body], &c[..body], &mut acc);
+    finish_sum_sq_d2(&a[body..len], &b[body..len], &c[body..len], acc)
+}
+
+/// The tail after the body, then the accumulators, pairwise in a fixed order.
+fn finish_sum_sq_d2(a: &[f64], b: &[f64], c: &[f64], acc: [[f64; WIDTH]; ROWS]) -> f64 {
     let mut tail = 0.0;
-    for ((a, b), c) in ar.iter().zip(br).zip(cr) {
-        let d = c - 2.0 * b + a;
+    for ((a, b), c) in a.iter().zip(b).zip(c) {
+        let d = (c - 2.0 * b) + a;
         tail += d * d;
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    let mut lanes = [0.0f64; LANES];
+    for (j, row) in acc.iter().enumerate() {
+        lanes[j * WIDTH..(j + 1) * WIDTH].copy_from_slice(row);
+    }
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for k in 0..width {
+            lanes[k] += lanes[k + width];
+        }
+    }
+    lanes[0] + tail
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn sum_sq_d2_body_avx512(a: &[f64], b: &[f64], c: &[f64], acc: &mut [[f64; WIDTH]; ROWS]) {
+    sum_sq_d2_body(a, b, c, acc);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sum_sq_d2_body_avx2(a: &[f64], b: &[f64], c: &[f64], acc: &mut [[f64; WIDTH]; ROWS]) {
+    sum_sq_d2_body(a, b, c, acc);
+}
+
+/// The portable body: whole groups of [`LANES`] terms into the accumulators (the rows of `acc`
+/// in memory let LLVM keep each row in one vector register of the widest enabled kind).
+#[inline(always)]
+fn sum_sq_d2_body(a: &[f64], b: &[f64], c: &[f64], acc: &mut [[f64; WIDTH]; ROWS]) {
+    for ((a, b), c) in a
+        .chunks_exact(LANES)
+        .zip(b.chunks_exact(LANES))
+        .zip(c.chunks_exact(LANES))
+    {
+        for (j, row) in acc.iter_mut().enumerate() {
+            for (k, lane) in row.iter_mut().enumerate() {
+                let i = j * WIDTH + k;
+                let d = (c[i] - 2.0 * b[i]) + a[i];
+                *lane += d * d;
+            }
+        }
+    }
 }
 
 /// Σ (d_i − 3c_i + 3b_i − a_i)², as [`sum_sq_d2`] for third differences.
@@ -187,17 +270,25 @@ fn oadev_sum(x: &[f64], m: usize) -> f64 {
     })
 }
 
-/// Largest averaging factor computed in the fused pass of [`oadev_many`]: the three rows of a
-/// block (i, i+m, i+2m) then lie within 2·2¹⁵·8 bytes = 512 KiB, inside a core's L2 cache, so
-/// one read of the record from memory serves every small factor at once. Larger factors run one
-/// pass each, where the stream of x_(i+m) still finds x_i's lines in the shared L3.
-pub const FUSE_MAX_M: usize = 1 << 15;
-/// Terms per block of the fused pass.
-const FUSE_BLOCK: usize = 1 << 13;
+/// Terms per block of the shared pass: every offset stream's block is 8 KiB, so a pass's
+/// [`PASS_MAX_OFFSETS`] blocks (512 KiB) stay in a core's L2 cache while each factor reads three.
+const PASS_BLOCK: usize = 1 << 10;
+/// Terms per parallel chunk of the shared pass (a chunk runs its blocks in order on one thread).
+const PASS_CHUNK: usize = 1 << 20;
+/// Most distinct offsets (0, m and 2m of every factor) that one pass over the record reads.
+pub const PASS_MAX_OFFSETS: usize = 64;
 
-/// OADEV at many averaging factors: the small ones in one fused pass over the record (see
-/// [`FUSE_MAX_M`]), the others one by one. Same values as [`deviation`] with `Kind::Oadev`
-/// (the same block sums, combined in the same compensated way up to the grouping of blocks).
+/// OADEV at many averaging factors in as few passes over the record as the offsets allow.
+///
+/// The term of factor m at i reads `x_i`, `x_(i+m)` and `x_(i+2m)`. One pass over i, in blocks,
+/// serves a group of factors at once: each block reads the record at every distinct offset of
+/// the group once and every factor sums its terms from those blocks while they are in cache. For
+/// octave factors the offsets coincide (2m of factor m is m of factor 2m), so the 25 factors of
+/// 10⁸ samples read 27 offset streams in one pass instead of 75 streams in 25; offsets within a
+/// cache's reach of each other cost no extra memory traffic at all. Decade and log spacings share
+/// fewer offsets; every set is cut into groups of at most [`PASS_MAX_OFFSETS`] offsets, one pass
+/// each. Same values as [`deviation`] with `Kind::Oadev` to rounding (the same terms, summed in
+/// other blocks, combined with compensated sums in a fixed order).
 ///
 /// `progress` is called with the number of factors finished, as they finish.
 pub fn oadev_many(
@@ -205,6 +296,8 @@ pub fn oadev_many(
     factors: &[usize],
     progress: &(dyn Fn(usize) + Sync),
 ) -> Vec<Option<DevPoint>> {
+    let x = record.x();
+    let n = x.len();
     if record.segment_count() > 1 {
         return factors
             .iter()
@@ -215,65 +308,97 @@ pub fn oadev_many(
             })
             .collect();
     }
-    let x = record.x();
-    let n = x.len();
-    let small: Vec<usize> = factors
+    let mut usable: Vec<usize> = factors
         .iter()
         .copied()
-        .filter(|&m| (1..=FUSE_MAX_M).contains(&m) && 2 * m < n)
+        .filter(|&m| m >= 1 && term_count(n, Kind::Oadev, m).is_some())
         .collect();
-    let mut fused = std::collections::HashMap::new();
-    if !small.is_empty() {
-        let longest = n - 2 * small.iter().copied().min().unwrap_or(1);
-        let blocks = longest.div_ceil(FUSE_BLOCK);
-        let run = |b: usize| -> Vec<f64> {
-            let start = b * FUSE_BLOCK;
-            small
-                .iter()
-                .map(|&m| {
-                    let end = ((b + 1) * FUSE_BLOCK).min(n - 2 * m);
-                    if start >= end {
-                        return 0.0;
-                    }
-                    sum_sq_d2(
-                        &x[start..end],
-                        &x[start + m..end + m],
-                        &x[start + 2 * m..end + 2 * m],
-                    )
-                })
-                .collect()
-        };
-        let add = |mut acc: Vec<NeumaierSum>, part: Vec<f64>| {
-            acc.iter_mut().zip(part).for_each(|(a, p)| a.add(p));
-            acc
-        };
-        let zero = || vec![NeumaierSum::new(); small.len()];
-        let totals: Vec<NeumaierSum> = if longest >= PARALLEL_MIN_TERMS {
-            (0..blocks)
-                .into_par_iter()
-                .fold(zero, |acc, b| add(acc, run(b)))
-                .reduce(zero, |a, b| {
-                    add(a, b.iter().map(NeumaierSum::total).collect())
-                })
-        } else {
-            (0..blocks).fold(zero(), |acc, b| add(acc, run(b)))
-        };
-        for (&m, t) in small.iter().zip(totals) {
-            fused.insert(m, t.total());
+    usable.sort_unstable();
+    usable.dedup();
+    let mut sums = std::collections::HashMap::new();
+    for group in offset_groups(&usable) {
+        for (&m, sum) in group.iter().zip(oadev_pass(x, group)) {
+            sums.insert(m, sum);
         }
-        progress(small.len());
+        progress(group.len());
+    }
+    let unusable = factors.iter().filter(|m| !sums.contains_key(m)).count();
+    if unusable > 0 {
+        progress(unusable);
     }
     factors
         .iter()
-        .map(|&m| match fused.get(&m) {
-            Some(&sum) => Some(point(record, Kind::Oadev, m, sum, n - 2 * m, 2.0)),
-            None => {
-                let p = deviation(record, Kind::Oadev, m);
-                progress(1);
-                p
-            }
+        .map(|&m| {
+            let &sum = sums.get(&m)?;
+            Some(point(record, Kind::Oadev, m, sum, n - 2 * m, 2.0))
         })
         .collect()
+}
+
+/// Cuts increasing factors into consecutive groups of at most [`PASS_MAX_OFFSETS`] distinct
+/// offsets (0, m, 2m of each).
+fn offset_groups(factors: &[usize]) -> Vec<&[usize]> {
+    let mut groups = Vec::new();
+    let mut start = 0;
+    let mut offsets = std::collections::BTreeSet::from([0usize]);
+    for (i, &m) in factors.iter().enumerate() {
+        let new = usize::from(!offsets.contains(&m)) + usize::from(!offsets.contains(&(2 * m)));
+        if offsets.len() + new > PASS_MAX_OFFSETS && i > start {
+            groups.push(&factors[start..i]);
+            start = i;
+            offsets = std::collections::BTreeSet::from([0usize]);
+        }
+        offsets.insert(m);
+        offsets.insert(2 * m);
+    }
+    if start < factors.len() {
+        groups.push(&factors[start..]);
+    }
+    groups
+}
+
+/// The OADEV sums of increasing factors `ms` (each with at least one term) in one blocked pass.
+fn oadev_pass(x: &[f64], ms: &[usize]) -> Vec<f64> {
+    let n = x.len();
+    let Some(&smallest) = ms.first() else {
+        return Vec::new();
+    };
+    let longest = n - 2 * smallest;
+    let chunk = |c: usize| -> Vec<NeumaierSum> {
+        let (start, end) = (c * PASS_CHUNK, ((c + 1) * PASS_CHUNK).min(longest));
+        let mut sums = vec![NeumaierSum::new(); ms.len()];
+        let mut s = start;
+        while s < end {
+            let e = (s + PASS_BLOCK).min(end);
+            for (sum, &m) in sums.iter_mut().zip(ms) {
+                let stop = e.min(n - 2 * m);
+                if s >= stop {
+                    // Increasing factors end earlier: no later one has a term here either.
+                    break;
+                }
+                sum.add(sum_sq_d2(
+                    &x[s..stop],
+                    &x[s + m..stop + m],
+                    &x[s + 2 * m..stop + 2 * m],
+                ));
+            }
+            s = e;
+        }
+        sums
+    };
+    let chunks = longest.div_ceil(PASS_CHUNK);
+    let parts: Vec<Vec<NeumaierSum>> = if longest >= PARALLEL_MIN_TERMS {
+        (0..chunks).into_par_iter().map(chunk).collect()
+    } else {
+        (0..chunks).map(chunk).collect()
+    };
+    let mut totals = vec![NeumaierSum::new(); ms.len()];
+    for part in &parts {
+        for (t, p) in totals.iter_mut().zip(part) {
+            t.add_sum(p);
+        }
+    }
+    totals.iter().map(NeumaierSum::total).collect()
 }
 
 fn point(
@@ -330,20 +455,37 @@ pub(crate) fn deviation_of_slice(x: &[f64], tau0_s: f64, kind: Kind, m: usize) -
     })
 }
 
+/// The number of terms of `kind` at `m` on a contiguous stretch of `n` phase points; `None` when
+/// it has none (then [`deviation`] of such a stretch is `None` too). Costs nothing: the EDF of a
+/// row asks which stretches take part without summing them again.
+pub(crate) fn term_count(n: usize, kind: Kind, m: usize) -> Option<usize> {
+    if m == 0 || n < 2 {
+        return None;
+    }
+    let terms = match kind {
+        Kind::Oadev => n.checked_sub(2 * m)?,
+        Kind::Adev => ((n - 1) / m).checked_sub(1)?,
+        Kind::Ohdev => n.checked_sub(3 * m)?,
+        Kind::Hdev => ((n - 1) / m).checked_sub(2)?,
+        Kind::Mdev | Kind::Tdev => (n + 1).checked_sub(3 * m)?,
+        Kind::Totdev => {
+            if n < 3 || 2 * m > n - 1 {
+                return None;
+            }
+            n - 2
+        }
+    };
+    (terms > 0).then_some(terms)
+}
+
 /// The sum of squared differences, the number of terms and the normalising factor of `kind` at
 /// `m` on one contiguous stretch of phase; `None` when it has no term.
 fn raw(x: &[f64], kind: Kind, m: usize) -> Option<(f64, usize, f64)> {
     let n = x.len();
-    if m == 0 || n < 2 {
-        return None;
-    }
+    let terms = term_count(n, kind, m)?;
     Some(match kind {
-        Kind::Oadev => {
-            let terms = n.checked_sub(2 * m).filter(|&t| t > 0)?;
-            (oadev_sum(x, m), terms, 2.0)
-        }
+        Kind::Oadev => (oadev_sum(x, m), terms, 2.0),
         Kind::Adev => {
-            let terms = ((n - 1) / m).checked_sub(1).filter(|&t| t > 0)?;
             let sum = block_sum(terms, |r| {
                 r.map(|k| {
                     let i = k * m;
@@ -355,7 +497,6 @@ fn raw(x: &[f64], kind: Kind, m: usize) -> Option<(f64, usize, f64)> {
             (sum, terms, 2.0)
         }
         Kind::Ohdev => {
-            let terms = n.checked_sub(3 * m).filter(|&t| t > 0)?;
             let sum = block_sum(terms, |r| {
                 sum_sq_d3(
                     &x[r.start..r.end],
@@ -367,7 +508,6 @@ fn raw(x: &[f64], kind: Kind, m: usize) -> Option<(f64, usize, f64)> {
             (sum, terms, 6.0)
         }
         Kind::Hdev => {
-            let terms = ((n - 1) / m).checked_sub(2).filter(|&t| t > 0)?;
             let sum = block_sum(terms, |r| {
                 r.map(|k| {
                     let i = k * m;
@@ -378,16 +518,8 @@ fn raw(x: &[f64], kind: Kind, m: usize) -> Option<(f64, usize, f64)> {
             });
             (sum, terms, 6.0)
         }
-        Kind::Mdev | Kind::Tdev => {
-            let terms = (n + 1).checked_sub(3 * m).filter(|&t| t > 0)?;
-            (mdev_sum(x, m, terms), terms, 2.0 * (m * m) as f64)
-        }
-        Kind::Totdev => {
-            if n < 3 || 2 * m > n - 1 {
-                return None;
-            }
-            (totdev_sum(x, m), n - 2, 2.0)
-        }
+        Kind::Mdev | Kind::Tdev => (mdev_sum(x, m, terms), terms, 2.0 * (m * m) as f64),
+        Kind::Totdev => (totdev_sum(x, m), terms, 2.0),
     })
 }
 
@@ -523,7 +655,7 @@ mod tests {
             .map(|i| ((i * 7919) % 1013) as f64 * 0.01 + (i as f64 * 0.001).sin())
             .collect();
         let rec = PhaseRecord::from_phase(x, 1.0).unwrap();
-        let ms = [1, 3, 64, 1000, FUSE_MAX_M, FUSE_MAX_M + 1, 70_000];
+        let ms = [1, 3, 64, 1000, 1 << 15, (1 << 15) + 1, 70_000];
         for (m, got) in ms.iter().zip(oadev_many(&rec, &ms, &|_| {})) {
             let got = got.unwrap();
             let want = deviation(&rec, Kind::Oadev, *m).unwrap();
@@ -533,6 +665,43 @@ mod tests {
                 "m={m}"
             );
         }
+    }
+
+    /// The instruction-set variants run the same operations in the same order as the plain
+    /// kernel: the same bits, on every length (the body of 32 lanes and the tail).
+    #[test]
+    fn dispatched_kernel_is_the_plain_kernel() {
+        let x: Vec<f64> = (0..5000)
+            .map(|i| ((i * 7919) % 1013) as f64 * 0.01 + (i as f64 * 0.37).sin() * 1e3)
+            .collect();
+        for len in [0, 1, 31, 32, 33, 100, 1023, 1024, 4000] {
+            let (a, b, c) = (&x[..len], &x[7..7 + len], &x[14..14 + len]);
+            assert_eq!(
+                sum_sq_d2(a, b, c).to_bits(),
+                sum_sq_d2_plain(a, b, c).to_bits(),
+                "len {len}"
+            );
+        }
+    }
+
+    /// Groups hold at most `PASS_MAX_OFFSETS` offsets, cover every factor once, in order; octave
+    /// factors of any record fit in one group.
+    #[test]
+    fn offset_groups_cover_the_factors() {
+        let octave: Vec<usize> = (0..40).map(|k| 1usize << k).collect();
+        assert_eq!(offset_groups(&octave).len(), 1);
+        let all: Vec<usize> = (1..=500).collect();
+        let groups = offset_groups(&all);
+        assert!(groups.len() > 1);
+        assert_eq!(groups.concat(), all);
+        for g in &groups {
+            let mut offsets: Vec<usize> = g.iter().flat_map(|&m| [m, 2 * m]).collect();
+            offsets.push(0);
+            offsets.sort_unstable();
+            offsets.dedup();
+            assert!(offsets.len() <= PASS_MAX_OFFSETS);
+        }
+        assert!(offset_groups(&[]).is_empty());
     }
 
     /// Pooling over stretches equals analysing the stretches apart and combining their sums

@@ -357,7 +357,9 @@ pub fn read_raw_from(
         });
     }
     let mut values = Vec::with_capacity(count + 1);
-    let mut chunk = vec![0u8; (size << 20).min(len as usize)];
+    // 2¹⁷ samples a read: the chunk (1 MiB of f64) is still in the L2 cache when it is
+    // converted, and the converted samples when they are checked.
+    let mut chunk = vec![0u8; (size << 17).min(len as usize)];
     while values.len() < count {
         let want = ((count - values.len()) * size).min(chunk.len());
         file.read_exact(&mut chunk[..want])
@@ -372,6 +374,15 @@ pub fn read_raw_from(
             RawType::F64 => values.extend(chunk[..want].chunks_exact(8).map(|b| {
                 f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) * factor
             })),
+        }
+        // One comparison finds both kinds of bad sample (a NaN compares false); the first of
+        // each kind is looked for only then, in the order of the messages.
+        let all_good = values[start..]
+            .iter()
+            .fold(true, |ok, v: &f64| ok & (v.abs() <= MAX_ABS_VALUE));
+        if all_good {
+            progress(values.len());
+            continue;
         }
         if let Some(bad) = values[start..].iter().position(|v: &f64| !v.is_finite()) {
             let index = start + bad;

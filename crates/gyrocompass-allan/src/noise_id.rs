@@ -113,12 +113,14 @@ struct AcfSums {
 
 /// The lag-1 autocorrelation method on the phase decimated by m.
 ///
-/// One streaming pass per difference order, in parallel blocks, without copying the record:
-/// memory stays at the record itself however long it is.
+/// The decimated points are gathered once (at most [`ACF_MAX_POINTS`], 8 MiB, whatever the
+/// record's length), so the fit and the passes per difference order read them from cache instead
+/// of striding through the record again; then one pass per difference order, in parallel blocks.
 fn lag1_acf_alpha(x: &[f64], m: usize, d_max: usize) -> i32 {
     let k_len = x.len().div_ceil(m).min(ACF_MAX_POINTS);
-    let trend = QuadraticFit::of(|k| x[k * m], k_len);
-    let residual = |k: usize| x[k * m] - trend.at(k);
+    let points: Vec<f64> = (0..k_len).into_par_iter().map(|k| x[k * m]).collect();
+    let trend = QuadraticFit::of(|k| points[k], k_len);
+    let residual = |k: usize| points[k] - trend.at(k);
     let mut d = ACF_MIN_DIFFERENCES;
     loop {
         let len = k_len - d;

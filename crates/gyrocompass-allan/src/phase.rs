@@ -36,15 +36,16 @@ impl NeumaierSum {
     }
 
     /// Adds one term.
+    ///
+    /// The rounding error of `sum + value` comes from Knuth's branch-free TwoSum; it is exact,
+    /// so it is the same number as Neumaier's `(big − t) + small` after comparing magnitudes,
+    /// without the comparison (a data-dependent branch in the integration's inner loop).
     #[inline]
     pub fn add(&mut self, value: f64) {
         let t = self.sum + value;
-        let (big, small) = if self.sum.abs() >= value.abs() {
-            (self.sum, value)
-        } else {
-            (value, self.sum)
-        };
-        self.compensation += (big - t) + small;
+        let value_part = t - self.sum;
+        let sum_part = t - value_part;
+        self.compensation += (self.sum - sum_part) + (value - value_part);
         self.sum = t;
     }
 
@@ -346,6 +347,35 @@ mod tests {
             s.add(v);
         }
         assert_eq!(s.total(), 2.0);
+    }
+
+    /// TwoSum's error term is Neumaier's: the same bits on sums that cancel, grow and mix
+    /// magnitudes.
+    #[test]
+    fn two_sum_is_neumaier() {
+        let neumaier = |s: &mut (f64, f64), v: f64| {
+            let t = s.0 + v;
+            let (big, small) = if s.0.abs() >= v.abs() {
+                (s.0, v)
+            } else {
+                (v, s.0)
+            };
+            s.1 += (big - t) + small;
+            s.0 = t;
+        };
+        let mut a = NeumaierSum::new();
+        let mut b = (0.0, 0.0);
+        for i in 0..10_000u32 {
+            let v = (f64::from(i) * 0.7).sin() * 10f64.powi((i % 41) as i32 - 20) + 1e3;
+            a.add(v);
+            neumaier(&mut b, v);
+            a.add(-v * 0.999);
+            neumaier(&mut b, -v * 0.999);
+            assert_eq!(
+                (a.sum.to_bits(), a.compensation.to_bits()),
+                (b.0.to_bits(), b.1.to_bits())
+            );
+        }
     }
 
     #[test]
