@@ -60,14 +60,16 @@ impl CompensatedSum {
     }
 
     /// Adds a term.
+    ///
+    /// The rounding error of `sum + x` comes from Knuth's branch-free TwoSum. It is exact, so it
+    /// is the same number as Neumaier's `(big − t) + small` after comparing magnitudes, without
+    /// the data-dependent branch (it sits in every dwell reduction's inner loops).
     #[inline]
     pub fn add(&mut self, x: f64) {
         let t = self.sum + x;
-        if self.sum.abs() >= x.abs() {
-            self.compensation += (self.sum - t) + x;
-        } else {
-            self.compensation += (x - t) + self.sum;
-        }
+        let x_part = t - self.sum;
+        let sum_part = t - x_part;
+        self.compensation += (self.sum - sum_part) + (x - x_part);
         self.sum = t;
     }
 
@@ -197,6 +199,38 @@ mod tests {
         assert!((s.mean().unwrap() - mean).abs() < 1e-12);
         assert!((s.std().unwrap() - var.sqrt()).abs() < 1e-12);
         assert_eq!(RunningStats::new().std(), None);
+    }
+
+    /// TwoSum's error term is Neumaier's: the same bits, step by step, on terms that cancel,
+    /// grow and mix magnitudes from 1e-20 to 1e20 (and signed zeros).
+    #[test]
+    fn two_sum_is_neumaier_bit_for_bit() {
+        let neumaier = |s: &mut (f64, f64), x: f64| {
+            let t = s.0 + x;
+            if s.0.abs() >= x.abs() {
+                s.1 += (s.0 - t) + x;
+            } else {
+                s.1 += (x - t) + s.0;
+            }
+            s.0 = t;
+        };
+        let mut a = CompensatedSum::new();
+        let mut b = (0.0, 0.0);
+        let mut terms = [0.0, -0.0, 1e-300, -1e-300].to_vec();
+        for i in 0..20_000u32 {
+            let v = math::sin(f64::from(i) * 0.7) * 10f64.powi((i % 41) as i32 - 20) + 1e3;
+            terms.push(v);
+            terms.push(-v * 0.999);
+            terms.push(-0.0);
+        }
+        for x in terms {
+            a.add(x);
+            neumaier(&mut b, x);
+            assert_eq!(
+                (a.sum.to_bits(), a.compensation.to_bits()),
+                (b.0.to_bits(), b.1.to_bits())
+            );
+        }
     }
 
     #[test]

@@ -327,26 +327,41 @@ fn fast_decimal(b: &[u8]) -> Option<f64> {
         b'+' => (false, &b[1..]),
         _ => (false, b),
     };
+    // The integer digits, then after a dot the fraction digits: two tight loops without a
+    // "seen the dot" state per character. The mantissa wraps past 19 digits, which the count
+    // check below rejects (19 digits always fit in u64; the 2⁵³ check decides exactness).
     let mut mantissa: u64 = 0;
-    let mut count = 0usize;
-    let mut fraction = 0usize;
-    let mut dot = false;
-    for &c in digits {
-        match c {
-            b'0'..=b'9' => {
-                // 19 digits always fit in u64; the 2⁵³ check below decides exactness.
-                if count == 19 {
-                    return None;
-                }
-                mantissa = mantissa * 10 + u64::from(c - b'0');
-                count += 1;
-                fraction += usize::from(dot);
-            }
-            b'.' if !dot => dot = true,
-            _ => return None,
+    let mut i = 0;
+    while let Some(&c) = digits.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
         }
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
     }
-    if count == 0 || mantissa >= 1 << 53 || fraction >= EXACT_POW10.len() {
+    let integer = i;
+    let mut fraction = 0;
+    if digits.get(i) == Some(&b'.') {
+        i += 1;
+        let start = i;
+        while let Some(&c) = digits.get(i) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
+        fraction = i - start;
+    }
+    let count = integer + fraction;
+    if i != digits.len()
+        || count == 0
+        || count > 19
+        || mantissa >= 1 << 53
+        || fraction >= EXACT_POW10.len()
+    {
         return None;
     }
     let v = mantissa as f64 / EXACT_POW10[fraction];
@@ -704,7 +719,17 @@ pub(crate) fn produce(
                 }
             }
         };
-        let rest = carry.split_off(cut);
+        // The next block of a file starts with the cut line's head, in a buffer that already
+        // has a block's room: growing it by doubling while it fills would copy it several
+        // times. (A stream's blocks are often short: they grow as they come, as before.)
+        let room = if prompt {
+            carry.len() - cut
+        } else {
+            block_bytes.max(carry.len() - cut) + READ_STEP_BYTES
+        };
+        let mut rest = Vec::with_capacity(room);
+        rest.extend_from_slice(&carry[cut..]);
+        carry.truncate(cut);
         let block = std::mem::replace(&mut carry, rest);
         let half = block.len() / 2;
         let mid = memchr::memchr(b'\n', &block[half..]).map_or(block.len(), |i| half + i + 1);
@@ -760,7 +785,13 @@ mod tests {
             b"1.2.3",
             b"nan",
             b"12345678901234567890",
+            b"123456789012345678901234",
             b"1,5",
+            b"--1",
+            b"-+1",
+            b"1-",
+            b" 1",
+            b"1.5 ",
         ] {
             assert_eq!(
                 fast_decimal(bad),
@@ -768,6 +799,34 @@ mod tests {
                 "{:?}",
                 String::from_utf8_lossy(bad)
             );
+        }
+    }
+
+    /// Every byte string of a few characters from the decimal alphabet: the fast path either
+    /// declines or gives `str::parse`'s bits, and declines nothing plain it used to accept.
+    #[test]
+    fn fast_path_on_every_short_string() {
+        let alphabet = b"0159.-+e ";
+        let mut text = Vec::new();
+        for len in 1..=5u32 {
+            for mut code in 0..alphabet.len().pow(len) {
+                text.clear();
+                for _ in 0..len {
+                    text.push(alphabet[code % alphabet.len()]);
+                    code /= alphabet.len();
+                }
+                let parsed = std::str::from_utf8(&text).unwrap().parse::<f64>().ok();
+                match fast_decimal(&text) {
+                    Some(v) => assert_eq!(Some(v.to_bits()), parsed.map(f64::to_bits), "{text:?}"),
+                    None => assert!(
+                        text.iter().any(|b| matches!(b, b'e' | b' '))
+                            || parsed.is_none()
+                            || text[1..].iter().any(|b| matches!(b, b'-' | b'+')),
+                        "{:?} declined",
+                        String::from_utf8_lossy(&text)
+                    ),
+                }
+            }
         }
     }
 
