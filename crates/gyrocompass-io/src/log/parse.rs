@@ -330,29 +330,12 @@ fn fast_decimal(b: &[u8]) -> Option<f64> {
     // The integer digits, then after a dot the fraction digits: two tight loops without a
     // "seen the dot" state per character. The mantissa wraps past 19 digits, which the count
     // check below rejects (19 digits always fit in u64; the 2⁵³ check decides exactness).
-    let mut mantissa: u64 = 0;
-    let mut i = 0;
-    while let Some(&c) = digits.get(i) {
-        let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
-        i += 1;
-    }
+    let (mut i, mut mantissa) = digit_run(digits, 0, 0);
     let integer = i;
     let mut fraction = 0;
     if digits.get(i) == Some(&b'.') {
-        i += 1;
-        let start = i;
-        while let Some(&c) = digits.get(i) {
-            let d = c.wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
-            i += 1;
-        }
+        let start = i + 1;
+        (i, mantissa) = digit_run(digits, start, mantissa);
         fraction = i - start;
     }
     let count = integer + fraction;
@@ -366,6 +349,21 @@ fn fast_decimal(b: &[u8]) -> Option<f64> {
     }
     let v = mantissa as f64 / EXACT_POW10[fraction];
     Some(if negative { -v } else { v })
+}
+
+/// Appends the decimal digits of `b` from `i` on to `mantissa` (wrapping); returns where they
+/// end and the mantissa.
+#[inline(always)]
+fn digit_run(b: &[u8], mut i: usize, mut mantissa: u64) -> (usize, u64) {
+    while let Some(&c) = b.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    (i, mantissa)
 }
 
 fn trim(bytes: &[u8]) -> &[u8] {
