@@ -646,7 +646,7 @@ mod tests {
         assert_eq!(Kind::Totdev.max_m(1001), 500);
     }
 
-    /// The fused pass groups the same block sums differently: agreement to rounding.
+    /// The shared pass sums the same terms in other blocks: agreement to rounding.
     const FUSED_REL_TOL: f64 = 1e-13;
 
     #[test]
@@ -681,6 +681,27 @@ mod tests {
                 sum_sq_d2_plain(a, b, c).to_bits(),
                 "len {len}"
             );
+        }
+        // Each build on its own, where the CPU has it (the dispatch above takes only the widest).
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        {
+            let body = 4000 - 4000 % LANES;
+            let (a, b, c) = (&x[..body], &x[7..7 + body], &x[14..14 + body]);
+            let mut plain = [[0.0f64; WIDTH]; ROWS];
+            sum_sq_d2_body(a, b, c, &mut plain);
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut acc = [[0.0f64; WIDTH]; ROWS];
+                // SAFETY: AVX2 is checked just above.
+                unsafe { sum_sq_d2_body_avx2(a, b, c, &mut acc) };
+                assert_eq!(acc, plain);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                let mut acc = [[0.0f64; WIDTH]; ROWS];
+                // SAFETY: AVX-512F is checked just above.
+                unsafe { sum_sq_d2_body_avx512(a, b, c, &mut acc) };
+                assert_eq!(acc, plain);
+            }
         }
     }
 
@@ -734,7 +755,7 @@ mod tests {
                 );
             }
         }
-        // The fused path falls back to the pooled one.
+        // The shared pass falls back to the pooled one.
         let many = oadev_many(&gapped, &[1, 5], &|_| {});
         assert_eq!(
             many[1].unwrap().n_terms,
