@@ -26,7 +26,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::model::{Model, RippleShape};
-use crate::noise::{self, normal, stream, Source};
+use crate::noise::{self, normal, stream, Source, Ziggurat};
 use crate::signal::{exact_round, exact_sqrt, Quantizer, Ripple, Slow};
 use crate::timeline::{self, rows, trapezoid, Move};
 use crate::truth::{DwellTruth, PowerOnTruth, Truth};
@@ -178,6 +178,7 @@ struct PowerOn<'a> {
     arw_rng: ChaCha8Rng,
     table_rng: ChaCha8Rng,
     ring_rng: ChaCha8Rng,
+    zig: &'static Ziggurat,
     /// Nominal and actual pose of the table now.
     nominal: Pose,
     actual: Pose,
@@ -253,6 +254,7 @@ impl<'a> PowerOn<'a> {
             arw_rng: stream(seed, index, Source::AngleRandomWalk),
             table_rng: stream(seed, index, Source::Table),
             ring_rng: stream(seed, index, Source::Ringing),
+            zig: Ziggurat::tables(),
             nominal: home,
             actual: home,
             ring: None,
@@ -484,7 +486,7 @@ impl<'a> PowerOn<'a> {
     fn fast_terms(&mut self, a: f64, b: f64) -> f64 {
         let mut v = self.ripple_average(a - self.start_s, b - self.start_s);
         if self.arw_sigma_dph > 0.0 {
-            v += self.arw_sigma_dph * normal(&mut self.arw_rng);
+            v += self.arw_sigma_dph * self.zig.sample(&mut self.arw_rng);
         }
         if self.ring_active(a) {
             v += self.ring_average(a, b);
@@ -507,6 +509,11 @@ impl<'a> PowerOn<'a> {
         let t_mid_dwell = (self.n as f64 + 0.5 * count as f64) / self.rate_hz;
         let st = self.static_at(self.actual, t_mid_dwell);
         let middle_row = self.n + count / 2;
+        // The indexer reading is the same on every row: wrapped once here, not per row.
+        let reading = Pose {
+            theta_deg: wrap_360_deg(self.nominal.theta_deg),
+            elevation_deg: self.nominal.elevation_deg,
+        };
         let (mut sum_expected, mut sum_bias, mut sum_t) = (0.0, 0.0, 0.0);
         for _ in 0..count {
             let a = self.n as f64 * dt;
@@ -524,7 +531,7 @@ impl<'a> PowerOn<'a> {
                     acc.scale = k;
                 }
             }
-            self.emit(sink, t, value, label, self.nominal, temperature_c)?;
+            self.emit(sink, t, value, label, reading, temperature_c)?;
         }
         if let Some(acc) = acc {
             let n = count as f64;
@@ -623,6 +630,9 @@ impl<'a> PowerOn<'a> {
         Ok(())
     }
 
+    /// Quantizes and hands out one row; `reading` is the indexer reading, θ already wrapped into
+    /// [0, 360) by the caller (wrapping is idempotent, so that is the same value as wrapping
+    /// here, once per stretch instead of once per row).
     #[inline]
     fn emit<S: Sink>(
         &mut self,
@@ -646,7 +656,7 @@ impl<'a> PowerOn<'a> {
             rate_dph,
             counts,
             label,
-            table_azimuth_deg: wrap_360_deg(reading.theta_deg),
+            table_azimuth_deg: reading.theta_deg,
             table_elevation_deg: reading.elevation_deg,
             temperature_c,
             power_on: self.index + 1,

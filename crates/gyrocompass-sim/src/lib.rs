@@ -42,6 +42,8 @@
 //! - IEEE Std 1431-2004 (CVG error model), IEEE Std 952-2020 (Allan variance noise terms).
 #![forbid(unsafe_code)]
 
+mod background;
+mod csv_format;
 pub mod engine;
 pub mod model;
 pub mod noise;

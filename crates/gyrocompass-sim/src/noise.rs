@@ -106,23 +106,48 @@ impl Ziggurat {
     }
 
     /// One standard normal deviate from `rng`.
-    #[inline]
+    ///
+    /// The first attempt's accept test (≈ 99 % of the draws) is inlined into the caller; the
+    /// wedge and the tail sit in [`Self::sample_rest`], out of line.
+    #[inline(always)]
     pub fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+        let bits = rng.next_u64();
+        let i = (bits & 0xff) as usize;
+        let u = Self::uniform_pm1(bits);
+        let x = u * self.x[i];
+        if x.abs() < self.x[i + 1] {
+            return x;
+        }
+        self.sample_rest(rng, i, u, x)
+    }
+
+    /// A uniform in [−1, 1) from the top 53 bits (independent of the layer's 8 low bits). The
+    /// 53-bit integer goes through `i64`, which converts in one instruction and to the same
+    /// double as `u64` (every integer below 2⁵³ is exact).
+    #[inline(always)]
+    fn uniform_pm1(bits: u64) -> f64 {
+        2.0 * (((bits >> 11) as i64) as f64 * (1.0 / (1u64 << 53) as f64)) - 1.0
+    }
+
+    /// The rest of [`Self::sample`] after the first attempt missed its layer's rectangle: that
+    /// attempt's tail or wedge test, then whole attempts again.
+    #[cold]
+    #[inline(never)]
+    fn sample_rest(&self, rng: &mut ChaCha8Rng, mut i: usize, mut u: f64, mut x: f64) -> f64 {
         loop {
-            let bits = rng.next_u64();
-            let i = (bits & 0xff) as usize;
-            // A uniform in [−1, 1) from the top 53 bits (independent of the layer's 8 low bits).
-            let u = 2.0 * ((bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)) - 1.0;
-            let x = u * self.x[i];
-            if x.abs() < self.x[i + 1] {
-                return x;
-            }
             if i == 0 {
                 return self.tail(rng, u < 0.0);
             }
             // Wedge: accept under the density.
             let y = self.f[i + 1] + (self.f[i] - self.f[i + 1]) * rng.random::<f64>();
             if y < libm::exp(-0.5 * x * x) {
+                return x;
+            }
+            let bits = rng.next_u64();
+            i = (bits & 0xff) as usize;
+            u = Self::uniform_pm1(bits);
+            x = u * self.x[i];
+            if x.abs() < self.x[i + 1] {
                 return x;
             }
         }
@@ -175,12 +200,25 @@ impl GaussMarkovProcess {
     #[inline]
     pub fn advance(&mut self, dt_s: f64, rng: &mut ChaCha8Rng) {
         let n = normal(rng);
+        self.advance_by(dt_s, n);
+    }
+
+    /// Advances by `dt_s` with the standard normal `n` already drawn: e^(−h/T) and the driving
+    /// σ of the regular step are the ones worked out in [`Self::new`].
+    #[inline]
+    pub fn advance_by(&mut self, dt_s: f64, n: f64) {
         if dt_s == self.step_s {
             self.value = self.decay * self.value + self.drive * n;
         } else {
-            let a = libm::exp(-dt_s / self.tau_s);
-            self.value = a * self.value + self.sigma * libm::sqrt(1.0 - a * a) * n;
+            self.advance_irregular(dt_s, n);
         }
+    }
+
+    /// A step other than the regular one (across a gap): its decay computed for it.
+    #[cold]
+    fn advance_irregular(&mut self, dt_s: f64, n: f64) {
+        let a = libm::exp(-dt_s / self.tau_s);
+        self.value = a * self.value + self.sigma * libm::sqrt(1.0 - a * a) * n;
     }
 }
 
@@ -202,7 +240,36 @@ pub const FLICKER_COMPONENTS_PER_DECADE: f64 = 3.0;
 /// The correlation times and common standard deviation of a bank of equal Gauss–Markov
 /// processes whose summed Allan deviation peaks at `floor_dph` inside [`tau_min_s`,
 /// `tau_max_s`]: a flicker (1/f) bias instability with that floor.
+///
+/// The bank is a pure function of its three arguments and costs about 8 000 `exp` calls (the
+/// peak search), more than simulating a 1 Hz cycle's slow processes: the last bank computed
+/// on each thread is kept and handed out again for the same arguments (Monte Carlo builds one
+/// power-on per run with the same model).
 pub fn flicker_bank(floor_dph: f64, tau_min_s: f64, tau_max_s: f64) -> (Vec<f64>, f64) {
+    type Bank = ([u64; 3], Vec<f64>, f64);
+    thread_local! {
+        static LAST: std::cell::RefCell<Option<Bank>> = const { std::cell::RefCell::new(None) };
+    }
+    let key = [
+        floor_dph.to_bits(),
+        tau_min_s.to_bits(),
+        tau_max_s.to_bits(),
+    ];
+    LAST.with(|last| {
+        let mut last = last.borrow_mut();
+        if let Some((k, taus, sigma)) = last.as_ref() {
+            if *k == key {
+                return (taus.clone(), *sigma);
+            }
+        }
+        let (taus, sigma) = compute_flicker_bank(floor_dph, tau_min_s, tau_max_s);
+        *last = Some((key, taus.clone(), sigma));
+        (taus, sigma)
+    })
+}
+
+/// [`flicker_bank`] without the cache.
+fn compute_flicker_bank(floor_dph: f64, tau_min_s: f64, tau_max_s: f64) -> (Vec<f64>, f64) {
     let decades = libm::log10(tau_max_s / tau_min_s);
     let count = (decades * FLICKER_COMPONENTS_PER_DECADE).round().max(1.0) as usize + 1;
     let ratio = libm::pow(tau_max_s / tau_min_s, 1.0 / (count - 1).max(1) as f64);

@@ -7,7 +7,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use crate::model::{Model, RippleShape};
-use crate::noise::{self, normal, stream, GaussMarkovProcess, Source};
+use crate::noise::{self, stream, GaussMarkovProcess, Source, Ziggurat};
 
 /// Step of the slow processes (bias instability, Gauss–Markov, random walk, temperature), s.
 pub const SLOW_STEP_S: f64 = 1.0;
@@ -40,16 +40,46 @@ impl Ripple {
     }
 }
 
+/// 2⁵²: every double of at least this magnitude is a whole number.
+const WHOLE_FROM: f64 = 4_503_599_627_370_496.0;
+
 /// Correctly rounded IEEE operations: the same on every platform (unlike the transcendental
-/// functions, which go through `libm`), and the hardware's instructions.
+/// functions, which go through `libm`).
+///
+/// `f64::round` and `f64::floor` are calls into the compiler's runtime on the x86-64 baseline
+/// (no SSE4.1 `roundsd`), three to four per output row. These give the same doubles, signed
+/// zeros included, from a truncating conversion: for |x| < 2⁵², t = trunc(x) is exact and so is
+/// x − t (Sterbenz), and t ± 1 is exact; larger values, infinities and NaN are returned as they
+/// are, as `round` and `floor` return them.
 #[inline]
 pub(crate) fn exact_round(x: f64) -> f64 {
-    x.round()
+    if x.abs() < WHOLE_FROM {
+        let t = x as i64 as f64;
+        let f = x - t;
+        let r = if f >= 0.5 {
+            t + 1.0
+        } else if f <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        };
+        // A zero result keeps the sign of x, as `round(-0.3)` = −0.
+        r.copysign(x)
+    } else {
+        x
+    }
 }
 
 #[inline]
 pub(crate) fn exact_floor(x: f64) -> f64 {
-    x.floor()
+    if x.abs() < WHOLE_FROM {
+        let t = x as i64 as f64;
+        let r = if x < t { t - 1.0 } else { t };
+        // Only 0 ≤ x < 1 and x = −0 give 0: `floor(-0.0)` = −0.
+        r.copysign(x)
+    } else {
+        x
+    }
 }
 
 #[inline]
@@ -118,6 +148,7 @@ pub(crate) struct Slow {
     gm_rng: ChaCha8Rng,
     rrw_rng: ChaCha8Rng,
     temp_rng: ChaCha8Rng,
+    zig: &'static Ziggurat,
 }
 
 impl Slow {
@@ -165,6 +196,7 @@ impl Slow {
             gm_rng,
             rrw_rng: stream(seed, index, Source::RateRandomWalk),
             temp_rng,
+            zig: Ziggurat::tables(),
         };
         slow.v1 = slow.current(start_s);
         slow.v0 = slow.v1;
@@ -185,17 +217,20 @@ impl Slow {
         [bias, temperature]
     }
 
+    /// One step of every slow process; each draws its normals from its own stream in the same
+    /// order as always (the bank's terms in turn), with the ziggurat's fast path inlined.
     fn step(&mut self, dt_s: f64) {
+        let z = self.zig;
         for g in &mut self.bank {
-            g.advance(dt_s, &mut self.flicker_rng);
+            g.advance_by(dt_s, z.sample(&mut self.flicker_rng));
         }
         for g in &mut self.extra {
-            g.advance(dt_s, &mut self.gm_rng);
+            g.advance_by(dt_s, z.sample(&mut self.gm_rng));
         }
         if self.rrw_per_rt_s > 0.0 {
-            self.rrw += self.rrw_per_rt_s * exact_sqrt(dt_s) * normal(&mut self.rrw_rng);
+            self.rrw += self.rrw_per_rt_s * exact_sqrt(dt_s) * z.sample(&mut self.rrw_rng);
         }
-        self.temp.advance(dt_s, &mut self.temp_rng);
+        self.temp.advance_by(dt_s, z.sample(&mut self.temp_rng));
     }
 
     #[inline]
@@ -225,9 +260,57 @@ impl Slow {
     }
 }
 
+/// Doubles of every magnitude from 10⁻¹⁰ to 10²⁹ and both signs, and quarter-integer ties, by
+/// a fixed linear congruential walk (two per step): inputs for the tests of the exact rounding
+/// and of the CSV formatting.
+#[cfg(test)]
+pub(crate) fn awkward_doubles(steps: usize) -> Vec<f64> {
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut values = Vec::with_capacity(2 * steps);
+    for _ in 0..steps {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let m = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        values.push(m * 10f64.powi(((state >> 3) % 40) as i32 - 10));
+        values.push(((state % 4_000_001) as f64 - 2e6) * 0.25);
+    }
+    values
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exact_round_and_floor_are_the_std_functions() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.499_999_999_999_999_94,
+            -0.499_999_999_999_999_94,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_497.0,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        values.extend(awkward_doubles(100_000));
+        for x in values {
+            assert_eq!(exact_round(x).to_bits(), x.round().to_bits(), "round {x:e}");
+            assert_eq!(exact_floor(x).to_bits(), x.floor().to_bits(), "floor {x:e}");
+        }
+        assert!(exact_round(f64::NAN).is_nan() && exact_floor(f64::NAN).is_nan());
+    }
 
     #[test]
     fn quantize_gives_short_decimals() {

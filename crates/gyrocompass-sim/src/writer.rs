@@ -1,12 +1,14 @@
 //! Writing a campaign as CSV logs in the format of `docs/log-format.md`, plus `truth.json`.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use gyrocompass_pipeline::source::columns;
 use gyrocompass_pipeline::Cyclogram;
 
+use crate::background::{FormatThread, WriteThread};
+use crate::csv_format::{push_fixed, push_int, OutBuf};
 use crate::engine::{simulate, Row, Sink};
 use crate::model::Model;
 use crate::truth::Truth;
@@ -61,14 +63,22 @@ const BUFFER_BYTES: usize = 1 << 20;
 
 /// A [`Sink`] that formats rows as CSV into any writer.
 pub struct CsvSink<W: Write> {
-    out: W,
-    buf: Vec<u8>,
+    out: Out<W>,
+    buf: OutBuf,
     columns: Columns,
     time_decimals: usize,
     counts: bool,
     /// Decimals of the rate when its quantization is a power of ten (fixed-point printing).
     rate_decimals: Option<usize>,
     header: String,
+}
+
+/// Where a [`CsvSink`]'s full buffers go.
+enum Out<W> {
+    /// Written by the simulating thread.
+    Here(W),
+    /// Handed to a writer thread.
+    Thread(WriteThread<W>),
 }
 
 /// Decimals of a quantization step that is 10⁻ᵈ (d in 0..=9).
@@ -125,8 +135,8 @@ impl<W: Write> CsvSink<W> {
         header.push_str(&names.join(","));
         header.push('\n');
         Self {
-            out,
-            buf: Vec::with_capacity(BUFFER_BYTES + 256),
+            out: Out::Here(out),
+            buf: OutBuf::with_capacity(BUFFER_BYTES + 256),
             columns,
             time_decimals,
             counts,
@@ -144,14 +154,25 @@ impl<W: Write> CsvSink<W> {
     /// Flushes everything and returns the writer.
     pub fn finish(mut self) -> Result<W, SimError> {
         self.flush_buf()?;
-        self.out.flush().map_err(SimError::write)?;
-        Ok(self.out)
+        match self.out {
+            Out::Here(mut out) => {
+                out.flush().map_err(SimError::write)?;
+                Ok(out)
+            }
+            Out::Thread(thread) => thread.finish(),
+        }
     }
 
     fn flush_buf(&mut self) -> Result<(), SimError> {
-        self.out.write_all(&self.buf).map_err(SimError::write)?;
-        self.buf.clear();
-        Ok(())
+        match &mut self.out {
+            Out::Here(out) => {
+                out.write_all(self.buf.as_slice())
+                    .map_err(SimError::write)?;
+                self.buf.clear();
+                Ok(())
+            }
+            Out::Thread(thread) => thread.send(&mut self.buf),
+        }
     }
 
     fn push_f64(&mut self, x: f64) {
@@ -167,59 +188,25 @@ impl<W: Write> CsvSink<W> {
     }
 }
 
-/// Powers of ten up to 10⁹.
-const POW10: [u64; 10] = [
-    1,
-    10,
-    100,
-    1_000,
-    10_000,
-    100_000,
-    1_000_000,
-    10_000_000,
-    100_000_000,
-    1_000_000_000,
-];
-
-/// Appends `x` rounded to `decimals` (≤ 9) decimals, fixed point.
-fn push_fixed(buf: &mut Vec<u8>, x: f64, decimals: usize) {
-    let scale = POW10[decimals];
-    let ticks = (x * scale as f64).round() as i64;
-    if ticks < 0 {
-        buf.push(b'-');
-    }
-    let ticks = ticks.unsigned_abs();
-    push_digits(buf, ticks / scale, 1);
-    if decimals > 0 {
-        buf.push(b'.');
-        push_digits(buf, ticks % scale, decimals);
+impl<W: Write> crate::background::Finish for CsvSink<W> {
+    fn finish(self) -> Result<(), SimError> {
+        CsvSink::finish(self).map(drop)
     }
 }
 
-/// Appends the decimal digits of `x`, zero-padded to at least `width`.
-fn push_digits(buf: &mut Vec<u8>, mut x: u64, width: usize) {
-    let mut tmp = [0u8; 20];
-    let mut i = tmp.len();
-    loop {
-        i -= 1;
-        tmp[i] = b'0' + (x % 10) as u8;
-        x /= 10;
-        if x == 0 {
-            break;
-        }
+impl<W: Write + Send + 'static> CsvSink<W> {
+    /// Writes into the writer on a thread of its own, so that the kernel's copy of the bytes
+    /// runs beside the simulation (the same bytes in the same order).
+    ///
+    /// # Errors
+    /// The operating system's, when it cannot start a thread.
+    fn in_background(self) -> std::io::Result<Self> {
+        let out = match self.out {
+            Out::Here(out) => Out::Thread(WriteThread::spawn(out)?),
+            thread @ Out::Thread(_) => thread,
+        };
+        Ok(Self { out, ..self })
     }
-    for _ in (tmp.len() - i)..width {
-        buf.push(b'0');
-    }
-    buf.extend_from_slice(&tmp[i..]);
-}
-
-/// Appends a signed integer.
-fn push_int(buf: &mut Vec<u8>, x: i64) {
-    if x < 0 {
-        buf.push(b'-');
-    }
-    push_digits(buf, x.unsigned_abs(), 1);
 }
 
 impl<W: Write> Sink for CsvSink<W> {
@@ -252,8 +239,7 @@ impl<W: Write> Sink for CsvSink<W> {
         }
         if self.columns.run {
             self.buf.push(b',');
-            self.buf
-                .extend_from_slice(row.power_on.to_string().as_bytes());
+            push_int(&mut self.buf, i64::from(row.power_on));
         }
         if self.columns.temperature {
             self.buf.push(b',');
@@ -277,7 +263,7 @@ struct DirSink<'a> {
     model: &'a Model,
     layout: Layout,
     comment: String,
-    current: Option<CsvSink<BufWriter<File>>>,
+    current: Option<FormatThread>,
     files: Vec<Vec<String>>,
 }
 
@@ -290,9 +276,15 @@ impl DirSink<'_> {
         })?;
         let mut columns = self.layout.columns;
         columns.run |= self.layout.single_file;
-        let mut sink = CsvSink::new(BufWriter::new(file), self.model, columns, &self.comment);
+        let thread_error = |source| SimError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        let mut sink = CsvSink::new(file, self.model, columns, &self.comment)
+            .in_background()
+            .map_err(thread_error)?;
         sink.write_header()?;
-        self.current = Some(sink);
+        self.current = Some(FormatThread::spawn(sink).map_err(thread_error)?);
         Ok(())
     }
 
@@ -410,12 +402,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn integers_and_times_format_exactly() {
-        let mut b = Vec::new();
-        push_int(&mut b, -1203);
-        b.push(b' ');
-        push_digits(&mut b, 7, 4);
-        assert_eq!(String::from_utf8(b).unwrap(), "-1203 0007");
+    fn times_format_exactly() {
         let mut model = crate::preset::ideal();
         model.output.rate_hz = 1000.0;
         let mut sink = CsvSink::new(Vec::new(), &model, Columns::default(), "");
@@ -423,15 +410,85 @@ mod tests {
         sink.push_time(0.0005);
         let text = String::from_utf8(sink.finish().unwrap()).unwrap();
         assert_eq!(text, "86399.99950.0005");
-        let mut b = Vec::new();
-        push_fixed(&mut b, -0.004, 2);
-        b.push(b' ');
-        push_fixed(&mut b, -28.78, 2);
-        b.push(b' ');
-        push_fixed(&mut b, 3.0, 0);
-        assert_eq!(String::from_utf8(b).unwrap(), "0.00 -28.78 3");
         assert_eq!(decimals_of(0.01), Some(2));
         assert_eq!(decimals_of(0.0), None);
         assert_eq!(decimals_of(0.25), None);
+    }
+
+    #[test]
+    fn the_writer_thread_writes_the_same_bytes() {
+        let model = crate::preset::cvg43_paper();
+        let rows: Vec<Row<'static>> = (0..300_000u32)
+            .map(|i| Row {
+                time_s: (f64::from(i) + 0.5) * 1e-3,
+                rate_dph: f64::from(i % 2000) * 0.01 - 10.0,
+                counts: None,
+                label: (i % 3 == 0).then_some("U1"),
+                table_azimuth_deg: 0.0,
+                table_elevation_deg: 0.0,
+                temperature_c: 21.0 + f64::from(i) * 1e-5,
+                power_on: 1,
+            })
+            .collect();
+        let write = |background: bool| {
+            let mut sink = CsvSink::new(Vec::new(), &model, Columns::default(), "test");
+            if background {
+                sink = sink.in_background().unwrap();
+            }
+            sink.write_header().unwrap();
+            for r in &rows {
+                sink.row(r).unwrap();
+            }
+            sink.finish().unwrap()
+        };
+        let (here, there) = (write(false), write(true));
+        assert!(here.len() > 3 * BUFFER_BYTES);
+        assert!(here == there);
+    }
+
+    /// A writer that fails after some bytes, like a full disk.
+    struct Full(usize);
+
+    impl Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.0 < buf.len() {
+                return Err(std::io::Error::other("no space left"));
+            }
+            self.0 -= buf.len();
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_write_error_on_the_writer_thread_is_returned() {
+        let model = crate::preset::cvg43_paper();
+        let row = Row {
+            time_s: 1.5,
+            rate_dph: -28.78,
+            counts: None,
+            label: Some("U2"),
+            table_azimuth_deg: 0.0,
+            table_elevation_deg: 0.0,
+            temperature_c: 21.0,
+            power_on: 1,
+        };
+        let mut sink = CsvSink::new(Full(3 * BUFFER_BYTES / 2), &model, Columns::default(), "")
+            .in_background()
+            .unwrap();
+        let mut error = None;
+        for _ in 0..1_000_000 {
+            if let Err(e) = sink.row(&row) {
+                error = Some(e);
+                break;
+            }
+        }
+        let error = match error {
+            Some(e) => e,
+            None => sink.finish().err().expect("the write fails"),
+        };
+        assert!(error.to_string().contains("no space left"), "{error}");
     }
 }
