@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use gyrocompass_pipeline::source::columns;
 use gyrocompass_pipeline::Cyclogram;
 
-use crate::background::{FormatThread, WriteThread};
+use crate::background::WriteThread;
 use crate::csv_format::{push_fixed, push_int, OutBuf};
 use crate::engine::{simulate, Row, Sink};
 use crate::model::Model;
@@ -188,12 +188,6 @@ impl<W: Write> CsvSink<W> {
     }
 }
 
-impl<W: Write> crate::background::Finish for CsvSink<W> {
-    fn finish(self) -> Result<(), SimError> {
-        CsvSink::finish(self).map(drop)
-    }
-}
-
 impl<W: Write + Send + 'static> CsvSink<W> {
     /// Writes into the writer on a thread of its own, so that the kernel's copy of the bytes
     /// runs beside the simulation (the same bytes in the same order).
@@ -263,7 +257,7 @@ struct DirSink<'a> {
     model: &'a Model,
     layout: Layout,
     comment: String,
-    current: Option<FormatThread>,
+    current: Option<CsvSink<File>>,
     files: Vec<Vec<String>>,
 }
 
@@ -284,7 +278,7 @@ impl DirSink<'_> {
             .in_background()
             .map_err(thread_error)?;
         sink.write_header()?;
-        self.current = Some(FormatThread::spawn(sink).map_err(thread_error)?);
+        self.current = Some(sink);
         Ok(())
     }
 
