@@ -56,15 +56,12 @@ pub(crate) fn exact_round(x: f64) -> f64 {
     if x.abs() < WHOLE_FROM {
         let t = x as i64 as f64;
         let f = x - t;
-        let r = if f >= 0.5 {
-            t + 1.0
-        } else if f <= -0.5 {
-            t - 1.0
-        } else {
-            t
-        };
+        // Selects rather than branches: the fraction of a noisy value is as likely to be above
+        // ½ as below, and a mispredicted branch costs more than the whole rounding.
+        let up = if f >= 0.5 { 1.0 } else { 0.0 };
+        let down = if f <= -0.5 { 1.0 } else { 0.0 };
         // A zero result keeps the sign of x, as `round(-0.3)` = −0.
-        r.copysign(x)
+        (t + up - down).copysign(x)
     } else {
         x
     }
@@ -74,9 +71,9 @@ pub(crate) fn exact_round(x: f64) -> f64 {
 pub(crate) fn exact_floor(x: f64) -> f64 {
     if x.abs() < WHOLE_FROM {
         let t = x as i64 as f64;
-        let r = if x < t { t - 1.0 } else { t };
+        let down = if x < t { 1.0 } else { 0.0 };
         // Only 0 ≤ x < 1 and x = −0 give 0: `floor(-0.0)` = −0.
-        r.copysign(x)
+        (t - down).copysign(x)
     } else {
         x
     }
