@@ -11,8 +11,8 @@
 use gyrocompass_core::units::RateUnit;
 use gyrocompass_pipeline::source::{columns, LogLayout, Sample, SampleSource, SkipLog};
 
-use crate::error::{InputError, InputErrorKind};
 use crate::log::{excerpt, MAX_ABS_RATE_DPH};
+use crate::{InputError, InputErrorKind};
 
 /// The columns of a record in memory; every given column has the length of `time_s`.
 #[derive(Debug, Clone, Copy)]

@@ -102,7 +102,7 @@ impl Calibration {
     /// Parses and validates calibration TOML.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, CalibrationError> {
         let cal: Calibration = toml::from_str(text).map_err(|e| {
-            let (path, message) = crate::cyclogram::toml_error(origin, text, &e);
+            let (path, message) = gyrocompass_pipeline::cyclogram::toml_error(origin, text, &e);
             CalibrationError::Parse { path, message }
         })?;
         cal.validate(origin)?;

@@ -7,8 +7,8 @@ use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
 use gyrocompass_pipeline::session::Session;
 use gyrocompass_pipeline::source::{LogLayout, Sample, SampleSource, SkipLog};
 
-use crate::error::InputError;
 use crate::log::LogReader;
+use crate::InputError;
 
 impl SampleSource for LogReader {
     fn name(&self) -> &str {

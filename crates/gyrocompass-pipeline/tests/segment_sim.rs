@@ -6,10 +6,12 @@
 
 use gyrocompass_pipeline::segment::inferred::{InferredOptions, InferredSegmenter};
 use gyrocompass_pipeline::segment::{FoundDwell, Segmenter};
-use gyrocompass_pipeline::source::Sample;
 use gyrocompass_pipeline::{Cyclogram, InputError};
-use gyrocompass_sim::engine::{simulate, Row, Sink};
-use gyrocompass_sim::{preset, SimError};
+use gyrocompass_sim::engine::simulate;
+use gyrocompass_sim::preset;
+
+mod common;
+use common::{Collect, Keep};
 
 /// Largest error of a found boundary against the simulator's labels, s: 1 s bins (±1 bin) plus
 /// the 3 s of settling after every move (unlabelled in the truth, but static and so invisible
@@ -17,65 +19,6 @@ use gyrocompass_sim::{preset, SimError};
 /// pulls a record's first or last dwell, whose other end is not seen (measured 6 s at most over
 /// these seeds; the segmenter trims such dwells by half the smoothing length more).
 const BOUNDARY_TOLERANCE_S: f64 = 6.0;
-
-/// A labelled stretch of the simulated log.
-#[derive(Debug, Clone, PartialEq)]
-struct TrueDwell {
-    label: String,
-    start_s: f64,
-    end_s: f64,
-}
-
-/// Collects the rows as samples without labels, and the labels as the truth.
-#[derive(Default)]
-struct Collect {
-    samples: Vec<Sample>,
-    truth: Vec<TrueDwell>,
-    power_on: usize,
-    interval_s: f64,
-}
-
-impl Sink for Collect {
-    fn begin_power_on(&mut self, power_on: u32) -> Result<(), SimError> {
-        self.power_on = power_on as usize;
-        Ok(())
-    }
-
-    fn row(&mut self, row: &Row<'_>) -> Result<(), SimError> {
-        if let Some(prev) = self.samples.last() {
-            self.interval_s = row.time_s - prev.time_s;
-        }
-        match (row.label, self.truth.last_mut()) {
-            (Some(l), Some(last))
-                if last.label == l && row.time_s - last.end_s < 1.5 * self.interval_s.max(1e-3) =>
-            {
-                last.end_s = row.time_s;
-            }
-            (Some(l), _) => self.truth.push(TrueDwell {
-                label: l.to_string(),
-                start_s: row.time_s,
-                end_s: row.time_s,
-            }),
-            (None, _) => {}
-        }
-        self.samples.push(Sample {
-            line: self.samples.len() as u64 + 2,
-            time_s: row.time_s,
-            rate_dph: row.rate_dph,
-            position: None,
-            table_azimuth_deg: None,
-            table_elevation_deg: None,
-            run: Some(self.power_on),
-            temperature_c: Some(row.temperature_c),
-            tilt: None,
-        });
-        Ok(())
-    }
-
-    fn end_power_on(&mut self) -> Result<(), SimError> {
-        Ok(())
-    }
-}
 
 fn run(rate_hz: f64, power_ons: u32, cycles: u32, seed: u64) -> (Vec<FoundDwell>, Collect) {
     let (found, sink) = run_preset(
@@ -103,7 +46,7 @@ fn run_preset(
     model.campaign.power_ons = power_ons;
     model.campaign.cycles_per_power_on = cycles;
     let cyclogram = Cyclogram::paper();
-    let mut sink = Collect::default();
+    let mut sink = Collect::keeping(Keep::Run);
     simulate(&model, &cyclogram, seed, &mut sink).unwrap();
     let mut seg = InferredSegmenter::new(&cyclogram, options, "sim.csv").unwrap();
     let mut out = Vec::new();

@@ -4,10 +4,12 @@
 
 use gyrocompass_pipeline::segment::table::{TableOptions, TableSegmenter};
 use gyrocompass_pipeline::segment::{FoundDwell, SegmentationMode, Segmenter};
-use gyrocompass_pipeline::source::Sample;
 use gyrocompass_pipeline::Cyclogram;
-use gyrocompass_sim::engine::{simulate, Row, Sink};
-use gyrocompass_sim::{preset, SimError};
+use gyrocompass_sim::engine::simulate;
+use gyrocompass_sim::preset;
+
+mod common;
+use common::{Collect, Keep};
 
 /// Rows a found dwell may have before its labelled start, s: the simulator leaves the 3 s of
 /// settling after a move unlabelled while the table is already at rest there, and the table
@@ -19,72 +21,17 @@ const SETTLE_S: f64 = 3.0;
 /// acceleration (a 90° move in 10 s, a quarter of it accelerating: a ≈ 4.8 °/s²).
 const MOVE_START_S: f64 = 0.2;
 
-/// A labelled stretch of the simulated log.
-#[derive(Debug, Clone, PartialEq)]
-struct TrueDwell {
-    label: String,
-    start_s: f64,
-    end_s: f64,
-}
-
-#[derive(Default)]
-struct Collect {
-    samples: Vec<Sample>,
-    truth: Vec<TrueDwell>,
-    interval_s: f64,
-    drop_elevation: bool,
-}
-
-impl Sink for Collect {
-    fn begin_power_on(&mut self, _power_on: u32) -> Result<(), SimError> {
-        Ok(())
-    }
-
-    fn row(&mut self, row: &Row<'_>) -> Result<(), SimError> {
-        if let Some(prev) = self.samples.last() {
-            self.interval_s = row.time_s - prev.time_s;
-        }
-        let gap = 1.5 * self.interval_s.max(1e-3);
-        match (row.label, self.truth.last_mut()) {
-            (Some(l), Some(last)) if last.label == l && row.time_s - last.end_s < gap => {
-                last.end_s = row.time_s;
-            }
-            (Some(l), _) => self.truth.push(TrueDwell {
-                label: l.to_string(),
-                start_s: row.time_s,
-                end_s: row.time_s,
-            }),
-            (None, _) => {}
-        }
-        self.samples.push(Sample {
-            line: self.samples.len() as u64 + 2,
-            time_s: row.time_s,
-            rate_dph: row.rate_dph,
-            position: None,
-            table_azimuth_deg: Some(row.table_azimuth_deg),
-            table_elevation_deg: (!self.drop_elevation).then_some(row.table_elevation_deg),
-            run: None,
-            temperature_c: Some(row.temperature_c),
-            tilt: None,
-        });
-        Ok(())
-    }
-
-    fn end_power_on(&mut self) -> Result<(), SimError> {
-        Ok(())
-    }
-}
-
 fn simulated(rate_hz: f64, cycles: u32, cyclogram: &Cyclogram, drop_elevation: bool) -> Collect {
     let mut model = preset::cvg43_paper();
     model.output.rate_hz = rate_hz;
     model.output.internal_rate_hz = model.output.internal_rate_hz.max(rate_hz);
     model.campaign.power_ons = 1;
     model.campaign.cycles_per_power_on = cycles;
-    let mut sink = Collect {
-        drop_elevation,
-        ..Collect::default()
-    };
+    let mut sink = Collect::keeping(if drop_elevation {
+        Keep::TableAzimuth
+    } else {
+        Keep::TableAngles
+    });
     simulate(&model, cyclogram, 11, &mut sink).unwrap();
     sink
 }

@@ -33,7 +33,7 @@ use parse::{Batch, Delivery, Item, RowParser, RunField};
 
 use gyrocompass_core::units::RateUnit;
 
-use crate::error::{InputError, InputErrorKind};
+use crate::{InputError, InputErrorKind};
 
 pub use gyrocompass_pipeline::source::{
     columns, LogLayout, LogOptions, Sample, SkipLog, TiltColumns, TiltReading, TimeUnit,

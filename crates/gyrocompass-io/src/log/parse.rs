@@ -11,7 +11,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::Arc;
 
 use super::{read_more, Columns};
-use crate::error::InputErrorKind;
+use crate::InputErrorKind;
 use gyrocompass_pipeline::source::{TiltColumns, TiltReading};
 
 /// A field of the `run` column: a byte range of the block, or (from a quoted line) an owned copy.
