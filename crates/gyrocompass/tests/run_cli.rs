@@ -177,6 +177,56 @@ fn wait_for_event(dir: &Path, child: &mut Child, pred: impl Fn(&Value) -> bool) 
 }
 
 #[test]
+fn max_gap_reaches_the_live_dwells_and_the_process_command_it_suggests() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("live-run");
+    let d = dir.to_str().unwrap();
+    let out = run(&[
+        "run",
+        "--gyro",
+        "sim",
+        "--table",
+        "sim",
+        "--speed",
+        "1000",
+        "-o",
+        d,
+        "--cycles",
+        "1",
+        "--max-gap",
+        "3",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("gyrocompass process {d}/raw.csv --max-gap 3")),
+        "{stdout}"
+    );
+    let live = assert_process_agrees(&dir, &["--max-gap", "3"]);
+    assert_eq!(live["cycles"][0]["complete"], true);
+    // A gap that is not a positive number of seconds is bad usage, as in `process`.
+    let other = tmp.path().join("other");
+    let bad = run(&[
+        "run",
+        "--gyro",
+        "sim",
+        "--table",
+        "sim",
+        "-o",
+        other.to_str().unwrap(),
+        "--max-gap",
+        "0",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(stderr.contains("--max-gap"), "{stderr}");
+}
+
+#[test]
 fn simulated_bench_equals_process_on_its_journal_and_finds_the_truth() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("live-run");

@@ -115,6 +115,10 @@ pub struct RunArgs {
     /// Wait after the table reports in position (manual: after Enter) before the dwell, seconds.
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     pub settle: f64,
+    /// Longest gap in time accepted inside a dwell, seconds (as `process`): a gyro that delivers
+    /// in bursts; default: a gap (an interval over 2.5× the median) refuses the dwell.
+    #[arg(long, value_name = "SECONDS")]
+    pub max_gap: Option<f64>,
     /// NMEA 0183 heading output (repeatable): udp://HOST:PORT, tcp-listen://HOST:PORT, serial:PATH?baud=.
     #[arg(long, value_name = "URI")]
     pub nmea: Vec<String>,
@@ -164,6 +168,7 @@ impl RunArgs {
         p.reduction = self.reduction;
         p.dwell_sigma = self.dwell_sigma;
         p.latitude_form = self.latitude_form;
+        p.max_gap = self.max_gap;
         Ok(p)
     }
 
@@ -208,6 +213,9 @@ impl RunArgs {
         }
         if self.latitude_form != LatitudeFormArg::Physical {
             f += " --latitude-form typeset";
+        }
+        if let Some(g) = self.max_gap {
+            f += &format!(" --max-gap {g}");
         }
         f
     }
