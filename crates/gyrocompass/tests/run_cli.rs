@@ -495,9 +495,12 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
         .unwrap_or(0.0);
     // Every row is handed to the OS as it is written, before its progress line: nothing the
     // child reported is lost, and what it did not report yet is less than one progress period
-    // (1 s of instrument time).
+    // (1 s of instrument time). The two times are read back from two texts of the same sample
+    // (seen: 98.49999999999999 in raw.csv, 98.5 in the progress line), so they are compared to
+    // 1 µs, far below the 1 s between samples: a lost row would be a whole second short.
+    const SAME_SAMPLE_S: f64 = 1e-6;
     assert!(
-        last_row_s >= last_progress_s,
+        last_row_s >= last_progress_s - SAME_SAMPLE_S,
         "lost: last row {last_row_s} s, last reported sample {last_progress_s} s"
     );
     let mut resumed = args.to_vec();
