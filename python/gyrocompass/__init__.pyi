@@ -77,7 +77,12 @@ def process(
     rate_unit: Optional[str] = None,
     rate_scale: float = 1.0,
 ) -> ProcessResult:
-    """The document of ``gyrocompass process --format json``."""
+    """The document of ``gyrocompass process --format json``.
+
+    A mapping source has ``time_s``, one of ``rate_dph``/``rate_dps``/``rate_radps``, and
+    optionally ``position``, ``table_azimuth_deg``, ``table_elevation_deg``, ``run``,
+    ``temperature_c`` and one tilt pair, ``accel_along_mps2`` + ``accel_cross_mps2`` or
+    ``base_tilt_x_deg`` + ``base_tilt_y_deg`` (checked as the log's columns are)."""
 
 def cycles_frame(result: Mapping[str, Any]) -> Any:
     """The cycles of a :func:`process` result as a pandas DataFrame."""

@@ -43,6 +43,9 @@ struct ArrayInput<'py> {
     table_elevation_deg: Option<Floats<'py>>,
     run: Option<(Vec<usize>, Vec<String>)>,
     temperature_c: Option<Floats<'py>>,
+    /// The tilt columns, in the log's order: `accel_along_mps2`, `accel_cross_mps2`,
+    /// `base_tilt_x_deg`, `base_tilt_y_deg` (the source checks the pairs).
+    tilt: [Option<Floats<'py>>; 4],
 }
 
 /// Whether `value` is a mapping of columns (a dict, a DataFrame, anything with `keys`).
@@ -99,6 +102,12 @@ fn array_input<'py>(map: &Bound<'py, PyAny>) -> Result<ArrayInput<'py>> {
         table_elevation_deg: opt(c::TABLE_ELEVATION_DEG)?,
         run: column(map, c::RUN)?.map(|v| runs(&v, c::RUN)).transpose()?,
         temperature_c: opt(c::TEMPERATURE_C)?,
+        tilt: [
+            opt(c::ACCEL_ALONG_MPS2)?,
+            opt(c::ACCEL_CROSS_MPS2)?,
+            opt(c::BASE_TILT_X_DEG)?,
+            opt(c::BASE_TILT_Y_DEG)?,
+        ],
     })
 }
 
@@ -191,6 +200,10 @@ fn prepare<'a>(inputs: &'a [Input<'_>]) -> Vec<Prepared<'a>> {
                 run: a.run.as_ref().map(|r| r.0.as_slice()),
                 run_names: a.run.as_ref().map_or(&[], |r| r.1.as_slice()),
                 temperature_c: a.temperature_c.as_ref().map(Floats::as_slice),
+                accel_along_mps2: a.tilt[0].as_ref().map(Floats::as_slice),
+                accel_cross_mps2: a.tilt[1].as_ref().map(Floats::as_slice),
+                base_tilt_x_deg: a.tilt[2].as_ref().map(Floats::as_slice),
+                base_tilt_y_deg: a.tilt[3].as_ref().map(Floats::as_slice),
             }),
         })
         .collect()
@@ -480,8 +493,11 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
 ///     source: a log file (str or os.PathLike), a mapping of columns (a dict of arrays or a
 ///         pandas DataFrame with ``time_s``, one of ``rate_dph``/``rate_dps``/``rate_radps``,
 ///         and optionally ``position`` (str or None), ``table_azimuth_deg``,
-///         ``table_elevation_deg``, ``run``, ``temperature_c``; NaN is an empty field), or a
-///         list of these (each one a source, as the CLI's several LOG arguments).
+///         ``table_elevation_deg``, ``run``, ``temperature_c`` and one tilt pair,
+///         ``accel_along_mps2`` + ``accel_cross_mps2`` or ``base_tilt_x_deg`` +
+///         ``base_tilt_y_deg``; NaN is an empty field), or a list of these (each one a source,
+///         as the CLI's several LOG arguments). The tilt pair follows the log's rules: both
+///         columns or neither, one pair only, and on each row both values or neither.
 ///     The keyword arguments are the CLI's options (``--latitude`` is ``latitude_deg``,
 ///     ``--settle`` is ``settle_s`` and so on; see docs/python.md).
 ///

@@ -138,3 +138,47 @@ def test_bad_arguments_are_type_errors():
         g.process(str(EXAMPLE), settle_s="ten")
     with pytest.raises(FileNotFoundError, match="no/such.csv: no such file"):
         g.process("no/such.csv")
+
+
+def _log_columns(path):
+    """A simulated log's columns as NumPy arrays (position: str or None)."""
+    lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    table = np.genfromtxt(lines, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    columns = {name: table[name] for name in table.dtype.names}
+    columns["position"] = [p or None for p in columns["position"].tolist()]
+    return columns
+
+
+def test_tilt_arrays_give_the_numbers_of_the_log(cli, tmp_path):
+    r = cli.run(
+        "simulate", "--preset", "cvg43-paper", "--tilt-sensor", "accelerometer", "-o", tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    logs = sorted(tmp_path.glob("power-on-*.csv"))
+    assert len(logs) == 2
+    expected = cli.json("process", *logs, "--latitude", "50.429")
+    sources = [_log_columns(p) for p in logs]
+    assert {"accel_along_mps2", "accel_cross_mps2"} <= set(sources[0])
+    got = g.process(sources, latitude_deg=50.429)
+    layouts = [f["layout"] for f in got["input"]["files"]]
+    assert layouts == [f["layout"] for f in expected["input"]["files"]]
+    assert [l["tilt_columns"] for l in layouts] == ["accel", "accel"]
+    assert strip_lines(got) == strip_lines(expected)
+    assert all(c["tilt"] is not None for c in got["cycles"])
+    # Without the pair the numbers differ: the tilt is used.
+    for s in sources:
+        del s["accel_along_mps2"], s["accel_cross_mps2"]
+    assert strip_lines(g.process(sources, latitude_deg=50.429)) != strip_lines(expected)
+
+
+def test_half_a_tilt_pair_is_the_cli_error(cli, tmp_path):
+    frame = pd.read_csv(EXAMPLE, comment="#")
+    frame["base_tilt_x_deg"] = 0.01
+    path = tmp_path / "half.csv"
+    frame.to_csv(path, index=False, float_format="%.17g")
+    code, message = cli.error("process", path)
+    assert code == 1
+    assert message == f"{path}: the header has base_tilt_x_deg but not base_tilt_y_deg: tilt columns come in pairs"
+    with pytest.raises(ValueError) as e:
+        g.process(frame)
+    assert str(e.value) == message.replace(str(path), "arrays")

@@ -6,12 +6,17 @@
 //! A row is named `NAME:ROW:COLUMN` in messages: `ROW` is the 1-based row (array index + 1),
 //! `COLUMN` the 1-based place of the column among those given, in the log's column order
 //! (`time_s`, the rate, `position`, `table_azimuth_deg`, `table_elevation_deg`, `run`,
-//! `temperature_c`). A NaN in an optional numeric column is an empty field.
+//! `temperature_c`, then the tilt pair: `accel_along_mps2`, `accel_cross_mps2` or
+//! `base_tilt_x_deg`, `base_tilt_y_deg`). A NaN in an optional numeric column is an empty field.
+//! The tilt pair follows the log's rules with its messages: both columns of a pair and one pair
+//! only, and on each row both values or neither, each within its sensor's range.
 
 use gyrocompass_core::units::RateUnit;
-use gyrocompass_pipeline::source::{columns, LogLayout, Sample, SampleSource, SkipLog};
+use gyrocompass_pipeline::source::{
+    columns, LogLayout, Sample, SampleSource, SkipLog, TiltColumns,
+};
 
-use crate::log::{excerpt, MAX_ABS_RATE_DPH};
+use crate::log::{excerpt, tilt_columns, tilt_pair, MAX_ABS_RATE_DPH};
 use crate::{InputError, InputErrorKind};
 
 /// The columns of a record in memory; every given column has the length of `time_s`.
@@ -35,6 +40,54 @@ pub struct Columns<'a> {
     pub run_names: &'a [String],
     /// Temperatures, °C.
     pub temperature_c: Option<&'a [f64]>,
+    /// Accelerometer on the mount along the sensitive axis, m/s² (a pair with
+    /// `accel_cross_mps2`).
+    pub accel_along_mps2: Option<&'a [f64]>,
+    /// Accelerometer on the mount, horizontal 90° clockwise of the sensitive axis, m/s².
+    pub accel_cross_mps2: Option<&'a [f64]>,
+    /// Inclinometer on the base towards θ = 0, degrees (a pair with `base_tilt_y_deg`).
+    pub base_tilt_x_deg: Option<&'a [f64]>,
+    /// Inclinometer on the base towards θ = 90°, degrees.
+    pub base_tilt_y_deg: Option<&'a [f64]>,
+}
+
+/// The tilt pair given: its sensor, and each column's values, place and name.
+#[derive(Debug, Clone, Copy)]
+struct TiltArrays<'a> {
+    kind: TiltColumns,
+    values: [&'a [f64]; 2],
+    places: [usize; 2],
+    names: [&'static str; 2],
+}
+
+/// The place of each column given (1-based), in the log's column order.
+fn places(c: &Columns<'_>) -> Places {
+    let mut place = 2;
+    let mut next = |present: bool| {
+        if present {
+            place += 1;
+        }
+        place
+    };
+    let position = next(c.position.is_some());
+    let table_azimuth = next(c.table_azimuth_deg.is_some());
+    let table_elevation = next(c.table_elevation_deg.is_some());
+    next(c.run.is_some());
+    let temperature = next(c.temperature_c.is_some());
+    let tilt = [
+        (columns::ACCEL_ALONG_MPS2, c.accel_along_mps2),
+        (columns::ACCEL_CROSS_MPS2, c.accel_cross_mps2),
+        (columns::BASE_TILT_X_DEG, c.base_tilt_x_deg),
+        (columns::BASE_TILT_Y_DEG, c.base_tilt_y_deg),
+    ]
+    .map(|(name, v)| (name, v.is_some().then(|| next(true))));
+    Places {
+        position,
+        table_azimuth,
+        table_elevation,
+        temperature,
+        tilt,
+    }
 }
 
 /// A [`SampleSource`] over [`Columns`].
@@ -50,6 +103,8 @@ pub struct ArraySource<'a> {
     last_time_s: Option<f64>,
     skipped: SkipLog,
     runs: Vec<String>,
+    places: Places,
+    tilt: Option<TiltArrays<'a>>,
 }
 
 /// Place of each column among those given (1-based), in the log's column order.
@@ -59,6 +114,8 @@ struct Places {
     table_azimuth: usize,
     table_elevation: usize,
     temperature: usize,
+    /// The tilt columns given, in the log's order, each with its place.
+    tilt: [(&'static str, Option<usize>); 4],
 }
 
 impl<'a> ArraySource<'a> {
@@ -67,8 +124,9 @@ impl<'a> ArraySource<'a> {
     /// counted skips.
     ///
     /// # Errors
-    /// [`InputErrorKind::Invalid`] for columns of different lengths or an index of `run`
-    /// beyond `run_names`, [`InputErrorKind::Empty`] for no rows.
+    /// [`InputErrorKind::Invalid`] for columns of different lengths, one column of a tilt pair
+    /// without the other or both pairs, or an index of `run` beyond `run_names`,
+    /// [`InputErrorKind::Empty`] for no rows.
     pub fn new(
         name: &str,
         columns: Columns<'a>,
@@ -99,6 +157,22 @@ impl<'a> ArraySource<'a> {
                 columns::TEMPERATURE_C,
                 columns.temperature_c.map(<[_]>::len),
             ),
+            (
+                columns::ACCEL_ALONG_MPS2,
+                columns.accel_along_mps2.map(<[_]>::len),
+            ),
+            (
+                columns::ACCEL_CROSS_MPS2,
+                columns.accel_cross_mps2.map(<[_]>::len),
+            ),
+            (
+                columns::BASE_TILT_X_DEG,
+                columns.base_tilt_x_deg.map(<[_]>::len),
+            ),
+            (
+                columns::BASE_TILT_Y_DEG,
+                columns.base_tilt_y_deg.map(<[_]>::len),
+            ),
         ];
         for (column, len) in lengths {
             if let Some(len) = len.filter(|&l| l != n) {
@@ -108,6 +182,32 @@ impl<'a> ArraySource<'a> {
                 )));
             }
         }
+        let places = places(&columns);
+        let find = |column: &str| {
+            places
+                .tilt
+                .iter()
+                .find(|(name, _)| *name == column)
+                .and_then(|&(_, place)| place)
+        };
+        let tilt = tilt_columns(name, &find)?.map(|(kind, a, b)| {
+            let (names, values) = match kind {
+                TiltColumns::Accel => (
+                    [columns::ACCEL_ALONG_MPS2, columns::ACCEL_CROSS_MPS2],
+                    [columns.accel_along_mps2, columns.accel_cross_mps2],
+                ),
+                TiltColumns::Inclinometer => (
+                    [columns::BASE_TILT_X_DEG, columns::BASE_TILT_Y_DEG],
+                    [columns.base_tilt_x_deg, columns.base_tilt_y_deg],
+                ),
+            };
+            TiltArrays {
+                kind,
+                values: values.map(|v| v.unwrap_or_default()),
+                places: [a, b],
+                names,
+            }
+        });
         if n == 0 {
             return Err(InputError::file(name, InputErrorKind::Empty));
         }
@@ -134,7 +234,7 @@ impl<'a> ArraySource<'a> {
             has_run: columns.run.is_some(),
             has_temperature: columns.temperature_c.is_some(),
             ignored_columns: Vec::new(),
-            tilt_columns: None,
+            tilt_columns: tilt.map(|t| t.kind),
         };
         Ok(Self {
             name: name.to_string(),
@@ -147,29 +247,9 @@ impl<'a> ArraySource<'a> {
             last_time_s: None,
             skipped: SkipLog::default(),
             runs: Vec::new(),
+            places,
+            tilt,
         })
-    }
-
-    fn places(&self) -> Places {
-        let c = &self.columns;
-        let mut place = 2;
-        let mut next = |present: bool| {
-            if present {
-                place += 1;
-            }
-            place
-        };
-        let position = next(c.position.is_some());
-        let table_azimuth = next(c.table_azimuth_deg.is_some());
-        let table_elevation = next(c.table_elevation_deg.is_some());
-        next(c.run.is_some());
-        let temperature = next(c.temperature_c.is_some());
-        Places {
-            position,
-            table_azimuth,
-            table_elevation,
-            temperature,
-        }
     }
 
     /// Row `i` checked, as the log reader checks a parsed row.
@@ -177,7 +257,7 @@ impl<'a> ArraySource<'a> {
         let c = self.columns;
         let line = i as u64 + 1;
         let at = |column: usize, kind| InputError::at(&self.name, line, Some(column), kind);
-        let places = self.places();
+        let places = self.places;
         let time_s = c.time_s[i];
         if !time_s.is_finite() {
             return Err(at(1, InputErrorKind::NonFinite(columns::TIME_S.into())));
@@ -232,6 +312,18 @@ impl<'a> ArraySource<'a> {
             columns::TABLE_ELEVATION_DEG,
         )?;
         let temperature_c = optional(c.temperature_c, places.temperature, columns::TEMPERATURE_C)?;
+        let tilt = match self.tilt {
+            None => None,
+            Some(t) => tilt_pair(
+                t.kind,
+                [
+                    optional(Some(t.values[0]), t.places[0], t.names[0])?,
+                    optional(Some(t.values[1]), t.places[1], t.names[1])?,
+                ],
+                t.names,
+            )
+            .map_err(|(second, kind)| at(t.places[usize::from(second)], kind))?,
+        };
         if let Some(previous_s) = self.last_time_s {
             let kind = if time_s == previous_s {
                 Some(InputErrorKind::DuplicateTime { time_s })
@@ -263,7 +355,7 @@ impl<'a> ArraySource<'a> {
             table_elevation_deg,
             run,
             temperature_c,
-            tilt: None,
+            tilt,
         })
     }
 }
@@ -321,6 +413,10 @@ mod tests {
             run: None,
             run_names: &[],
             temperature_c: None,
+            accel_along_mps2: None,
+            accel_cross_mps2: None,
+            base_tilt_x_deg: None,
+            base_tilt_y_deg: None,
         }
     }
 
@@ -362,5 +458,66 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("rate_dph has 1 rows where time_s has 2"), "{e}");
+    }
+
+    #[test]
+    fn tilt_pairs_follow_the_log_rules() {
+        use gyrocompass_pipeline::source::TiltReading;
+        let labels = vec!["U1".to_string()];
+        let t = [0.5, 1.5, 2.5, 3.5];
+        let r = [1.0; 4];
+        let along = [0.1, f64::NAN, 0.2, 200.0];
+        let cross = [0.3, f64::NAN, f64::NAN, 0.0];
+        let err = |c: Columns<'_>| {
+            ArraySource::new("arrays", c, &labels, 1.0, false)
+                .unwrap_err()
+                .to_string()
+        };
+        let mut c = columns(&t, &r);
+        c.accel_along_mps2 = Some(&along);
+        let e = err(c);
+        assert!(
+            e.contains("has accel_along_mps2 but not accel_cross_mps2: tilt columns come in pairs"),
+            "{e}"
+        );
+        c.accel_cross_mps2 = Some(&cross);
+        c.base_tilt_x_deg = Some(&along);
+        c.base_tilt_y_deg = Some(&cross);
+        let e = err(c);
+        assert!(e.contains("both accelerometer and inclinometer"), "{e}");
+        c.base_tilt_x_deg = None;
+        c.base_tilt_y_deg = None;
+        c.temperature_c = Some(&r);
+        let mut s = ArraySource::new("arrays", c, &labels, 1.0, false).unwrap();
+        assert_eq!(s.layout().tilt_columns, Some(TiltColumns::Accel));
+        assert_eq!(
+            s.next_sample().unwrap().unwrap().tilt,
+            Some(TiltReading::Accel {
+                along_mps2: 0.1,
+                cross_mps2: 0.3
+            })
+        );
+        assert_eq!(s.next_sample().unwrap().unwrap().tilt, None);
+        let e = s.next_sample().unwrap_err().to_string();
+        assert!(e.starts_with("arrays:3:5: "), "{e}");
+        assert!(e.contains("accel_cross_mps2"), "{e}");
+        let mut c = columns(&t[3..], &r[3..]);
+        c.accel_along_mps2 = Some(&along[3..]);
+        c.accel_cross_mps2 = Some(&cross[3..]);
+        let mut s = ArraySource::new("arrays", c, &labels, 1.0, false).unwrap();
+        let e = s.next_sample().unwrap_err().to_string();
+        assert!(e.starts_with("arrays:1:3: "), "{e}");
+        assert!(
+            e.contains("column accel_along_mps2: 200 m/s² is beyond"),
+            "{e}"
+        );
+        let x = [95.0];
+        let mut c = columns(&t[..1], &r[..1]);
+        c.base_tilt_x_deg = Some(&cross[..1]);
+        c.base_tilt_y_deg = Some(&x);
+        let mut s = ArraySource::new("arrays", c, &labels, 1.0, false).unwrap();
+        let e = s.next_sample().unwrap_err().to_string();
+        assert!(e.starts_with("arrays:1:4: "), "{e}");
+        assert!(e.contains("not within (−90°, 90°)"), "{e}");
     }
 }

@@ -23,6 +23,8 @@
 
 mod parse;
 
+pub(crate) use parse::tilt_pair;
+
 use std::fs::File;
 use std::io::Read;
 use std::path::Path;
@@ -577,7 +579,7 @@ fn resolve_columns(
 
 /// The tilt sensor's pair of columns, if the header has one: both columns of a pair, and one pair
 /// only (docs/log-format.md, "Measured tilt").
-fn tilt_columns(
+pub(crate) fn tilt_columns(
     path: &str,
     find: &dyn Fn(&str) -> Option<usize>,
 ) -> Result<Option<(TiltColumns, usize, usize)>, InputError> {

@@ -639,27 +639,12 @@ impl RowParser {
             let temperature_c = optional(c.temperature)?;
             let tilt = match c.tilt {
                 None => None,
-                Some((kind, ca, cb)) => match (optional(Some(ca))?, optional(Some(cb))?) {
-                    (None, None) => None,
-                    (Some(_), None) => {
-                        return Err((cb, InputErrorKind::EmptyField(self.names[cb].clone())))
-                    }
-                    (None, Some(_)) => {
-                        return Err((ca, InputErrorKind::EmptyField(self.names[ca].clone())))
-                    }
-                    (Some(a), Some(b)) => {
-                        Some(tilt_reading(kind, a, b).map_err(|(second, reason)| {
-                            let col = if second { cb } else { ca };
-                            (
-                                col,
-                                InputErrorKind::Invalid(format!(
-                                    "column {}: {reason}",
-                                    excerpt(&self.names[col])
-                                )),
-                            )
-                        })?)
-                    }
-                },
+                Some((kind, ca, cb)) => tilt_pair(
+                    kind,
+                    [optional(Some(ca))?, optional(Some(cb))?],
+                    [&self.names[ca], &self.names[cb]],
+                )
+                .map_err(|(second, kind)| (if second { cb } else { ca }, kind))?,
             };
             let run = c.run.and_then(|col| {
                 let (a, b) = ranges[col];
@@ -699,6 +684,32 @@ impl RowParser {
 /// The largest |reading| of an accelerometer column accepted, m/s²: 10 g. A static table reads
 /// about 1 g; far more is a column in another unit.
 pub const MAX_ABS_ACCEL_MPS2: f64 = 98.066_5;
+
+/// One row's tilt pair (`None`: an empty field) under its columns' `names`: both values or
+/// neither, each within its sensor's range. The error says which of the two is bad (`true`: the
+/// second) and why, as the log reader reports it.
+pub(crate) fn tilt_pair(
+    kind: TiltColumns,
+    values: [Option<f64>; 2],
+    names: [&str; 2],
+) -> Result<Option<TiltReading>, (bool, InputErrorKind)> {
+    match values {
+        [None, None] => Ok(None),
+        [Some(_), None] => Err((true, InputErrorKind::EmptyField(names[1].to_string()))),
+        [None, Some(_)] => Err((false, InputErrorKind::EmptyField(names[0].to_string()))),
+        [Some(a), Some(b)] => tilt_reading(kind, a, b)
+            .map(Some)
+            .map_err(|(second, reason)| {
+                (
+                    second,
+                    InputErrorKind::Invalid(format!(
+                        "column {}: {reason}",
+                        excerpt(names[usize::from(second)])
+                    )),
+                )
+            }),
+    }
+}
 
 /// The tilt reading of one row's pair, or which of the two is bad (`true`: the second) and why.
 fn tilt_reading(kind: TiltColumns, a: f64, b: f64) -> Result<TiltReading, (bool, String)> {
