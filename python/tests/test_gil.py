@@ -44,12 +44,17 @@ def progress_during(call):
     ids=["allan", "simulate"],
 )
 def test_another_thread_runs_during_a_call(call):
+    # What one 1 ms sleep of this thread takes on this machine now (a few ms under load).
+    started = time.perf_counter()
+    for _ in range(50):
+        time.sleep(0.001)
+    sleep_s = (time.perf_counter() - started) / 50
     count, seconds = progress_during(call)
     # Native code that held the GIL for the whole call would leave this thread one or two
-    # loops (Python cannot preempt it); a released GIL lets it loop every 1 ms sleep, so even
-    # on a loaded machine (sleeps of a few ms) it loops dozens of times in 0.2 s.
-    assert seconds > 0.2, seconds
-    assert count >= 20, (count, seconds)
+    # loops (Python cannot preempt it); with the GIL released it loops once per sleep, so about
+    # seconds / sleep_s times: a quarter of that (and at least 5) is required.
+    assert seconds > 5 * sleep_s, (seconds, sleep_s)
+    assert count >= max(5, 0.25 * seconds / sleep_s), (count, seconds, sleep_s)
 
 
 def interrupt_after(seconds):
