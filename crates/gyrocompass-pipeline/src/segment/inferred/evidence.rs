@@ -362,6 +362,14 @@ impl InferredSegmenter {
                 })
                 .flatten(),
         ];
+        // A dwell that ends within the data (it is not cut by their end) ends at or before
+        // where its bins leave its level, so it starts at or before that less its length.
+        let level_end = end_bounds[2].filter(|_| !span.truncated);
+        let start_bounds = [
+            start_bounds[0],
+            start_bounds[1],
+            level_end.map(|e| e.saturating_sub(d_hi)),
+        ];
         let kept_start = start_bounds.iter().flatten().copied().min()?.max(record.0);
         let mut kept_end = end_bounds.iter().flatten().copied().max()?.min(record.1);
         if after.is_none() && !runs_to_end && abs(span.end) < rec.end() && !span.truncated {
@@ -561,13 +569,37 @@ impl InferredSegmenter {
         if peak <= LOCATE_CLEAR_SIGMAS * left.1.max(right.1) {
             return None;
         }
+        // Where the fit itself is weak evidence of the move's ends, the intervals are widened
+        // towards the cyclogram's move times. A move without a transient (its fitted transient
+        // no larger than twice its level change: an elevation move, seen through the Earth rate
+        // alone) may end unseen where the projection is flat (at a position where the level
+        // is stationary in the swept angle): its end may lie up to half its fitted length
+        // beyond the fit, within the longest move. A move fitted at the shortest move time
+        // would be shorter still if it could: part of it is unseen, and it may have started as
+        // early as the longest move before its end.
+        let x = least_squares_rss(
+            &move_basis(n, (rel(p), rel(q)), &smooth),
+            y,
+            counts,
+            (cmp_lo, cmp_hi),
+            reach,
+        )
+        .map_or([0.0; 4], |t| t.2);
+        let mut q_hi = q_safe;
+        if x[2].abs() <= WEAK_TRANSIENT_RATIO * (right.0 - left.0).abs() {
+            q_hi = q_hi.max((q + (q - p) / 2).min(pi_hi + len_hi));
+        }
+        let mut p_lo = p_safe;
+        if q - p <= len_lo.max(1) {
+            p_lo = p_lo.min(qi_lo.saturating_sub(len_hi));
+        }
         Some(LocatedMove {
             p,
             q,
-            p_lo: p_safe,
+            p_lo,
             p_hi: pi_hi,
             q_lo: qi_lo,
-            q_hi: q_safe,
+            q_hi,
         })
     }
 }
@@ -632,6 +664,11 @@ const LEVEL_SIGMAS: f64 = 5.0;
 /// is not white), so the value is set on the simulator's presets: the smallest that keeps every
 /// move sample out of every dwell at the measured seeds (`docs/segmentation.md`).
 pub(super) const LOCATE_SIGMAS: f64 = 3.0;
+
+/// A located move whose fitted transient is at most this many times its level change is taken
+/// to show no transient (its ends are seen through the level alone), and the interval of its
+/// end is widened (see [`InferredSegmenter::locate_move`]).
+const WEAK_TRANSIENT_RATIO: f64 = 2.0;
 
 /// The lag, 1 to `max` bins, over which the bins with samples differ least (a robust spread
 /// of the differences, so that the few bins of moves in the window do not count): the period of
