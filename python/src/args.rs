@@ -70,7 +70,9 @@ pub fn cyclogram(value: Option<&Bound<'_, PyAny>>) -> Result<Cyclogram> {
         Some(p) => {
             let path = path_of(p, "cyclogram")?;
             check_input(&path)?;
-            Cyclogram::from_path(&path).map_err(Error::data)
+            let c = Cyclogram::from_path(&path).map_err(Error::data)?;
+            c.require_indexing("this function").map_err(Error::data)?;
+            Ok(c)
         }
         None => Ok(Cyclogram::paper()),
     }

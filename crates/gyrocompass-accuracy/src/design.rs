@@ -127,6 +127,7 @@ fn cyclogram(
             })
             .collect(),
         positions: positions.clone(),
+        rotation: None,
     };
     Cyclogram::from_file(file, name)
         .map_err(|e| AccuracyError::invalid("cyclogram", &e.to_string()))

@@ -19,6 +19,11 @@
 //!
 //! A step of `sequence` is a label, or a table `{ label = "U1", dwell_s = 60 }` to give that step
 //! its own dwell time. A label that appears again is a repeat (the paper's U1′, U1″).
+//!
+//! A cyclogram with `rotation = { rate_dps = 6.0, start_deg = 0.0, revolutions = 10 }` is a
+//! carousel (continuous rotation, docs/cyclogram.md): a cycle is that many turns of the
+//! horizontal axis at that rate, then the static steps of `sequence` (which may be empty, or hold
+//! e.g. an up and a down position for the latitude).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -60,6 +65,48 @@ pub struct MoveTime {
     /// Longest move, s.
     pub max: f64,
 }
+
+/// Continuous rotation of the table (carouseling): the axis turns about the vertical at a
+/// constant rate instead of indexing between positions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rotation {
+    /// Table rate, degrees per second; positive turns θ clockwise (increasing), like the indexer.
+    pub rate_dps: f64,
+    /// θ at the start of the rotation, degrees.
+    #[serde(default)]
+    pub start_deg: f64,
+    /// Whole turns in one cycle (also the default group of `process --revolutions`).
+    #[serde(default = "default_revolutions")]
+    pub revolutions: u32,
+}
+
+fn default_revolutions() -> u32 {
+    1
+}
+
+impl Rotation {
+    /// Time of one revolution, s.
+    pub fn period_s(&self) -> f64 {
+        360.0 / self.rate_dps.abs()
+    }
+
+    /// Time of the whole rotation of one cycle, s.
+    pub fn duration_s(&self) -> f64 {
+        f64::from(self.revolutions) * self.period_s()
+    }
+
+    /// θ at `t_s` seconds after the rotation started, degrees (not wrapped).
+    pub fn theta_deg_at(&self, t_s: f64) -> f64 {
+        self.start_deg + self.rate_dps * t_s
+    }
+}
+
+/// Slowest table rate of a carousel, °/s (one turn in 100 h).
+pub const MIN_ROTATION_RATE_DPS: f64 = 1.0e-3;
+
+/// Fastest table rate of a carousel, °/s (10 turns per second).
+pub const MAX_ROTATION_RATE_DPS: f64 = 3600.0;
 
 /// One step of the sequence as written in the file. A step table holds `label` and `dwell_s`
 /// and nothing else: a misspelt key is refused, not ignored.
@@ -151,9 +198,14 @@ pub struct CyclogramFile {
     /// Move time range, s.
     #[serde(default = "default_move")]
     pub move_s: MoveTime,
-    /// The order of positions in one cycle.
+    /// Continuous rotation before the static steps (a carousel); absent for an indexing table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<Rotation>,
+    /// The order of positions in one cycle (may be empty only with `rotation`).
+    #[serde(default)]
     pub sequence: Vec<StepSpec>,
     /// The positions by label.
+    #[serde(default)]
     pub positions: BTreeMap<String, PositionSpec>,
 }
 
@@ -188,6 +240,7 @@ pub struct Cyclogram {
     positions: Vec<PositionSpec>,
     steps: Vec<Step>,
     move_s: MoveTime,
+    rotation: Option<Rotation>,
 }
 
 /// Most steps in one cycle's sequence: a cyclogram is a plan for a table, not a data file, and
@@ -281,7 +334,30 @@ impl Cyclogram {
                 &format!("needs 0 <= min <= max <= {MAX_MOVE_S} seconds"),
             ));
         }
-        if file.sequence.is_empty() {
+        if let Some(r) = &file.rotation {
+            if !(r.rate_dps.is_finite()
+                && r.rate_dps.abs() >= MIN_ROTATION_RATE_DPS
+                && r.rate_dps.abs() <= MAX_ROTATION_RATE_DPS)
+            {
+                return Err(invalid(
+                    "rotation.rate_dps".into(),
+                    &format!(
+                        "must be a rate of {MIN_ROTATION_RATE_DPS} to {MAX_ROTATION_RATE_DPS} \
+                         degrees per second in magnitude (the sign gives the direction)"
+                    ),
+                ));
+            }
+            if !r.start_deg.is_finite() {
+                return Err(invalid("rotation.start_deg".into(), "must be finite"));
+            }
+            if r.revolutions == 0 || r.duration_s() > MAX_DWELL_S {
+                return Err(invalid(
+                    "rotation.revolutions".into(),
+                    &format!("must be at least 1, and the rotation at most {MAX_DWELL_S:e} s long"),
+                ));
+            }
+        }
+        if file.sequence.is_empty() && file.rotation.is_none() {
             return Err(invalid("sequence".into(), "is empty"));
         }
         if file.sequence.len() > MAX_STEPS {
@@ -352,6 +428,7 @@ impl Cyclogram {
             positions,
             steps,
             move_s: file.move_s,
+            rotation: file.rotation,
         })
     }
 
@@ -382,6 +459,7 @@ impl Cyclogram {
                 .cloned()
                 .zip(self.positions.iter().cloned())
                 .collect(),
+            rotation: self.rotation,
         };
         toml::to_string(&file).expect("a cyclogram serialises to TOML")
     }
@@ -411,12 +489,38 @@ impl Cyclogram {
         self.move_s
     }
 
+    /// The continuous rotation of a carousel cyclogram (`None`: an indexing table).
+    pub fn rotation(&self) -> Option<Rotation> {
+        self.rotation
+    }
+
+    /// Whether this is a carousel cyclogram (it declares a `rotation`).
+    pub fn is_carousel(&self) -> bool {
+        self.rotation.is_some()
+    }
+
+    /// Refuses a carousel cyclogram where only an indexing table is handled, naming `what`.
+    ///
+    /// # Errors
+    /// [`CyclogramError::Invalid`] on the `rotation` field when the cyclogram declares one.
+    pub fn require_indexing(&self, what: &str) -> Result<(), CyclogramError> {
+        match self.rotation {
+            None => Ok(()),
+            Some(_) => Err(CyclogramError::Invalid {
+                path: self.name.clone(),
+                field: "rotation".into(),
+                reason: format!("{what} handles an indexing table only, not continuous rotation"),
+            }),
+        }
+    }
+
     /// Index of a label, if it is one of this cyclogram's positions.
     pub fn position_of(&self, label: &str) -> Option<usize> {
         self.labels.iter().position(|l| l == label)
     }
 
-    /// Total dwell time of one cycle, s.
+    /// Total dwell time of the static steps of one cycle, s (a carousel's rotation not included:
+    /// see [`Rotation::duration_s`]).
     pub fn dwell_total_s(&self) -> f64 {
         self.steps.iter().map(|s| s.dwell_s).sum()
     }
@@ -446,6 +550,38 @@ mod tests {
         c.steps[2].dwell_s = 60.0;
         let again = Cyclogram::from_toml_str(&c.to_toml(), "test").unwrap();
         assert_eq!(again, c);
+    }
+
+    #[test]
+    fn carousel_parses_round_trips_and_checks_its_rate() {
+        let text = "name = \"c\"\ndwell_s = 60\nrotation = { rate_dps = 6.0, start_deg = 10, revolutions = 3 }\n";
+        let c = Cyclogram::from_toml_str(text, "c.toml").unwrap();
+        let r = c.rotation().unwrap();
+        assert_eq!((r.rate_dps, r.start_deg, r.revolutions), (6.0, 10.0, 3));
+        assert_eq!(r.period_s(), 60.0);
+        assert_eq!(r.duration_s(), 180.0);
+        assert_eq!(r.theta_deg_at(15.0), 100.0);
+        assert!(c.steps().is_empty() && c.is_carousel());
+        assert_eq!(Cyclogram::from_toml_str(&c.to_toml(), "again").unwrap(), c);
+        let err =
+            Cyclogram::from_toml_str("dwell_s = 60\nrotation = { rate_dps = 0.0 }\n", "c.toml")
+                .unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("c.toml: rotation.rate_dps: must be"),
+            "{err}"
+        );
+        let err = Cyclogram::from_toml_str(
+            "dwell_s = 60\nrotation = { rate_dps = 1.0, revolution = 2 }\n",
+            "c.toml",
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("unknown field `revolution`"),
+            "{err}"
+        );
+        let err = Cyclogram::from_toml_str("dwell_s = 60\n", "c.toml").unwrap_err();
+        assert_eq!(err.to_string(), "c.toml: sequence: is empty");
     }
 
     #[test]

@@ -279,6 +279,7 @@ impl PipelineArgs {
             Some(p) => Cyclogram::from_path(p)?,
             None => Cyclogram::paper(),
         };
+        cyclogram.require_indexing("this command")?;
         let bias_model = match self.bias_model {
             BiasModelArg::Const => BiasModel::Const,
             BiasModelArg::ConstHv => BiasModel::ConstHv,

@@ -151,10 +151,12 @@ pub fn effective_model(args: &SimulateArgs) -> anyhow::Result<Model> {
 
 /// The cyclogram of `path` or the paper's.
 pub fn cyclogram(path: Option<&PathBuf>) -> anyhow::Result<Cyclogram> {
-    Ok(match path {
+    let c = match path {
         Some(p) => Cyclogram::from_path(p)?,
         None => Cyclogram::paper(),
-    })
+    };
+    c.require_indexing("this command")?;
+    Ok(c)
 }
 
 /// An output directory must be a directory (or not exist yet) and, without `--force`, empty, so
