@@ -155,6 +155,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
     }
     args.reduction.check()?;
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
+    cyclogram.require_indexing("montecarlo")?;
     let noise = match &args.noise.noise {
         Some(_) => args.noise.apply(NoiseModel::default())?,
         None => NoiseModel::from_sim_model(&model),

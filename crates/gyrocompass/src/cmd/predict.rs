@@ -81,6 +81,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     }
     args.reduction.check()?;
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
+    cyclogram.require_indexing("predict")?;
     let options = args.reduction.schedule(args.rate_hz);
     let p = predict::predict(&cyclogram, &noise, &geometry, &options)?;
     crate::exit::to_stdout(|out| {

@@ -151,12 +151,10 @@ pub fn effective_model(args: &SimulateArgs) -> anyhow::Result<Model> {
 
 /// The cyclogram of `path` or the paper's.
 pub fn cyclogram(path: Option<&PathBuf>) -> anyhow::Result<Cyclogram> {
-    let c = match path {
+    Ok(match path {
         Some(p) => Cyclogram::from_path(p)?,
         None => Cyclogram::paper(),
-    };
-    c.require_indexing("this command")?;
-    Ok(c)
+    })
 }
 
 /// An output directory must be a directory (or not exist yet) and, without `--force`, empty, so
@@ -189,6 +187,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         return crate::exit::to_stdout(|o| Ok(o.write_all(text.as_bytes())?));
     }
     let cyclogram = cyclogram(args.cyclogram.as_ref())?;
+    cyclogram.require_indexing("simulate")?;
     let Some(dir) = &args.output else {
         return Err(crate::exit::usage("simulate: -o DIR is required"));
     };
