@@ -68,7 +68,7 @@ pub struct MoveTime {
 
 /// Continuous rotation of the table (carouseling): the axis turns about the vertical at a
 /// constant rate instead of indexing between positions.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rotation {
     /// Table rate, degrees per second; positive turns θ clockwise (increasing), like the indexer.
@@ -79,10 +79,20 @@ pub struct Rotation {
     /// Whole turns in one cycle (also the default group of `process --revolutions`).
     #[serde(default = "default_revolutions")]
     pub revolutions: u32,
+    /// The `position` label of the rows logged while the table turns (`ROT`).
+    #[serde(default = "default_rotation_label")]
+    pub label: String,
 }
 
 fn default_revolutions() -> u32 {
     1
+}
+
+/// The `position` label of a carousel's turning rows unless the cyclogram names another.
+pub const ROTATION_LABEL: &str = "ROT";
+
+fn default_rotation_label() -> String {
+    ROTATION_LABEL.to_string()
 }
 
 impl Rotation {
@@ -347,6 +357,15 @@ impl Cyclogram {
                     ),
                 ));
             }
+            if r.label.trim().is_empty()
+                || r.label.trim() != r.label
+                || file.positions.contains_key(&r.label)
+            {
+                return Err(invalid(
+                    "rotation.label".into(),
+                    "must be non-empty, with no surrounding spaces, and not a position's label",
+                ));
+            }
             if !r.start_deg.is_finite() {
                 return Err(invalid("rotation.start_deg".into(), "must be finite"));
             }
@@ -459,7 +478,7 @@ impl Cyclogram {
                 .cloned()
                 .zip(self.positions.iter().cloned())
                 .collect(),
-            rotation: self.rotation,
+            rotation: self.rotation.clone(),
         };
         toml::to_string(&file).expect("a cyclogram serialises to TOML")
     }
@@ -490,8 +509,8 @@ impl Cyclogram {
     }
 
     /// The continuous rotation of a carousel cyclogram (`None`: an indexing table).
-    pub fn rotation(&self) -> Option<Rotation> {
-        self.rotation
+    pub fn rotation(&self) -> Option<&Rotation> {
+        self.rotation.as_ref()
     }
 
     /// Whether this is a carousel cyclogram (it declares a `rotation`).
@@ -558,6 +577,7 @@ mod tests {
         let c = Cyclogram::from_toml_str(text, "c.toml").unwrap();
         let r = c.rotation().unwrap();
         assert_eq!((r.rate_dps, r.start_deg, r.revolutions), (6.0, 10.0, 3));
+        assert_eq!(r.label, "ROT");
         assert_eq!(r.period_s(), 60.0);
         assert_eq!(r.duration_s(), 180.0);
         assert_eq!(r.theta_deg_at(15.0), 100.0);
