@@ -43,6 +43,7 @@
 //!   §3.7 and §4.6 (Cramér–Rao bound of the linear Gaussian model, attained by GLS).
 #![forbid(unsafe_code)]
 
+pub mod carousel;
 pub mod covariance;
 pub mod demo;
 pub mod design;
