@@ -22,6 +22,7 @@ use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::timeline::move_time_s;
 use serde::Serialize;
 
+use crate::carousel::{self, BinOptions, CarouselCandidate, CarouselSearch};
 use crate::noise::NoiseModel;
 use crate::predict::{Geometry, Setup};
 use crate::schedule::ScheduleOptions;
@@ -355,6 +356,70 @@ fn evaluate(
 /// The span of the paper's cyclogram (first dwell start to last dwell end) under `schedule`, s.
 pub fn paper_span_s(schedule: &ScheduleOptions) -> f64 {
     span_s(&Cyclogram::paper(), schedule)
+}
+
+/// The carousel beside an indexing schedule in the same budget (`design --compare-carousel`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CarouselComparison {
+    /// The carousel whose rate minimises the bound, with the indexing schedule's vertical dwells.
+    pub carousel: CarouselCandidate,
+    /// Rates evaluated.
+    pub evaluated: usize,
+    /// The indexing schedule's bound on σ_A, degrees.
+    pub indexing_azimuth_sigma_deg: f64,
+    /// Indexing σ_A over the carousel's (> 1: the carousel is better).
+    pub indexing_over_carousel: f64,
+    /// `carousel` or `indexing`, whichever has the smaller objective.
+    pub winner: &'static str,
+}
+
+/// The best carousel in the budget of `options`, with the same static vertical dwells as
+/// `indexing` (so the same time goes to the latitude), its rate searched up to `max_rate_dps`
+/// (whole revolutions: [`carousel::search`]).
+///
+/// # Errors
+/// As [`carousel::search`].
+pub fn compare_carousel(
+    noise: &NoiseModel,
+    geometry: &Geometry,
+    options: &DesignOptions,
+    indexing: &Candidate,
+    max_rate_dps: f64,
+) -> Result<CarouselComparison, AccuracyError> {
+    let c = &indexing.cyclogram;
+    let statics: Vec<(String, PositionSpec, f64)> = c
+        .steps()
+        .iter()
+        .filter(|s| is_vertical_deg(c.positions()[s.position].elevation_deg))
+        .map(|s| {
+            (
+                c.labels()[s.position].clone(),
+                c.positions()[s.position].clone(),
+                s.dwell_s,
+            )
+        })
+        .collect();
+    let search = CarouselSearch {
+        budget_s: options.budget_s,
+        max_rate_dps,
+        statics,
+        move_s: options.move_s,
+        schedule: options.schedule,
+        bins: BinOptions::default(),
+        latitude_weight: options.latitude_weight,
+    };
+    let (carousel, evaluated) = carousel::search(noise, geometry, &search)?;
+    Ok(CarouselComparison {
+        indexing_azimuth_sigma_deg: indexing.azimuth_sigma_deg,
+        indexing_over_carousel: indexing.azimuth_sigma_deg / carousel.azimuth_sigma_deg,
+        winner: if carousel.objective < indexing.objective {
+            "carousel"
+        } else {
+            "indexing"
+        },
+        carousel,
+        evaluated,
+    })
 }
 
 #[cfg(test)]

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use gyrocompass_accuracy::design::{self, Candidate, DesignOptions, DesignResult};
+use gyrocompass_accuracy::design::{
+    self, Candidate, CarouselComparison, DesignOptions, DesignResult,
+};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_pipeline::cyclogram::MoveTime;
 use serde::Serialize;
@@ -22,6 +24,7 @@ use crate::exit::usage;
   gyrocompass design --latitude 50.429 --preset cvg43-paper -o designed.cyclogram.toml
   gyrocompass design --latitude 45 --arw 0.01 --bias-instability 0.01 --budget 1800 --move-min 5 --move-max 5
   gyrocompass montecarlo --preset cvg43-paper --cyclogram designed.cyclogram.toml --estimators gls
+  gyrocompass design --latitude 50.429 --arw 0.002 --bias-instability 0.05 --compare-carousel
 
 Searches position orders (the paper's, repeated blocks, palindromes such as
 U1 U2 U3 U4 U5 U6 U6 U5 U4 U3 U2 U1, opposite pairs U1 U3 U3 U1 U2 U4 U4 U2), repeats and
@@ -32,7 +35,14 @@ bound) + --latitude-weight × σ_φ. The noise is --preset's, a --noise file, an
 
 JSON: budget_s, evaluated, best and paper {description, sequence, dwell_h_s, dwell_v_s,
 measurement_s, span_s, azimuth_sigma_deg, latitude_sigma_deg, paper_azimuth_sigma_deg,
-objective, cyclogram_toml}, runners_up[].
+objective, cyclogram_toml}, runners_up[]; with --compare-carousel also carousel {carousel
+{rate_dps, revolutions, rotation_s, static_dwell_s[], span_s, azimuth_sigma_deg,
+latitude_sigma_deg, objective}, evaluated, indexing_azimuth_sigma_deg, indexing_over_carousel,
+winner, cyclogram_toml}.
+
+--compare-carousel: the carousel of the same budget (the rotation's start to the last dwell's
+end) with the best indexing schedule's vertical dwells after the rotation, at the whole number of
+turns whose rate (up to --max-rate, 30 °/s) gives the smallest bound (docs/accuracy.md §8).
 
 EXIT STATUS:
   0  success
@@ -80,6 +90,16 @@ pub struct DesignArgs {
     /// The reduction.
     #[command(flatten)]
     pub reduction: ReductionArgs,
+    /// Also search the carousel (continuous rotation) of the same budget and vertical dwells
+    /// for the rate with the smallest bound, and compare it with the best indexing schedule.
+    #[arg(long)]
+    pub compare_carousel: bool,
+    /// Fastest table rate of the carousel search, °/s.
+    #[arg(long, default_value_t = 30.0, value_name = "DPS", value_parser = numbers::positive, requires = "compare_carousel")]
+    pub max_rate: f64,
+    /// Write the best carousel's cyclogram here (with --compare-carousel).
+    #[arg(long, value_name = "FILE.toml", requires = "compare_carousel")]
+    pub carousel_output: Option<PathBuf>,
     /// Write the best cyclogram here.
     #[arg(short = 'o', long = "output", value_name = "FILE.toml")]
     pub output: Option<PathBuf>,
@@ -116,6 +136,16 @@ struct Report<'a> {
     best: JsonCandidate<'a>,
     paper: Option<JsonCandidate<'a>>,
     runners_up: Vec<JsonCandidate<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    carousel: Option<JsonCarousel<'a>>,
+}
+
+/// The carousel comparison with the carousel's TOML.
+#[derive(Debug, Serialize)]
+struct JsonCarousel<'a> {
+    #[serde(flatten)]
+    comparison: &'a CarouselComparison,
+    cyclogram_toml: String,
 }
 
 /// Runs `design`.
@@ -137,9 +167,24 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
             "no noise given: use --preset, --arw, --bias-instability, --rrw, --drift or --noise FILE",
         ));
     }
+    let inputs: Vec<&std::path::Path> = args.noise.noise.iter().map(PathBuf::as_path).collect();
     if let Some(path) = &args.output {
-        let inputs: Vec<&std::path::Path> = args.noise.noise.iter().map(PathBuf::as_path).collect();
         crate::files::check_output_file(path, "-o", &inputs)?;
+    }
+    if let Some(path) = &args.carousel_output {
+        crate::files::check_output_file(path, "--carousel-output", &inputs)?;
+        if args.output.as_ref() == Some(path) {
+            return Err(usage("--carousel-output: must differ from -o"));
+        }
+    }
+    if args.compare_carousel
+        && !(args.max_rate.is_finite()
+            && args.max_rate <= gyrocompass_pipeline::cyclogram::MAX_ROTATION_RATE_DPS)
+    {
+        return Err(usage(format!(
+            "--max-rate: must be within (0, {}] °/s",
+            gyrocompass_pipeline::cyclogram::MAX_ROTATION_RATE_DPS
+        )));
     }
     let noise = args.noise.apply(base)?;
     let geometry = args.site.geometry(scale_h, scale_v)?;
@@ -170,6 +215,29 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
         schedule,
     };
     let r = design::design(&noise, &geometry, &options)?;
+    let comparison = if args.compare_carousel {
+        Some(design::compare_carousel(
+            &noise,
+            &geometry,
+            &options,
+            &r.best,
+            args.max_rate,
+        )?)
+    } else {
+        None
+    };
+    if let (Some(path), Some(c)) = (&args.carousel_output, &comparison) {
+        let text = format!(
+            "# Designed by `gyrocompass design --compare-carousel`: {} turns at {:.4} °/s; predicted GLS σ_A {:.5}° at latitude {}°.\n{}",
+            c.carousel.revolutions,
+            c.carousel.rate_dps,
+            c.carousel.azimuth_sigma_deg,
+            args.site.latitude,
+            c.carousel.cyclogram.to_toml()
+        );
+        std::fs::write(path, text)
+            .with_context(|| format!("{}: cannot write the cyclogram", path.display()))?;
+    }
     if let Some(path) = &args.output {
         let text = format!(
             "# Designed by `gyrocompass design`: {}; predicted GLS σ_A {:.5}° at latitude {}°.\n{}",
@@ -193,12 +261,19 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
                     best: JsonCandidate::new(&r.best),
                     paper: r.paper.as_ref().map(JsonCandidate::new),
                     runners_up: r.runners_up.iter().map(JsonCandidate::new).collect(),
+                    carousel: comparison.as_ref().map(|c| JsonCarousel {
+                        comparison: c,
+                        cyclogram_toml: c.carousel.cyclogram.to_toml(),
+                    }),
                 };
                 serde_json::to_writer_pretty(&mut *out, &report)?;
                 writeln!(out)?;
             }
             FormatArg::Table | FormatArg::Csv => {
                 write_table(out, budget_s, &r)?;
+                if let Some(c) = &comparison {
+                    write_carousel(out, c)?;
+                }
                 if let Some(terms) = &systematic {
                     writeln!(
                         out,
@@ -211,6 +286,33 @@ pub fn run(args: DesignArgs) -> anyhow::Result<()> {
         }
         Ok(())
     })
+}
+
+fn write_carousel(out: &mut dyn Write, c: &CarouselComparison) -> std::io::Result<()> {
+    let k = &c.carousel;
+    let statics: Vec<String> = k.static_dwell_s.iter().map(|d| format!("{d:.0}")).collect();
+    writeln!(
+        out,
+        "{:<8} {:<26} {:>7.0} {:>7} {:>8.0} {:>11.5} {:>11} {:>12}  ROT{}",
+        "carousel",
+        format!("{} turns at {:.4} °/s", k.revolutions, k.rate_dps),
+        k.rotation_s,
+        statics.first().map_or("-", String::as_str),
+        k.rotation_s + k.static_dwell_s.iter().sum::<f64>(),
+        k.azimuth_sigma_deg,
+        cell(k.latitude_sigma_deg, 5),
+        "-",
+        k.cyclogram
+            .steps()
+            .iter()
+            .map(|s| format!(" {}", k.cyclogram.labels()[s.position]))
+            .collect::<String>()
+    )?;
+    writeln!(
+        out,
+        "best indexing σ_A / carousel σ_A = {:.3}: {} wins ({} rates evaluated, whole turns up to the --max-rate; the carousel's T_h is its rotation)",
+        c.indexing_over_carousel, c.winner, c.evaluated
+    )
 }
 
 fn write_table(out: &mut dyn Write, budget_s: f64, r: &DesignResult) -> std::io::Result<()> {

@@ -5,8 +5,10 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
+use gyrocompass_accuracy::carousel::{self, CarouselInfo};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
+use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
 use super::model_args::PlanSiteArgs;
@@ -19,12 +21,20 @@ use crate::exit::usage;
   gyrocompass predict --latitude 50.429 --arw 0.01
   gyrocompass predict --latitude 50.429 --azimuth 18.887 --noise fit.json --format json
   gyrocompass predict --latitude 45 --arw 0.002 --bias-instability 0.01 --cyclogram my.cyclogram.toml
+  gyrocompass predict --latitude 50.429 --arw 0.01 --cyclogram examples/carousel.cyclogram.toml
 
 The noise is a file (TOML or the JSON of `gyrocompass allan --fit --format json`) and/or the
 flags, which override the file's fields. With white noise only the paper's estimator gives
 docs/method.md §6: σ_A = σ_d/(√2 k_h Ω cos φ), σ_d = 60 N/√T. The Cramér–Rao bound is that of the
 linear model with a horizontal and a vertical bias (one bias without vertical dwells) and the
 noise covariance of the dwell values; GLS attains it.
+
+A carousel cyclogram (`rotation = { rate_dps, start_deg, revolutions }`, e.g.
+examples/carousel.cyclogram.toml) is binned into ≤ 5° of turn per bin (whole samples) with the
+exact means of cos θ and sin θ; the bound is that of the bins and static dwells (docs/accuracy.md
+§8): `paper` cannot run (null), `lsq-*` are per-sample least squares, `gls` is the bound. Its JSON
+adds carousel {rate_dps, start_deg, revolutions, rotation_s, bins, samples_per_bin, bin_deg,
+bin_sigma_dph, static_dwells}; dwell_sigma_dph[] are the static dwells'.
 
 JSON: estimators[] {name, azimuth_sigma_deg, azimuth_sigma_secphi_deg, latitude_sigma_deg,
 azimuth_sigma_over_crlb}, crlb {bias_model, azimuth_sigma_deg, azimuth_sigma_secphi_deg,
@@ -81,14 +91,28 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     }
     args.reduction.check()?;
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
-    cyclogram.require_indexing("predict")?;
     let options = args.reduction.schedule(args.rate_hz);
-    let p = predict::predict(&cyclogram, &noise, &geometry, &options)?;
+    let (p, rotation) = if cyclogram.is_carousel() {
+        let c = carousel::predict(&cyclogram, &noise, &geometry, &options)?;
+        (c.prediction, Some(c.carousel))
+    } else {
+        (
+            predict::predict(&cyclogram, &noise, &geometry, &options)?,
+            None,
+        )
+    };
     crate::exit::to_stdout(|out| {
         match args.format {
             FormatArg::Json => {
-                let r = predict::PredictReport::new(&cyclogram, &noise, &geometry, &options, &p);
-                serde_json::to_writer_pretty(&mut *out, &r)?;
+                let report =
+                    predict::PredictReport::new(&cyclogram, &noise, &geometry, &options, &p);
+                serde_json::to_writer_pretty(
+                    &mut *out,
+                    &Document {
+                        report,
+                        carousel: rotation.as_ref(),
+                    },
+                )?;
                 writeln!(out)?;
             }
             FormatArg::Csv => {
@@ -116,10 +140,21 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
                     c(p.crlb.latitude_sigma_deg)
                 )?;
             }
-            FormatArg::Table => write_table(out, cyclogram.name(), &geometry, &p)?,
+            FormatArg::Table => {
+                write_table(out, cyclogram.name(), &geometry, &p, rotation.as_ref())?;
+            }
         }
         Ok(())
     })
+}
+
+/// The JSON document: the indexing report's fields, and `carousel` for a carousel cyclogram.
+#[derive(Serialize)]
+struct Document<'a> {
+    #[serde(flatten)]
+    report: predict::PredictReport<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    carousel: Option<&'a CarouselInfo>,
 }
 
 fn write_table(
@@ -127,16 +162,35 @@ fn write_table(
     name: &str,
     g: &Geometry,
     p: &Prediction,
+    rotation: Option<&CarouselInfo>,
 ) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "cyclogram {name}: {} dwells, {:.0} s of measurement, {:.0} s per cycle; latitude {}°, azimuth {}°",
-        p.dwell_sigma_dph.len(),
-        p.measurement_s,
-        p.cycle_s,
-        g.latitude_deg,
-        g.azimuth_deg
-    )?;
+    if let Some(r) = rotation {
+        writeln!(
+            out,
+            "cyclogram {name}: carousel {} °/s, {} turns from {}° ({:.0} s, {} bins of {:.3}°), then {} static dwells; {:.0} s of measurement, {:.0} s per cycle; latitude {}°, azimuth {}°",
+            r.rate_dps,
+            r.revolutions,
+            r.start_deg,
+            r.rotation_s,
+            r.bins,
+            r.bin_deg,
+            r.static_dwells,
+            p.measurement_s,
+            p.cycle_s,
+            g.latitude_deg,
+            g.azimuth_deg
+        )?;
+    } else {
+        writeln!(
+            out,
+            "cyclogram {name}: {} dwells, {:.0} s of measurement, {:.0} s per cycle; latitude {}°, azimuth {}°",
+            p.dwell_sigma_dph.len(),
+            p.measurement_s,
+            p.cycle_s,
+            g.latitude_deg,
+            g.azimuth_deg
+        )?;
+    }
     writeln!(
         out,
         "{:<16} {:>12} {:>14} {:>12} {:>10}",
