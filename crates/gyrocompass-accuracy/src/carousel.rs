@@ -606,7 +606,21 @@ pub fn predict(
     geometry: &Geometry,
     options: &ScheduleOptions,
 ) -> Result<CarouselPrediction, AccuracyError> {
-    let setup = CarouselSetup::new(cyclogram, noise, geometry, options, &BinOptions::default())?;
+    predict_binned(cyclogram, noise, geometry, options, &BinOptions::default())
+}
+
+/// [`predict`] with bins of at most `bins.bin_deg` (`predict --bin-deg`).
+///
+/// # Errors
+/// As [`predict`].
+pub fn predict_binned(
+    cyclogram: &Cyclogram,
+    noise: &NoiseModel,
+    geometry: &Geometry,
+    options: &ScheduleOptions,
+    bins: &BinOptions,
+) -> Result<CarouselPrediction, AccuracyError> {
+    let setup = CarouselSetup::new(cyclogram, noise, geometry, options, bins)?;
     Ok(CarouselPrediction {
         prediction: setup.prediction(geometry)?,
         carousel: setup.info(),
@@ -994,6 +1008,14 @@ mod tests {
         assert!(by("paper").azimuth_sigma_deg.is_none());
         assert_eq!(by("gls").azimuth_sigma_over_crlb, Some(1.0));
         assert!((by("lsq-const-hv").azimuth_sigma_over_crlb.unwrap() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_revolution_grid_covers_the_range() {
+        assert_eq!(revolution_grid(5), [1, 2, 3, 4, 5]);
+        let g = revolution_grid(100);
+        assert_eq!(&g[..8], &[1, 2, 3, 4, 5, 6, 7, 8]);
+        assert_eq!(&g[8..], &[11, 16, 23, 32, 45, 64, 91, 100]);
     }
 
     #[test]

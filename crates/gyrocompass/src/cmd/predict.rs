@@ -67,6 +67,10 @@ pub struct PredictArgs {
     /// The reduction.
     #[command(flatten)]
     pub reduction: ReductionArgs,
+    /// Largest turn of one bin of a carousel's rotation, degrees (a bin holds at least one
+    /// sample; the bound converges from above as the bins shrink, docs/accuracy.md §8).
+    #[arg(long, default_value_t = carousel::DEFAULT_BIN_DEG, value_name = "DEG", value_parser = numbers::positive)]
+    pub bin_deg: f64,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
@@ -93,7 +97,11 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
     let options = args.reduction.schedule(args.rate_hz);
     let (p, rotation) = if cyclogram.is_carousel() {
-        let c = carousel::predict(&cyclogram, &noise, &geometry, &options)?;
+        let bins = carousel::BinOptions {
+            bin_deg: args.bin_deg,
+            ..carousel::BinOptions::default()
+        };
+        let c = carousel::predict_binned(&cyclogram, &noise, &geometry, &options, &bins)?;
         (c.prediction, Some(c.carousel))
     } else {
         (
