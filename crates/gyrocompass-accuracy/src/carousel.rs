@@ -111,7 +111,8 @@ impl Row {
 /// One carousel cycle cut into bins and static dwells.
 #[derive(Debug, Clone)]
 pub struct CarouselSchedule {
-    /// The bins (first) and the static dwells as dwells of [`crate::covariance`].
+    /// The bins (first; their `position` is `usize::MAX`, no cyclogram position) and the static
+    /// dwells, as dwells of [`crate::covariance`].
     pub schedule: Schedule,
     rows: Vec<Row>,
     /// Number of rotation bins (the first rows).
@@ -799,10 +800,10 @@ pub fn search(
         ));
     }
     let max_rev = max_rev as u32;
-    let mut evaluated = std::collections::BTreeMap::new();
+    let mut evaluated = std::collections::BTreeMap::<u32, CarouselCandidate>::new();
     let mut eval = |r: u32| -> Result<f64, AccuracyError> {
         if let Some(c) = evaluated.get(&r) {
-            return Ok(c_objective(c));
+            return Ok(c.objective);
         }
         let c = carousel_cyclogram(
             "carousel",
@@ -851,10 +852,6 @@ pub fn search(
         .min_by(|a, b| a.objective.total_cmp(&b.objective))
         .ok_or_else(|| AccuracyError::invalid("budget", "no carousel fits"))?;
     Ok((best, n))
-}
-
-fn c_objective(c: &CarouselCandidate) -> f64 {
-    c.objective
 }
 
 #[cfg(test)]
