@@ -13,7 +13,10 @@
 //! - [`predict`]: the analytic 1σ of azimuth and latitude of every estimator.
 //! - [`montecarlo`]: full time series from the simulator through the dwell reduction of
 //!   `process` and every estimator, in parallel, identical for any number of threads.
-//! - [`design`]: a search over schedules for the smallest predicted σ_A in a time budget.
+//! - [`design`]: a search over schedules for the smallest predicted σ_A in a time budget, and
+//!   the carousel of the same budget beside it.
+//! - [`carousel`]: the bound of a carousel (continuous rotation) schedule — the rotation cut
+//!   into bins with exact means of cos θ and sin θ — and the search for its best rate.
 //!
 //! ```
 //! use gyrocompass_accuracy::{noise::NoiseModel, predict, schedule::ScheduleOptions};
