@@ -5,9 +5,8 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::style::{self, colour, finite_range, padded};
+use crate::style::{self, colour, finite_range, padded, Key, StripEntry};
 use crate::{Figure, PlotError};
 
 /// One cycle's value.
@@ -72,23 +71,9 @@ pub struct CampaignChart {
 /// Size of the plot itself, px; the legend gets a strip of its own below it.
 const PLOT_PX: (u32, u32) = (900, 520);
 
-/// Legend entries per row of the strip below the plot.
-const LEGEND_COLUMNS: usize = 3;
-
-/// Height of one legend row, px.
-const LEGEND_ROW_PX: u32 = 22;
-
-/// How a legend entry is keyed.
-enum Key {
-    /// A dot with its 1σ bar (a set).
-    Dot,
-    /// A dashed line (a reference).
-    Dashed,
-}
-
 impl CampaignChart {
     /// The legend entries in drawing order: (text, colour, key).
-    fn legend(&self) -> Vec<(String, RGBAColor, Key)> {
+    fn legend(&self) -> Vec<StripEntry> {
         let sets = self.sets.iter().enumerate().map(|(i, set)| {
             let bars = set
                 .points
@@ -112,41 +97,7 @@ impl CampaignChart {
 
     /// Height of the legend strip, px.
     fn legend_px(&self) -> u32 {
-        let rows = self.legend().len().div_ceil(LEGEND_COLUMNS) as u32;
-        rows * LEGEND_ROW_PX + 10
-    }
-
-    /// Draws the legend into its strip, outside the plot area so that it never hides data.
-    fn draw_legend<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-    ) -> Result<(), PlotError> {
-        let (width, _) = area.dim_in_pixel();
-        let column_px = (width as i32 - 20) / LEGEND_COLUMNS as i32;
-        for (k, (text, c, key)) in self.legend().into_iter().enumerate() {
-            let x = 10 + (k % LEGEND_COLUMNS) as i32 * column_px;
-            let y = 12 + (k / LEGEND_COLUMNS) as i32 * LEGEND_ROW_PX as i32;
-            match key {
-                Key::Dot => {
-                    area.draw(&PathElement::new(
-                        [(x + 9, y - 7), (x + 9, y + 7)],
-                        c.stroke_width(1),
-                    ))?;
-                    area.draw(&Circle::new((x + 9, y), 4, c.filled()))?;
-                }
-                Key::Dashed => {
-                    for a in [0, 10] {
-                        area.draw(&PathElement::new(
-                            [(x + a, y), (x + a + 7, y)],
-                            c.stroke_width(2),
-                        ))?;
-                    }
-                }
-            }
-            let style = style::note(12).pos(Pos::new(HPos::Left, VPos::Center));
-            area.draw(&Text::new(text, (x + 24, y), style))?;
-        }
-        Ok(())
+        style::strip_px(self.legend().len())
     }
 }
 
@@ -205,13 +156,7 @@ impl Figure for CampaignChart {
             .configure_mesh()
             .light_line_style(style::LIGHT_GRID)
             .x_labels(last_cycle.min(20) + 1)
-            .x_label_formatter(&|x| {
-                if (x - x.round()).abs() < 1e-6 && *x >= 1.0 {
-                    format!("{x:.0}")
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&style::cycle_tick)
             .y_label_formatter(&style::linear_tick)
             .x_desc("cycle (campaign order)")
             .y_desc(&self.y_label)
@@ -265,7 +210,7 @@ impl Figure for CampaignChart {
                 reference_colour(i).stroke_width(2),
             ))?;
         }
-        self.draw_legend(&legend)
+        style::draw_strip(&legend, &self.legend())
     }
 }
 

@@ -6,7 +6,10 @@
 //! Earth rate), [`DwellDetail`] (one dwell raw and pre-averaged, with its value and spreads),
 //! [`CampaignChart`] (a quantity per cycle with 1σ bars, per-series means and bands and reference
 //! values), [`AllanPlot`] (log-log Allan deviation with its confidence band and fitted noise
-//! lines) and [`MonteCarloPlot`] (error histograms per estimator with the predicted σ).
+//! lines), [`MonteCarloPlot`] (error histograms per estimator with the predicted σ),
+//! [`TiltChart`] (each dwell's sensing-axis elevation and level azimuth offset as a tilt sensor
+//! measured them, against the nominal) and [`CarouselPlot`] (a carousel's rate against table
+//! angle, binned, with the fitted sinusoid and the angle of its maximum, θ = −A).
 //!
 //! [`svg`] and [`png`] render any [`Figure`]. Text is drawn with a bundled font (DejaVu Sans,
 //! `assets/DejaVuSans.ttf`, Bitstream Vera licence beside it), so PNGs render without any system
@@ -35,11 +38,13 @@
 
 mod allan;
 mod campaign;
+mod carousel;
 mod cycle;
 mod dwell;
 mod histogram;
 pub mod series;
 mod style;
+mod tilt;
 
 use std::sync::OnceLock;
 
@@ -48,9 +53,11 @@ use plotters::prelude::*;
 
 pub use allan::{AllanPlot, NoiseLine};
 pub use campaign::{CampaignChart, CampaignPoint, CampaignSet, Reference, SeriesBand};
+pub use carousel::{AngleBin, AngleBins, CarouselPlot, Sinusoid};
 pub use cycle::{CycleSeries, DwellSpan};
 pub use dwell::DwellDetail;
 pub use histogram::{ErrorHistogram, MonteCarloPlot};
+pub use tilt::{TiltChart, TiltDwell};
 
 /// The bundled font (DejaVu Sans 2.37, Bitstream Vera licence: `assets/DejaVuSans-LICENSE.txt`).
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -103,6 +110,10 @@ pub enum Plot {
     Allan(AllanPlot),
     /// Monte Carlo error histograms.
     MonteCarlo(MonteCarloPlot),
+    /// The measured sensing-axis directions of a campaign's dwells.
+    Tilt(TiltChart),
+    /// A carousel's rate against table angle with the fitted sinusoid.
+    Carousel(CarouselPlot),
 }
 
 impl Figure for Plot {
@@ -113,6 +124,8 @@ impl Figure for Plot {
             Plot::Campaign(f) => f.size_px(),
             Plot::Allan(f) => f.size_px(),
             Plot::MonteCarlo(f) => f.size_px(),
+            Plot::Tilt(f) => f.size_px(),
+            Plot::Carousel(f) => f.size_px(),
         }
     }
 
@@ -123,6 +136,8 @@ impl Figure for Plot {
             Plot::Campaign(f) => f.draw(area),
             Plot::Allan(f) => f.draw(area),
             Plot::MonteCarlo(f) => f.draw(area),
+            Plot::Tilt(f) => f.draw(area),
+            Plot::Carousel(f) => f.draw(area),
         }
     }
 }

@@ -1,7 +1,8 @@
 //! Colours, fonts and axis-range helpers shared by the figures.
 
-use plotters::coord::CoordTranslate;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::RGBColor;
 
 use crate::PlotError;
@@ -96,6 +97,15 @@ pub fn linear_tick(v: &f64) -> String {
     }
 }
 
+/// A tick label on a cycle axis: whole cycle numbers from 1, nothing between them.
+pub fn cycle_tick(x: &f64) -> String {
+    if (x - x.round()).abs() < 1e-6 && *x >= 1.0 {
+        format!("{x:.0}")
+    } else {
+        String::new()
+    }
+}
+
 /// A legend key: a short line in `style`.
 pub fn line_key(
     style: impl Into<ShapeStyle>,
@@ -134,6 +144,94 @@ pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     Ok(())
 }
 
+/// Legend entries per row of a legend strip below a plot.
+pub const STRIP_COLUMNS: usize = 3;
+
+/// Height of one row of a legend strip, px.
+pub const STRIP_ROW_PX: u32 = 22;
+
+/// How an entry of a legend strip is keyed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Key {
+    /// A dot with a vertical bar (a value with its 1σ).
+    Dot,
+    /// A dashed line (a reference).
+    Dashed,
+    /// A solid line.
+    Line,
+    /// A filled box (a band).
+    Band,
+    /// A hollow circle with a vertical bar (a fitted value with its 1σ).
+    Ring,
+}
+
+/// One entry of a legend strip: text, colour, key.
+pub type StripEntry = (String, RGBAColor, Key);
+
+/// Height of the legend strip of `entries` entries in [`STRIP_COLUMNS`] columns, px.
+pub fn strip_px(entries: usize) -> u32 {
+    entries.div_ceil(STRIP_COLUMNS) as u32 * STRIP_ROW_PX + 10
+}
+
+/// Draws a legend into its own strip below the plot area, so that it never hides data.
+pub fn draw_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[StripEntry],
+) -> Result<(), PlotError> {
+    let (width, _) = area.dim_in_pixel();
+    let column_px = (width as i32 - 20) / STRIP_COLUMNS as i32;
+    for (k, (text, c, key)) in entries.iter().enumerate() {
+        let x = 10 + (k % STRIP_COLUMNS) as i32 * column_px;
+        let y = 12 + (k / STRIP_COLUMNS) as i32 * STRIP_ROW_PX as i32;
+        match key {
+            Key::Dot => {
+                area.draw(&PathElement::new(
+                    [(x + 9, y - 7), (x + 9, y + 7)],
+                    c.stroke_width(1),
+                ))?;
+                area.draw(&Circle::new((x + 9, y), 4, c.filled()))?;
+            }
+            Key::Dashed => {
+                for a in [0, 10] {
+                    area.draw(&PathElement::new(
+                        [(x + a, y), (x + a + 7, y)],
+                        c.stroke_width(2),
+                    ))?;
+                }
+            }
+            Key::Line => {
+                area.draw(&PathElement::new([(x, y), (x + 18, y)], c.stroke_width(2)))?;
+            }
+            Key::Ring => {
+                area.draw(&PathElement::new(
+                    [(x + 9, y - 8), (x + 9, y + 8)],
+                    c.stroke_width(1),
+                ))?;
+                area.draw(&Circle::new((x + 9, y), 5, c.stroke_width(1)))?;
+            }
+            Key::Band => {
+                area.draw(&Rectangle::new([(x, y - 5), (x + 18, y + 5)], c.filled()))?;
+            }
+        }
+        let style = note(12).pos(Pos::new(HPos::Left, VPos::Center));
+        area.draw(&Text::new(text.as_str(), (x + 24, y), style))?;
+    }
+    Ok(())
+}
+
+/// An angle axis's unit chosen by the scale of the values: arcseconds when every magnitude is
+/// below `ARCSEC_BELOW_DEG`, degrees otherwise. Returns (factor from degrees, unit symbol).
+pub fn angle_unit(max_abs_deg: f64) -> (f64, &'static str) {
+    if max_abs_deg < ARCSEC_BELOW_DEG {
+        (3600.0, "″")
+    } else {
+        (1.0, "°")
+    }
+}
+
+/// Magnitudes below this (degrees) are drawn in arcseconds (0.1° = 360″).
+pub const ARCSEC_BELOW_DEG: f64 = 0.1;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -159,11 +257,27 @@ mod tests {
     }
 
     #[test]
+    fn cycle_ticks_are_whole_cycles() {
+        assert_eq!(cycle_tick(&3.0), "3");
+        assert_eq!(cycle_tick(&2.5), "");
+        assert_eq!(cycle_tick(&0.0), "");
+    }
+
+    #[test]
     fn padding_widens_degenerate_ranges() {
         assert_eq!(padded((0.0, 10.0), 0.1), (-1.0, 11.0));
         let (lo, hi) = padded((20.0, 20.0), 0.1);
         assert!(lo < 20.0 && hi > 20.0);
         let (lo, hi) = padded((0.0, 0.0), 0.1);
         assert!(lo < 0.0 && hi > 0.0);
+    }
+
+    #[test]
+    fn small_angles_are_in_arcseconds() {
+        assert_eq!(angle_unit(0.05), (3600.0, "″"));
+        assert_eq!(angle_unit(0.1), (1.0, "°"));
+        assert_eq!(angle_unit(2.0), (1.0, "°"));
+        assert_eq!(strip_px(1), STRIP_ROW_PX + 10);
+        assert_eq!(strip_px(4), 2 * STRIP_ROW_PX + 10);
     }
 }
