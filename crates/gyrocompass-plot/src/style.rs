@@ -220,10 +220,11 @@ pub fn draw_strip<DB: DrawingBackend>(
 }
 
 /// An angle axis's unit chosen by the scale of the values: arcseconds when every magnitude is
-/// below `ARCSEC_BELOW_DEG`, degrees otherwise. Returns (factor from degrees, unit symbol).
+/// below `ARCSEC_BELOW_DEG`, degrees otherwise. Returns (factor from degrees, unit for the
+/// axis label: `arcsec`, written out because ″ and ° look alike at label size, or `°`).
 pub fn angle_unit(max_abs_deg: f64) -> (f64, &'static str) {
     if max_abs_deg < ARCSEC_BELOW_DEG {
-        (3600.0, "″")
+        (3600.0, "arcsec")
     } else {
         (1.0, "°")
     }
@@ -274,7 +275,7 @@ mod tests {
 
     #[test]
     fn small_angles_are_in_arcseconds() {
-        assert_eq!(angle_unit(0.05), (3600.0, "″"));
+        assert_eq!(angle_unit(0.05), (3600.0, "arcsec"));
         assert_eq!(angle_unit(0.1), (1.0, "°"));
         assert_eq!(angle_unit(2.0), (1.0, "°"));
         assert_eq!(strip_px(1), STRIP_ROW_PX + 10);

@@ -40,9 +40,10 @@ pub struct TiltDwell {
 pub struct TiltChart {
     /// Caption.
     pub title: String,
-    /// What the dwell's own reading is, for the legend, e.g. "along accelerometer".
+    /// What the dwell's own reading is, for the legend, e.g. "accelerometer" (short: a legend
+    /// column is ~40 characters).
     pub measured_by: String,
-    /// What the fit is, for the legend, e.g. "the cycle's accelerometer tilt fit".
+    /// What the fit is, for the legend, e.g. "cycle's tilt fit".
     pub fitted_by: String,
     /// Legend names of the positions (e.g. the cyclogram's labels).
     pub positions: Vec<String>,
@@ -298,8 +299,8 @@ mod tests {
         }
         TiltChart {
             title: "Measured sensing-axis elevation".into(),
-            measured_by: "along accelerometer less its bias".into(),
-            fitted_by: "the cycle's accelerometer tilt fit".into(),
+            measured_by: "accelerometer".into(),
+            fitted_by: "cycle's tilt fit".into(),
             positions: ["U1", "U2", "U3", "U4", "U5", "U6"]
                 .map(String::from)
                 .to_vec(),
@@ -316,11 +317,11 @@ mod tests {
             "Measured sensing-axis elevation",
             // ±0.37°: degrees; the azimuth offsets of 10⁻⁴°: arcseconds.
             "elevation − nominal (°)",
-            "θ level − θ nominal (″)",
+            "θ level − θ nominal (arcsec)",
             "level azimuth offset of the horizontal dwells",
-            "filled: along accelerometer less its bias, per dwell",
-            "open: the cycle",
-            "accelerometer tilt fit (bar: 1σ)",
+            "filled: accelerometer, per dwell",
+            "open: cycle",
+            "s tilt fit (bar: 1σ)",
             "nominal (the cyclogram",
             "U6",
         ] {
@@ -342,7 +343,7 @@ mod tests {
             d.azimuth_offset_deg = None;
         }
         let svg = crate::svg(&c).unwrap();
-        assert!(svg.contains("elevation − nominal (″)"));
+        assert!(svg.contains("elevation − nominal (arcsec)"));
         assert!(!svg.contains("open:") && !svg.contains("azimuth offset"));
         assert_eq!(c.size_px().1, ELEVATION_PX.1 + style::strip_px(8));
     }

@@ -273,6 +273,7 @@ fn plot_sections(h: &mut String, plots: &[NamedPlot]) {
     h.push_str("<section id=\"plots\">\n<h2>Plots</h2>\n");
     let groups = [
         (PlotGroup::Campaign, "Campaign", false),
+        (PlotGroup::Tilt, "Measured tilt", false),
         (PlotGroup::Cycle, "Cycles as time series", false),
         (PlotGroup::Dwell, "Dwells in detail", true),
     ];
@@ -298,7 +299,7 @@ fn plot_sections(h: &mut String, plots: &[NamedPlot]) {
             // Campaign charts at their design width (900 px), so their text reads 1:1.
             let class = match group {
                 PlotGroup::Cycle => "plot",
-                PlotGroup::Campaign => "plot campaign",
+                PlotGroup::Campaign | PlotGroup::Tilt => "plot campaign",
                 PlotGroup::Dwell => "plot small",
             };
             let _ = write!(

@@ -7,13 +7,18 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gyrocompass_core::geometry::is_vertical_deg;
+use gyrocompass_core::math::wrap_180_deg;
+use gyrocompass_core::tilt::STANDARD_GRAVITY_MPS2;
 use gyrocompass_io::log::LogReader;
 use gyrocompass_pipeline::campaign::CampaignStats;
 use gyrocompass_pipeline::cycle::CycleReport;
+use gyrocompass_pipeline::dwell::DwellReport;
 use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
+use gyrocompass_pipeline::source::TiltColumns;
+use gyrocompass_pipeline::tilt::CycleTilt;
 use gyrocompass_plot::{
     CampaignChart, CampaignPoint, CampaignSet, CycleSeries, DwellDetail, DwellSpan, Plot,
-    Reference, SeriesBand,
+    Reference, SeriesBand, TiltChart, TiltDwell,
 };
 
 /// Options of the plots of a run.
@@ -30,6 +35,8 @@ pub struct PlotArgs {
 pub enum PlotGroup {
     /// Per-cycle quantities over the campaign.
     Campaign,
+    /// The tilt sensor's measured sensing-axis directions (logs with tilt columns only).
+    Tilt,
     /// A cycle as a time series.
     Cycle,
     /// One dwell in detail.
@@ -49,8 +56,8 @@ pub struct NamedPlot {
     pub plot: Plot,
 }
 
-/// Every plot of a run: the campaign charts, then a time series and the dwell details of each
-/// of the first `plot_cycles` cycles.
+/// Every plot of a run: the campaign charts, the measured tilt when the log has tilt columns,
+/// then a time series and the dwell details of each of the first `plot_cycles` cycles.
 ///
 /// # Errors
 /// A log that cannot be re-read (moved or changed since it was processed).
@@ -61,6 +68,7 @@ pub fn run_plots(
     args: &PlotArgs,
 ) -> anyhow::Result<Vec<NamedPlot>> {
     let mut plots = campaign_plots(report, options);
+    plots.extend(tilt_plot(report, options));
     let chosen = choose_cycles(report, args.plot_cycles);
     let samples = reread_cycles(report, logs, options, &chosen)?;
     for (ci, samples) in chosen.iter().zip(samples) {
@@ -411,6 +419,116 @@ fn campaign_plots(report: &ProcessReport, options: &ProcessOptions) -> Vec<Named
     out
 }
 
+/// The measured sensing-axis direction of every dwell of the cycles whose tilt was measured,
+/// over the campaign (`None` without tilt columns, or when no cycle's tilt could be used).
+fn tilt_plot(report: &ProcessReport, options: &ProcessOptions) -> Option<NamedPlot> {
+    let measured: Vec<(usize, &CycleReport, &CycleTilt)> = report
+        .cycles
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| Some((i + 1, c, c.tilt.as_ref()?)))
+        .collect();
+    let source = measured.first()?.2.source;
+    let mut dwells = Vec::new();
+    for &(cycle, c, t) in &measured {
+        dwells.extend(c.dwells.iter().filter_map(|d| tilt_dwell(cycle, d, t)));
+    }
+    if dwells.is_empty() {
+        return None;
+    }
+    let cyclogram = &options.cyclogram;
+    let positions = cyclogram
+        .labels()
+        .iter()
+        .zip(cyclogram.positions())
+        .map(|(label, p)| {
+            if is_vertical_deg(p.elevation_deg) {
+                let way = if p.elevation_deg > 0.0 { "up" } else { "down" };
+                format!("{label} ({way})")
+            } else {
+                format!("{label} (θ = {}°)", p.theta_deg)
+            }
+        })
+        .collect();
+    let (sensor, measured_by, fitted_by) = match source {
+        TiltColumns::Accel => ("accelerometers", "along accelerometer", "cycle's tilt fit"),
+        TiltColumns::Inclinometer => ("inclinometer", "inclinometer", ""),
+    };
+    Some(NamedPlot {
+        stem: "tilt-elevation".to_string(),
+        caption: format!(
+            "Each dwell's sensing-axis elevation as the {sensor} measured it, less its nominal \
+             (zero on a level table){}; below, the horizontal dwells' level azimuth offset",
+            match source {
+                TiltColumns::Accel => {
+                    ": filled, a horizontal dwell's along accelerometer less the cycle's fitted \
+                     bias (its indexing error in elevation included); open, the cycle's fitted \
+                     tilt plane at the dwell with its 1σ"
+                }
+                TiltColumns::Inclinometer => ", from each dwell's own inclinometer frame",
+            }
+        ),
+        group: PlotGroup::Tilt,
+        plot: Plot::Tilt(TiltChart {
+            title: format!("Measured sensing-axis elevation per dwell ({sensor})"),
+            measured_by: measured_by.to_string(),
+            fitted_by: fitted_by.to_string(),
+            positions,
+            slots: cyclogram.steps().len(),
+            dwells,
+        }),
+    })
+}
+
+/// One dwell's measured direction against its nominal one (`None` without readings).
+///
+/// With accelerometers a horizontal dwell's own elevation is its along reading less the cycle's
+/// fitted bias (docs/method.md §7.1), and its `level_elevation_deg` is the cycle's fitted tilt
+/// plane at the dwell, whose 1σ follows from the fit's: σ² = (σ_x cos θ)² + (σ_y sin θ)² for a
+/// horizontal axis (elevation ≈ −τ_x cos θ − τ_y sin θ), (τ_x σ_x)² + (τ_y σ_y)² over |τ|² for
+/// a vertical one (90° − |elevation| ≈ |τ|). With an inclinometer `level_elevation_deg` is the
+/// dwell's own frame.
+fn tilt_dwell(cycle: usize, d: &DwellReport, t: &CycleTilt) -> Option<TiltDwell> {
+    let m = d.tilt.as_ref()?;
+    let level = m.level_elevation_deg.map(|e| e - d.elevation_deg);
+    let vertical = is_vertical_deg(d.elevation_deg);
+    let (measured, fitted, sigma) = match t.source {
+        TiltColumns::Accel => {
+            let own = match (vertical, m.accel_along_mps2, t.accel_bias_along_mps2) {
+                (false, Some(a), Some(b)) => {
+                    Some(((a - b) / STANDARD_GRAVITY_MPS2).asin().to_degrees() - d.elevation_deg)
+                }
+                _ => None,
+            };
+            let sigma = match (t.tilt_x_sigma_deg, t.tilt_y_sigma_deg) {
+                (Some(sx), Some(sy)) if vertical => {
+                    let tau = t.tilt_x_deg.hypot(t.tilt_y_deg);
+                    (tau > 0.0).then(|| (t.tilt_x_deg * sx).hypot(t.tilt_y_deg * sy) / tau)
+                }
+                (Some(sx), Some(sy)) => {
+                    let th = d.theta_deg.to_radians();
+                    Some((sx * th.cos()).hypot(sy * th.sin()))
+                }
+                _ => None,
+            };
+            (own, level, sigma)
+        }
+        TiltColumns::Inclinometer => (level, None, None),
+    };
+    let azimuth = (!vertical)
+        .then(|| m.level_theta_deg.map(|l| wrap_180_deg(l - d.theta_deg)))
+        .flatten();
+    Some(TiltDwell {
+        cycle,
+        slot: d.step.saturating_sub(1),
+        position: d.position,
+        measured_offset_deg: measured,
+        fitted_offset_deg: fitted,
+        fitted_sigma_deg: sigma,
+        azimuth_offset_deg: azimuth,
+    })
+}
+
 /// Output formats of plot files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PlotFormat {
@@ -461,6 +579,161 @@ mod tests {
         assert!((unwrap_deg(359.0, 1.0) - -1.0).abs() < 1e-12);
         assert!((unwrap_deg(2.0, 359.0) - 362.0).abs() < 1e-12);
         assert!((unwrap_deg(19.0, 18.0) - 19.0).abs() < 1e-12);
+    }
+
+    /// A two-cycle paper-cyclogram log at 1 Hz with accelerometer columns, written from a table
+    /// tilted by (τ_x, τ_y) = (0.2°, −0.3°); the U1 repeats' along readings carry indexing
+    /// errors +δ and −δ (U1′, U1″... U1 +δ, U1′ −δ, U1″ 0), which cancel in the cycle's fit, so
+    /// the fit is exact and each dwell's own reading shows its δ.
+    fn accel_log(dir: &Path) -> PathBuf {
+        use std::fmt::Write as _;
+        let g = STANDARD_GRAVITY_MPS2;
+        let (tx, ty) = (0.2_f64.to_radians(), (-0.3_f64).to_radians());
+        let (x, y) = (-tx.sin(), -ty.sin());
+        let (bias_along, bias_cross) = (0.004, -0.007);
+        let omega = gyrocompass_core::earth::earth_rate_dph();
+        let (a, phi) = (30_f64.to_radians(), 50_f64.to_radians());
+        // (label, θ°, elevation°, δ)
+        let steps = [
+            ("U1", 0.0, 0.0, DELTA),
+            ("U2", 90.0, 0.0, 0.0),
+            ("U3", 180.0, 0.0, 0.0),
+            ("U4", 270.0, 0.0, 0.0),
+            ("U1", 0.0, 0.0, -DELTA),
+            ("U5", 0.0, 90.0, 0.0),
+            ("U6", 0.0, -90.0, 0.0),
+            ("U1", 0.0, 0.0, 0.0),
+        ];
+        let mut text = String::from("time_s,rate_dph,position,accel_along_mps2,accel_cross_mps2\n");
+        let mut t = 0.0;
+        for _cycle in 0..2 {
+            for &(label, theta, el, delta) in &steps {
+                let (th, e) = (f64::to_radians(theta), f64::to_radians(el));
+                let rate =
+                    2.0 + omega * (phi.cos() * e.cos() * (a + th).cos() + phi.sin() * e.sin());
+                let (along, cross) = if el == 0.0 {
+                    let dz = x * th.cos() + y * th.sin() + f64::to_radians(delta);
+                    (
+                        bias_along + g * dz,
+                        bias_cross + g * (-x * th.sin() + y * th.cos()),
+                    )
+                } else {
+                    (bias_along + g * e.sin(), bias_cross)
+                };
+                for _ in 0..120 {
+                    let _ = writeln!(text, "{t},{rate},{label},{along},{cross}");
+                    t += 1.0;
+                }
+                for _ in 0..10 {
+                    let _ = writeln!(text, "{t},0,,0,0");
+                    t += 1.0;
+                }
+            }
+        }
+        let path = dir.join("tilt.csv");
+        std::fs::write(&path, text).expect("write the log");
+        path
+    }
+
+    /// The indexing error in elevation of U1 and U1′, degrees.
+    const DELTA: f64 = 0.01;
+
+    fn options(extra: &[&str]) -> ProcessOptions {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            pipeline: crate::cmd::pipeline_args::PipelineArgs,
+        }
+        let mut args = vec!["test", "unused.csv"];
+        args.extend_from_slice(extra);
+        <Cli as clap::Parser>::try_parse_from(args)
+            .expect("arguments")
+            .pipeline
+            .to_options()
+            .expect("options")
+    }
+
+    #[test]
+    fn the_tilt_plot_shows_each_dwell_as_measured_and_as_fitted() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let log = accel_log(dir.path());
+        let options = options(&["--latitude", "50"]);
+        let report = gyrocompass_io::process::process_paths(&[log], &options).expect("processed");
+        let plot = tilt_plot(&report, &options).expect("a tilt plot");
+        assert_eq!(
+            (plot.stem.as_str(), plot.group),
+            ("tilt-elevation", PlotGroup::Tilt)
+        );
+        let Plot::Tilt(chart) = plot.plot else {
+            panic!("not a tilt chart")
+        };
+        assert_eq!(chart.slots, 8);
+        assert_eq!(chart.positions[0], "U1 (θ = 0°)");
+        assert_eq!(chart.positions[4], "U5 (up)");
+        assert_eq!(chart.dwells.len(), 16);
+        let (tx, ty) = (0.2_f64, -0.3_f64);
+        for (i, d) in chart.dwells.iter().enumerate() {
+            assert_eq!((d.cycle, d.slot), (1 + i / 8, i % 8), "dwell {i}");
+            let theta = [0.0, 90.0, 180.0, 270.0, 0.0, 0.0, 0.0, 0.0][d.slot];
+            let th = f64::to_radians(theta);
+            let plane = -(tx * th.cos() + ty * th.sin());
+            let fitted = d.fitted_offset_deg.expect("fitted");
+            if d.slot == 5 || d.slot == 6 {
+                // A vertical axis leans by |τ| from the vertical, towards level.
+                let lean = tx.hypot(ty);
+                let sign = if d.slot == 5 { -1.0 } else { 1.0 };
+                assert!((fitted - sign * lean).abs() < 1e-4, "{i}: {fitted}");
+                assert_eq!(d.measured_offset_deg, None);
+                assert_eq!(d.azimuth_offset_deg, None);
+                assert!(d.fitted_sigma_deg.is_some_and(|s| s > 0.0));
+                continue;
+            }
+            // The fitted plane to second order in τ; each dwell's own reading with its δ.
+            assert!((fitted - plane).abs() < 2e-5, "{i}: {fitted} vs {plane}");
+            let delta = [DELTA, 0.0, 0.0, 0.0, -DELTA, 0.0, 0.0, 0.0][d.slot];
+            let expected = (-(tx.to_radians().sin()) * th.cos()
+                - (ty.to_radians().sin()) * th.sin()
+                + f64::to_radians(delta))
+            .asin()
+            .to_degrees();
+            let measured = d.measured_offset_deg.expect("measured");
+            assert!(
+                (measured - expected).abs() < 1e-9,
+                "{i}: {measured} vs {expected}"
+            );
+            assert!((measured - fitted - delta).abs() < 2e-5, "{i}");
+            // The level frame's x is in the vertical plane of the table's x, so U1 and U3 keep
+            // their table angle; U2 and U4 move by the second-order τ_x τ_y (≈ 4″).
+            let az = d.azimuth_offset_deg.expect("azimuth");
+            if theta % 180.0 == 0.0 {
+                assert!(az.abs() < 1e-12, "{i}: {az}");
+            } else {
+                assert!(az.abs() > 1e-4 && az.abs() < 2e-3, "{i}: {az}");
+            }
+        }
+        // The residuals are the ±δ: the σ of the plane at θ = 0 is the fit's σ of τ_x.
+        let c = report.cycles[0].tilt.as_ref().expect("tilt");
+        let sx = c.tilt_x_sigma_deg.expect("σ_x");
+        assert!(sx > 0.0);
+        assert!((chart.dwells[0].fitted_sigma_deg.unwrap() - sx).abs() < 1e-15);
+        let sy = c.tilt_y_sigma_deg.expect("σ_y");
+        assert!((chart.dwells[1].fitted_sigma_deg.unwrap() - sy).abs() < 1e-12);
+        gyrocompass_plot::svg(&chart).expect("drawn");
+    }
+
+    #[test]
+    fn a_log_without_tilt_columns_has_no_tilt_plot() {
+        let log = repo_example();
+        let options = options(&[]);
+        let report = gyrocompass_io::process::process_paths(&[log], &options).expect("processed");
+        assert!(tilt_plot(&report, &options).is_none());
+        assert!(campaign_plots(&report, &options)
+            .iter()
+            .all(|p| p.group == PlotGroup::Campaign));
+    }
+
+    fn repo_example() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper-campaign.csv")
     }
 
     #[test]
