@@ -124,7 +124,8 @@ impl TiltChart {
     }
 }
 
-/// Draws one panel: the values `value(d)` (with `sigma(d)`) of every dwell, hollow or filled.
+/// One kind of marker on a panel: `value(d)` of every dwell with its bar `sigma(d)`, hollow or
+/// filled.
 struct Series<'a> {
     value: &'a dyn Fn(&TiltDwell) -> Option<f64>,
     sigma: &'a dyn Fn(&TiltDwell) -> Option<f64>,

@@ -428,7 +428,12 @@ fn tilt_plot(report: &ProcessReport, options: &ProcessOptions) -> Option<NamedPl
         .enumerate()
         .filter_map(|(i, c)| Some((i + 1, c, c.tilt.as_ref()?)))
         .collect();
-    let source = measured.first()?.2.source;
+    // Files of one campaign may carry different sensors: the texts then name neither.
+    let first = measured.first()?.2.source;
+    let source = measured
+        .iter()
+        .all(|m| m.2.source == first)
+        .then_some(first);
     let mut dwells = Vec::new();
     for &(cycle, c, t) in &measured {
         dwells.extend(c.dwells.iter().filter_map(|d| tilt_dwell(cycle, d, t)));
@@ -450,23 +455,34 @@ fn tilt_plot(report: &ProcessReport, options: &ProcessOptions) -> Option<NamedPl
             }
         })
         .collect();
-    let (sensor, measured_by, fitted_by) = match source {
-        TiltColumns::Accel => ("accelerometers", "along accelerometer", "cycle's tilt fit"),
-        TiltColumns::Inclinometer => ("inclinometer", "inclinometer", ""),
+    let (sensor, measured_by, fitted_by, detail) = match source {
+        Some(TiltColumns::Accel) => (
+            "accelerometers",
+            "along accelerometer",
+            "cycle's tilt fit",
+            ": filled, a horizontal dwell's along accelerometer less the cycle's fitted bias (its \
+             indexing error in elevation included); open, the cycle's fitted tilt plane at the \
+             dwell with its 1σ",
+        ),
+        Some(TiltColumns::Inclinometer) => (
+            "inclinometer",
+            "inclinometer",
+            "",
+            ", from each dwell's own inclinometer frame",
+        ),
+        None => (
+            "tilt sensors",
+            "tilt sensor",
+            "cycle's tilt fit",
+            ": filled, each dwell's own reading; open, the accelerometer cycles' fitted tilt \
+             plane at the dwell with its 1σ",
+        ),
     };
     Some(NamedPlot {
         stem: "tilt-elevation".to_string(),
         caption: format!(
             "Each dwell's sensing-axis elevation as the {sensor} measured it, less its nominal \
-             (zero on a level table){}; below, the horizontal dwells' level azimuth offset",
-            match source {
-                TiltColumns::Accel => {
-                    ": filled, a horizontal dwell's along accelerometer less the cycle's fitted \
-                     bias (its indexing error in elevation included); open, the cycle's fitted \
-                     tilt plane at the dwell with its 1σ"
-                }
-                TiltColumns::Inclinometer => ", from each dwell's own inclinometer frame",
-            }
+             (zero on a level table){detail}; below, the horizontal dwells' level azimuth offset"
         ),
         group: PlotGroup::Tilt,
         plot: Plot::Tilt(TiltChart {
