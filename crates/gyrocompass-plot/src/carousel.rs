@@ -120,7 +120,9 @@ impl AngleBins {
             return;
         }
         let n = self.stats.len();
-        let k = ((wrap_360_deg(theta_deg) / 360.0 * n as f64) as usize).min(n - 1);
+        // floor(θ / width) modulo n: no floating remainder (an fmod costs more than the rest of
+        // the push), and a bin index is whole turns away from the wrapped angle's.
+        let k = ((theta_deg * (n as f64 / 360.0)).floor() as i64).rem_euclid(n as i64) as usize;
         self.stats[k].push(rate_dph);
     }
 
@@ -404,6 +406,27 @@ mod tests {
             bins.iter().map(|b| b.centre_deg).collect::<Vec<_>>(),
             [45.0, 135.0, 225.0, 315.0]
         );
+    }
+
+    #[test]
+    fn angles_fall_in_their_bin_modulo_a_turn() {
+        let mut acc = AngleBins::new(360).unwrap();
+        // (angle, rate): the rate names the bin expected.
+        for (theta, bin) in [
+            (-1e-15, 359.0),
+            (360.0, 0.0),
+            (359.999, 359.0),
+            (725.5, 5.0),
+            (-0.5, 359.0),
+            (-359.5, 0.0),
+            (1e6 + 0.25, 280.0),
+        ] {
+            acc.push(theta, bin);
+        }
+        for b in acc.bins() {
+            assert!((b.centre_deg - (b.mean_dph + 0.5)).abs() < 1e-12, "{b:?}");
+        }
+        assert_eq!(acc.bins().iter().map(|b| b.count).sum::<u64>(), 7);
     }
 
     #[test]
