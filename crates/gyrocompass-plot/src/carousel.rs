@@ -193,9 +193,55 @@ impl CarouselPlot {
         })
     }
 
+    /// The bins with a finite mean.
+    fn finite_bins(&self) -> Vec<&AngleBin> {
+        self.bins
+            .iter()
+            .filter(|b| b.mean_dph.is_finite())
+            .collect()
+    }
+
+    /// The fitted curve over a turn.
+    fn curve(&self) -> Vec<(f64, f64)> {
+        (0..CURVE_POINTS)
+            .map(|i| {
+                let t = 360.0 * i as f64 / (CURVE_POINTS - 1) as f64;
+                (t, self.fit.rate_dph(t))
+            })
+            .collect()
+    }
+
+    /// The rate axis: the means with their bars and the fit (`None` when nothing is finite).
+    /// The sample spread, often far wider than the Earth rate on a MEMS gyro, is drawn clipped
+    /// to it.
+    fn rate_range(&self) -> Option<(f64, f64)> {
+        let bars = self.finite_bins().into_iter().flat_map(|b| {
+            let s = b.mean_sigma_dph().unwrap_or(0.0);
+            [b.mean_dph - s, b.mean_dph + s]
+        });
+        let range = finite_range(bars.chain(self.curve().into_iter().map(|p| p.1)))?;
+        Some(padded(range, 0.08))
+    }
+
+    /// The largest sample spread (1σ) of a bin, when some bin's spread leaves the rate axis.
+    fn clipped_spread_dph(&self) -> Option<f64> {
+        let (y0, y1) = self.rate_range()?;
+        let spreads = self.finite_bins().into_iter().filter_map(|b| {
+            let s = b.std_dph.filter(|s| s.is_finite())?;
+            Some((s, b.mean_dph - s < y0 || b.mean_dph + s > y1))
+        });
+        let (widest, clipped) =
+            spreads.fold((0.0_f64, false), |(w, c), (s, out)| (w.max(s), c || out));
+        clipped.then_some(widest)
+    }
+
     /// The legend entries: bins, spread, fit, maximum.
     fn legend(&self) -> Vec<StripEntry> {
         let f = &self.fit;
+        let spread = match self.clipped_spread_dph() {
+            Some(s) => format!("sample spread ± 1σ per bin (to {s:.3} °/h: clipped)"),
+            None => "sample spread ± 1σ per bin".to_string(),
+        };
         vec![
             (
                 format!(
@@ -205,11 +251,7 @@ impl CarouselPlot {
                 colour(0).to_rgba(),
                 Key::Dot,
             ),
-            (
-                "sample spread ± 1σ per bin".to_string(),
-                RAW.mix(0.35),
-                Key::Band,
-            ),
+            (spread, RAW.mix(0.35), Key::Band),
             (
                 format!(
                     "fit {:.4} + {:.4} cos(θ + {:.2}°) °/h",
@@ -244,34 +286,14 @@ impl Figure for CarouselPlot {
 
     fn draw<DB: DrawingBackend>(&self, whole: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         let (area, legend) = whole.split_vertically(PLOT_PX.1);
-        let bins: Vec<&AngleBin> = self
-            .bins
-            .iter()
-            .filter(|b| b.mean_dph.is_finite())
-            .collect();
+        let bins = self.finite_bins();
         if bins.is_empty() {
             return Err(PlotError::NoData(format!("{}: no samples", self.title)));
         }
-        let curve: Vec<(f64, f64)> = (0..CURVE_POINTS)
-            .map(|i| {
-                let t = 360.0 * i as f64 / (CURVE_POINTS - 1) as f64;
-                (t, self.fit.rate_dph(t))
-            })
-            .collect();
-        // The range holds the means with their bars and the fit; the sample spread, often far
-        // wider than the Earth rate on a MEMS gyro, is drawn clipped to it.
-        let (y0, y1) = padded(
-            finite_range(
-                bins.iter()
-                    .flat_map(|b| {
-                        let s = b.mean_sigma_dph().unwrap_or(0.0);
-                        [b.mean_dph - s, b.mean_dph + s]
-                    })
-                    .chain(curve.iter().map(|p| p.1)),
-            )
-            .ok_or_else(|| PlotError::NoData(format!("{}: no finite rate", self.title)))?,
-            0.08,
-        );
+        let curve = self.curve();
+        let (y0, y1) = self
+            .rate_range()
+            .ok_or_else(|| PlotError::NoData(format!("{}: no finite rate", self.title)))?;
         let mut chart = ChartBuilder::on(&area)
             .caption(&self.title, style::caption())
             .margin(10)
@@ -482,6 +504,41 @@ mod tests {
             .and_then(|v| v.parse().ok())
             .unwrap();
         assert!(y > f64::from(PLOT_PX.1), "{y}");
+    }
+
+    #[test]
+    fn a_spread_wider_than_the_axis_is_said_to_be_clipped() {
+        let fit = paper_fit();
+        let theta: Vec<f64> = (0..36_000).map(|i| (i as f64 + 0.5) * 0.01).collect();
+        let quiet: Vec<f64> = theta.iter().map(|&t| fit.rate_dph(t)).collect();
+        let plot = CarouselPlot::from_samples("quiet", &theta, &quiet, &fit, 360).unwrap();
+        assert_eq!(plot.clipped_spread_dph(), None);
+        let text = crate::svg(&plot).unwrap();
+        assert!(text.contains("sample spread ± 1σ per bin") && !text.contains("clipped"));
+        // ±50 °/h alternating: σ = 50 √(100/99) per bin, five times the amplitude.
+        let loud: Vec<f64> = quiet
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r + if i % 2 == 0 { 50.0 } else { -50.0 })
+            .collect();
+        let plot = CarouselPlot::from_samples("loud", &theta, &loud, &fit, 360).unwrap();
+        let widest = plot.clipped_spread_dph().expect("clipped");
+        assert!(
+            (widest - 50.0 * (100.0_f64 / 99.0).sqrt()).abs() < 1e-3,
+            "{widest}"
+        );
+        let (y0, y1) = plot.rate_range().unwrap();
+        // The axis holds the means ± their σ (5 °/h) and the fit, not the spread.
+        assert!(y1 - y0 < widest, "{y0} … {y1}");
+        let text = crate::svg(&plot).unwrap();
+        let at = text.find("sample spread").expect("spread entry");
+        assert!(
+            text[at..].starts_with(&format!(
+                "sample spread ± 1σ per bin (to {widest:.3} °/h: clipped)"
+            )),
+            "{}",
+            &text[at..at + 80]
+        );
     }
 
     #[test]
