@@ -215,6 +215,11 @@ fn rounded(x: f64) -> f64 {
     }
 }
 
+/// A dwell of at least this many samples after the cut scans for outliers on a second thread
+/// while it is reduced (1 kHz dwells of a minute and more); shorter ones, as in Monte Carlo, do
+/// both on the caller's thread, where a thread's start would cost more than it saves.
+pub const PARALLEL_SCAN_SAMPLES: usize = 1 << 16;
+
 /// Reduces a found dwell. `path` names the file in errors.
 ///
 /// # Errors
@@ -289,21 +294,35 @@ pub fn reduce_dwell(
         ));
     }
     let window = reduction::preaverage_window(options.preaverage_s, interval_s);
-    let mut rates = dwell.rates_dph[cut..].to_vec();
-    let outliers = outlier_warning(
-        &label,
-        &dwell.rates_dph[cut..],
-        &dwell.lines[cut..],
-        &mut rates,
-    );
-    rates.copy_from_slice(&dwell.rates_dph[cut..]);
-    let r = if gap_count == 0 {
-        reduction::reduce(&mut rates, options.reduction, window)
+    let used_rates = &dwell.rates_dph[cut..];
+    let used_lines = &dwell.lines[cut..];
+    let scan = || outlier_warning(&label, used_rates, used_lines, &mut used_rates.to_vec());
+    let reduce = || {
+        let mut rates = used_rates.to_vec();
+        if gap_count == 0 {
+            reduction::reduce(&mut rates, options.reduction, window)
+        } else {
+            let slots = grid_slots(used_times, interval_s, gap_threshold_s);
+            reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
+        }
+    };
+    // The outlier scan and the reduction are independent functions of the same samples: for a
+    // long dwell the scan runs on a second thread meanwhile (when one can be started), which
+    // takes it off the path of the samples; the values are the same either way.
+    let (outliers, r) = if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
+        std::thread::scope(|s| {
+            let handle = std::thread::Builder::new().spawn_scoped(s, scan);
+            let r = reduce();
+            let outliers = match handle {
+                Ok(h) => h.join().unwrap_or_else(|_| scan()),
+                Err(_) => scan(),
+            };
+            (outliers, r)
+        })
     } else {
-        let slots = grid_slots(used_times, interval_s, gap_threshold_s);
-        reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
-    }
-    .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
+        (scan(), reduce())
+    };
+    let r = r.map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     let last_line = dwell.lines.last().copied().unwrap_or(first_line);
     let non_finite = [
         ("value", Some(r.value)),

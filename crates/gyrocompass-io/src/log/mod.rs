@@ -60,7 +60,7 @@ pub(crate) struct Columns {
 /// blocks in flight stay a few MB.
 const BLOCK_BYTES: usize = 1 << 20;
 /// Parsed blocks that may wait for the consumer.
-const BLOCKS_IN_FLIGHT: usize = 2;
+const BLOCKS_IN_FLIGHT: usize = 8;
 /// The longest line accepted, bytes: far above any log row, small enough that a file without
 /// line ends (a device such as `/dev/zero`, binary data) is refused after reading 1 MiB.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
@@ -86,6 +86,8 @@ pub struct LogReader {
     batch: Batch,
     next: usize,
     finished: bool,
+    /// Whether the time column is in seconds (no conversion).
+    seconds: bool,
 }
 
 impl LogReader {
@@ -263,6 +265,7 @@ impl LogReader {
             batch: Batch::default(),
             next: 0,
             finished: false,
+            seconds: options.time_unit == TimeUnit::S,
         })
     }
 
@@ -302,7 +305,23 @@ impl LogReader {
     }
 
     /// The next valid sample, `Ok(None)` at the end.
+    #[inline]
     pub fn next_sample(&mut self) -> Result<Option<Sample>, InputError> {
+        // The common row: parsed, in seconds, without a run, after the previous one in time.
+        // [`LogReader::accept`] would find nothing to say about it and give this sample.
+        if let Some(Item::Row(row)) = self.batch.items.get(self.next) {
+            if row.plain() && self.last_time_s.is_none_or(|p| row.time_s > p) && self.seconds {
+                let sample = row.sample(self.batch.first_line + row.line, None);
+                self.next += 1;
+                self.rows += 1;
+                self.last_time_s = Some(sample.time_s);
+                return Ok(Some(sample));
+            }
+        }
+        self.next_sample_slow()
+    }
+
+    fn next_sample_slow(&mut self) -> Result<Option<Sample>, InputError> {
         loop {
             if self.next == self.batch.items.len() {
                 if let Some(e) = self.batch.io_error.take() {
@@ -404,17 +423,7 @@ impl LogReader {
                 Some(intern(&mut self.runs, bytes))
             }
         };
-        Ok(Sample {
-            line: row.line,
-            time_s: row.time_s,
-            rate_dph: row.rate_dph,
-            position: row.position(),
-            table_azimuth_deg: row.table_azimuth_deg(),
-            table_elevation_deg: row.table_elevation_deg(),
-            run,
-            temperature_c: row.temperature_c(),
-            tilt: row.tilt(),
-        })
+        Ok(row.sample(row.line, run))
     }
 }
 

@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use super::{read_more, Columns};
 use crate::InputErrorKind;
-use gyrocompass_pipeline::source::{TiltColumns, TiltReading};
+use gyrocompass_pipeline::source::{Sample, TiltColumns, TiltReading};
 
 /// A field of the `run` column: a byte range of the block, or (from a quoted line) an owned copy.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,6 +96,29 @@ impl Row {
                 }) => [along_mps2, cross_mps2],
                 Some(TiltReading::Base { x_deg, y_deg }) => [x_deg, y_deg],
             },
+        }
+    }
+
+    /// Whether the row has no run identifier (its sample needs nothing from the consumer but
+    /// the time-order check).
+    #[inline]
+    pub fn plain(&self) -> bool {
+        self.run_kind == 0
+    }
+
+    /// The row's sample at file line `line`, with the run index `run`.
+    #[inline]
+    pub fn sample(&self, line: u64, run: Option<usize>) -> Sample {
+        Sample {
+            line,
+            time_s: self.time_s,
+            rate_dph: self.rate_dph,
+            position: self.position(),
+            table_azimuth_deg: self.table_azimuth_deg(),
+            table_elevation_deg: self.table_elevation_deg(),
+            run,
+            temperature_c: self.temperature_c(),
+            tilt: self.tilt(),
         }
     }
 
@@ -332,6 +355,31 @@ pub(crate) struct RowParser {
     labels: Vec<Vec<u8>>,
     rate_factor: f64,
     names: Vec<String>,
+    /// What each column of a row is, for [`RowParser::plain_row`].
+    roles: Vec<Role>,
+    /// [`short_key`] of each label.
+    label_keys: Vec<Option<u64>>,
+}
+
+/// What a column holds, for the fast path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    /// A column the reader does not use.
+    Ignored,
+    Time,
+    Rate,
+    Position,
+    Run,
+    /// A number stored in [`PlainFields::numbers`] at this index: table azimuth (0), elevation
+    /// (1), temperature (2), the tilt pair (3, 4).
+    Number(u8),
+}
+
+/// The outcome of one numeric field on the fast path.
+#[derive(Clone, Copy)]
+enum Plain {
+    Empty,
+    Value(f64),
 }
 
 /// The outcome of parsing one field as a number.
@@ -397,6 +445,65 @@ fn digit_run(b: &[u8], mut i: usize, mut mantissa: u64) -> (usize, u64) {
     (i, mantissa)
 }
 
+/// Up to 7 bytes and their number as one integer: equal keys are equal byte strings (the
+/// length sits above the bytes, so that each length has its own range of keys).
+#[inline]
+fn short_key(bytes: &[u8]) -> Option<u64> {
+    (bytes.len() <= 7).then(|| {
+        bytes
+            .iter()
+            .fold(bytes.len() as u64, |k, &b| (k << 8) | u64::from(b))
+    })
+}
+
+/// The role of each of a row's `n_fields` columns.
+fn roles(c: &Columns, n_fields: usize) -> Vec<Role> {
+    let mut roles = vec![Role::Ignored; n_fields];
+    let mut set = |col: Option<usize>, role| {
+        if let Some(r) = col.and_then(|col| roles.get_mut(col)) {
+            *r = role;
+        }
+    };
+    set(Some(c.time), Role::Time);
+    set(Some(c.rate), Role::Rate);
+    set(c.position, Role::Position);
+    set(c.run, Role::Run);
+    set(c.table_azimuth, Role::Number(0));
+    set(c.table_elevation, Role::Number(1));
+    set(c.temperature, Role::Number(2));
+    set(c.tilt.map(|t| t.1), Role::Number(3));
+    set(c.tilt.map(|t| t.2), Role::Number(4));
+    roles
+}
+
+/// The numeric field of `line` that starts at `at`, on the fast path: empty (the field ends at
+/// once) or a plain decimal as [`fast_decimal`] takes it. Returns where the field's characters
+/// end (the delimiter or the end of the line is for the caller to check) and the value; `None`
+/// for anything else (spaces, exponents, long mantissas, text).
+#[inline(always)]
+fn plain_number(line: &[u8], at: usize) -> Option<(usize, Plain)> {
+    let (negative, digits_at) = match line.get(at) {
+        Some(b'-') => (true, at + 1),
+        Some(b'+') => (false, at + 1),
+        Some(b'0'..=b'9' | b'.') => (false, at),
+        _ => return Some((at, Plain::Empty)),
+    };
+    let (mut i, mut mantissa) = digit_run(line, digits_at, 0);
+    let integer = i - digits_at;
+    let mut fraction = 0;
+    if line.get(i) == Some(&b'.') {
+        let start = i + 1;
+        (i, mantissa) = digit_run(line, start, mantissa);
+        fraction = i - start;
+    }
+    let count = integer + fraction;
+    if count == 0 || count > 19 || mantissa >= 1 << 53 || fraction >= EXACT_POW10.len() {
+        return None;
+    }
+    let v = mantissa as f64 / EXACT_POW10[fraction];
+    Some((i, Plain::Value(if negative { -v } else { v })))
+}
+
 fn trim(bytes: &[u8]) -> &[u8] {
     bytes.trim_ascii()
 }
@@ -411,13 +518,125 @@ impl RowParser {
         header: &[String],
     ) -> Self {
         Self {
-            columns,
             n_fields,
             delimiter,
             labels: labels.iter().map(|l| l.as_bytes().to_vec()).collect(),
             rate_factor,
             names: header.to_vec(),
+            roles: roles(&columns, n_fields),
+            label_keys: labels.iter().map(|l| short_key(l.as_bytes())).collect(),
+            columns,
         }
+    }
+
+    /// The index of the label equal to `field` (the first, as `position` finds it): short ones
+    /// compared as one integer each.
+    #[inline]
+    fn label_index(&self, field: &[u8]) -> Option<usize> {
+        let key = short_key(field);
+        self.labels
+            .iter()
+            .zip(&self.label_keys)
+            .position(|(label, k)| match (key, k) {
+                (Some(a), Some(b)) => a == *b,
+                _ => label.as_slice() == field,
+            })
+    }
+
+    /// One line without quotes and with fields in their plainest form (numbers as plain
+    /// decimals without spaces, a known label, a run identifier without surrounding spaces),
+    /// parsed in one pass over its bytes. `None` for any other line, which then goes the general
+    /// way ([`RowParser::parse_line`]): this path never decides an error, and its rows are the
+    /// general way's bit for bit (the numbers are [`fast_decimal`]'s, the checks the same).
+    #[inline]
+    fn plain_row(&self, line: &[u8], line_no: u64, line_offset: usize) -> Option<Row> {
+        let delimiter = self.delimiter;
+        let mut time_s = None;
+        let mut rate = None;
+        let mut position = None;
+        let mut run = None;
+        let mut numbers = [Plain::Empty; 5];
+        let mut at = 0;
+        for (col, role) in self.roles.iter().enumerate() {
+            if col > 0 {
+                // The previous field ended at a delimiter (checked below).
+                at += 1;
+            }
+            let start = at;
+            match role {
+                Role::Time | Role::Rate | Role::Number(_) => {
+                    let (end, v) = plain_number(line, at)?;
+                    at = end;
+                    match (role, v) {
+                        (Role::Time, Plain::Value(v)) => time_s = Some(v),
+                        (Role::Rate, Plain::Value(v)) => rate = Some(v),
+                        (Role::Number(i), v) => numbers[usize::from(*i)] = v,
+                        _ => return None,
+                    }
+                }
+                Role::Position | Role::Run | Role::Ignored => {
+                    while let Some(&b) = line.get(at) {
+                        if b == delimiter {
+                            break;
+                        }
+                        if b == b'"' {
+                            return None;
+                        }
+                        at += 1;
+                    }
+                    let field = &line[start..at];
+                    if let (Role::Position | Role::Run, Some(first), Some(last)) =
+                        (role, field.first(), field.last())
+                    {
+                        // The general way trims; a label or run is compared as it stands here.
+                        if first.is_ascii_whitespace() || last.is_ascii_whitespace() {
+                            return None;
+                        }
+                        if *role == Role::Position {
+                            position = Some(self.label_index(field)?);
+                        } else if *role == Role::Run {
+                            let a = line_offset + start;
+                            run = Some(RunField::Block(a as u32, (a + field.len()) as u32));
+                        }
+                    }
+                }
+            }
+            // Each field ends at a delimiter, the last at the end of the line.
+            let last = col + 1 == self.roles.len();
+            match line.get(at) {
+                None if last => {}
+                Some(&b) if b == delimiter && !last => {}
+                _ => return None,
+            }
+        }
+        let rate_dph = rate? * self.rate_factor;
+        if !rate_dph.is_finite() || rate_dph.abs() > MAX_ABS_RATE_DPH {
+            return None;
+        }
+        let number = |i: usize| match numbers[i] {
+            Plain::Empty => None,
+            Plain::Value(v) => Some(v),
+        };
+        let tilt = match self.columns.tilt {
+            None => None,
+            Some((kind, ca, cb)) => tilt_pair(
+                kind,
+                [number(3), number(4)],
+                [&self.names[ca], &self.names[cb]],
+            )
+            .ok()?,
+        };
+        Some(Row::new(
+            line_no,
+            time_s?,
+            rate_dph,
+            position,
+            number(0),
+            number(1),
+            number(2),
+            run,
+            tilt,
+        ))
     }
 
     fn number(&self, bytes: &[u8], col: usize) -> Num {
@@ -457,88 +676,41 @@ impl RowParser {
         let mut ranges = Vec::with_capacity(self.n_fields + 1);
         let mut scratch = Vec::new();
         let mut line_no = 0u64;
-        // One pass over the block finds line ends, delimiters and quotes together; an unquoted
-        // line arrives at `parse_line` already split.
         let mut line_start = 0;
-        let mut field_start = 0;
-        let mut quoted = false;
-        let delimiter = self.delimiter;
-        let mut finish_line = |end: usize,
-                               quoted: bool,
-                               ranges: &mut Vec<(usize, usize)>,
-                               items: &mut Vec<Item>,
-                               extra: &mut Vec<Vec<u8>>,
-                               field_start: usize,
+        // Each line goes the fast way ([`RowParser::plain_row`]: one pass, fields parsed as they
+        // are met) or, for anything else, the general way, which gives every error.
+        let mut finish_line = |raw: &[u8],
                                line_start: usize,
-                               line_no: u64| {
-            let raw = &block[line_start..end];
+                               line_no: u64,
+                               items: &mut Vec<Item>| {
             let line = raw.strip_suffix(b"\r").unwrap_or(raw);
             if is_skipped_line(line) {
                 return;
             }
-            let presplit = !quoted;
-            if presplit {
-                ranges.push((field_start - line_start, line.len()));
-            }
-            let item = self.parse_line(
-                line,
-                line_no,
-                offset + line_start,
-                presplit,
-                ranges,
-                &mut scratch,
-                extra,
-            );
+            let at = offset + line_start;
+            let item = match self.plain_row(line, line_no, at) {
+                Some(row) => Item::Row(row),
+                None => self.parse_line(line, line_no, at, &mut ranges, &mut scratch, &mut extra),
+            };
             items.push(item);
         };
-        for pos in memchr::memchr3_iter(b'\n', delimiter, b'"', block) {
-            let b = block[pos];
-            if b == b'\n' {
-                finish_line(
-                    pos,
-                    quoted,
-                    &mut ranges,
-                    &mut items,
-                    &mut extra,
-                    field_start,
-                    line_start,
-                    line_no,
-                );
-                ranges.clear();
-                line_no += 1;
-                line_start = pos + 1;
-                field_start = pos + 1;
-                quoted = false;
-            } else if b == b'"' {
-                quoted = true;
-            } else if !quoted {
-                ranges.push((field_start - line_start, pos - line_start));
-                field_start = pos + 1;
-            }
+        for pos in memchr::memchr_iter(b'\n', block) {
+            finish_line(&block[line_start..pos], line_start, line_no, &mut items);
+            line_no += 1;
+            line_start = pos + 1;
         }
         if line_start < block.len() {
-            finish_line(
-                block.len(),
-                quoted,
-                &mut ranges,
-                &mut items,
-                &mut extra,
-                field_start,
-                line_start,
-                line_no,
-            );
+            finish_line(&block[line_start..], line_start, line_no, &mut items);
         }
         (items, extra, line_no)
     }
 
-    /// Parses one line; with `presplit`, `ranges` already holds its fields (unquoted lines).
-    #[allow(clippy::too_many_arguments)]
+    /// Parses one line the general way (any quoting, every error).
     fn parse_line(
         &self,
         line: &[u8],
         line_no: u64,
         line_offset: usize,
-        presplit: bool,
         ranges: &mut Vec<(usize, usize)>,
         scratch: &mut Vec<u8>,
         extra: &mut Vec<Vec<u8>>,
@@ -550,14 +722,10 @@ impl RowParser {
                 kind,
             }))
         };
-        let quoted = !presplit;
-        let data = if presplit {
-            line
-        } else {
-            match split(line, self.delimiter, ranges, scratch) {
-                Ok(d) => d,
-                Err(kind) => return bad(None, kind),
-            }
+        let quoted = memchr::memchr(b'"', line).is_some();
+        let data = match split(line, self.delimiter, ranges, scratch) {
+            Ok(d) => d,
+            Err(kind) => return bad(None, kind),
         };
         if ranges.len() != self.n_fields {
             return bad(
