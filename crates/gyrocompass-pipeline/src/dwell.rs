@@ -419,6 +419,59 @@ mod tests {
         }
     }
 
+    /// A dwell long enough for the outlier scan's own thread gives the values of the two
+    /// functions called one after the other, bit for bit, with and without a gap.
+    #[test]
+    fn a_long_dwell_scans_beside_the_reduction_with_the_same_values() {
+        let n = PARALLEL_SCAN_SAMPLES + 1000;
+        let mut times: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+        let rates: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 5000 {
+                    1e6
+                } else {
+                    (i as f64 * 0.37).sin()
+                }
+            })
+            .collect();
+        let lines: Vec<u64> = (0..n as u64).map(|l| l + 10).collect();
+        for gap in [false, true] {
+            if gap {
+                times.iter_mut().skip(n / 2).for_each(|t| *t += 0.004);
+            }
+            let opts = DwellOptions {
+                max_gap_s: Some(1.0),
+                ..DwellOptions::default()
+            };
+            let d =
+                reduce_dwell(found(&times, &rates), &Cyclogram::paper(), &opts, "f.csv").unwrap();
+            let mut scratch = rates.clone();
+            let warning = outlier_warning("U2", &rates, &lines, &mut scratch);
+            assert!(warning.as_deref().is_some_and(|w| w.contains("line 5010")));
+            assert_eq!(d.outliers, warning);
+            let interval = median_interval(&times);
+            let window = reduction::preaverage_window(opts.preaverage_s, interval);
+            let mut samples = rates.clone();
+            let r = if gap {
+                let slots = grid_slots(&times, interval, GAP_FACTOR * interval);
+                reduction::reduce_on_grid(&mut samples, &|k| slots[k], opts.reduction, window)
+            } else {
+                reduction::reduce(&mut samples, opts.reduction, window)
+            }
+            .unwrap();
+            assert_eq!(d.gap_count, usize::from(gap));
+            assert_eq!(d.value_dph.to_bits(), r.value.to_bits());
+            assert_eq!(
+                d.value_sigma_dph.map(f64::to_bits),
+                r.value_sigma.map(f64::to_bits)
+            );
+            assert_eq!(
+                d.reduced_std_dph.map(f64::to_bits),
+                r.reduced_std.map(f64::to_bits)
+            );
+        }
+    }
+
     #[test]
     fn settle_cut_and_value() {
         let times: Vec<f64> = (0..120).map(|i| i as f64 + 0.5).collect();

@@ -336,8 +336,9 @@ impl LogReader {
                 }
                 match self.batches.recv() {
                     Ok(b) => {
-                        let mut used = std::mem::replace(&mut self.batch, b).items;
-                        used.clear();
+                        // The producer clears the buffer when it fills it again: dropping
+                        // the items visits each, which is the parsing threads' time, not ours.
+                        let used = std::mem::replace(&mut self.batch, b).items;
                         // A full return channel just drops the buffer.
                         let _ = self.recycle.try_send(used);
                         self.next = 0;
@@ -466,7 +467,7 @@ const RATE_COLUMNS: [(&str, RateUnit); 3] = [
     (columns::RATE_RADPS, RateUnit::Radps),
 ];
 
-fn resolve_columns(
+pub(crate) fn resolve_columns(
     path: &str,
     header_line: u64,
     header: &[String],

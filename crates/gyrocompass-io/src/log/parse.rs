@@ -1042,8 +1042,123 @@ pub(crate) fn produce(
 
 #[cfg(test)]
 mod tests {
-    use super::fast_decimal;
+    use super::{fast_decimal, Item, RowParser};
+    use crate::log::{resolve_columns, LogOptions};
     use proptest::prelude::*;
+
+    /// A parser for `header` with the paper's labels, and the header's field count.
+    fn parser(header: &str, options: &LogOptions) -> RowParser {
+        let header: Vec<String> = header
+            .split(char::from(options.delimiter))
+            .map(str::to_string)
+            .collect();
+        let (columns, _, factor) = resolve_columns("t.csv", 1, &header, options).unwrap();
+        let labels: Vec<String> = ["U1", "U2", "U1\u{2033}", "U 3", "LONGLABEL9"]
+            .map(String::from)
+            .to_vec();
+        RowParser::new(
+            columns,
+            header.len(),
+            options.delimiter,
+            &labels,
+            factor,
+            &header,
+        )
+    }
+
+    /// The general way's outcome of one line.
+    fn general(p: &RowParser, line: &[u8]) -> Item {
+        p.parse_line(
+            line,
+            7,
+            100,
+            &mut Vec::new(),
+            &mut Vec::new(),
+            &mut Vec::new(),
+        )
+    }
+
+    /// An item as text: the shortest round-trip form of every number, so that equal texts are
+    /// equal bits (NaN, the absent value, included; `PartialEq` would call two NaN unequal).
+    fn bits(item: &Item) -> String {
+        format!("{item:?}")
+    }
+
+    /// The fast way takes the plain lines, declines the rest, and where it takes a line its row
+    /// is the general way's, bit for bit.
+    fn check(p: &RowParser, line: &str, taken: bool) {
+        let fast = p.plain_row(line.as_bytes(), 7, 100);
+        assert_eq!(fast.is_some(), taken, "{line:?}: {fast:?}");
+        if let Some(row) = fast {
+            assert_eq!(
+                bits(&Item::Row(row)),
+                bits(&general(p, line.as_bytes())),
+                "{line:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn plain_lines_take_the_fast_way_with_the_general_rows() {
+        let all = "time_s,rate_dph,position,table_azimuth_deg,table_elevation_deg,temperature_c,run,extra,accel_along_mps2,accel_cross_mps2";
+        let p = parser(all, &LogOptions::default());
+        check(
+            &p,
+            "0.001,-29.6473,U1,0.5,-1.25,21.5,p1,anything,0.1,9.8",
+            true,
+        );
+        check(&p, "0.001,-29.6473,,,,,,,,", true);
+        check(&p, "1,2,U1\u{2033},,,,,,,", true);
+        check(&p, "1,2,LONGLABEL9,,,,,x y,,", true);
+        check(&p, "1,2,U 3,,,,,,,", true);
+        check(&p, "+1.,.5,U2,,,,run 7,,,", true);
+        for declined in [
+            // For the general way: spaces, exponents, quotes, field counts, text, errors.
+            "1, 2,U1,,,,,,,",
+            "1,2 ,U1,,,,,,,",
+            "1,2, U1,,,,,,,",
+            "1,2,U1,,,, p1,,,",
+            "1,1e3,U1,,,,,,,",
+            "1,2,U1,,,,,\"x\",,",
+            "1,2,U1,,,,,,",
+            "1,2,U1,,,,,,,,",
+            "1,2,U9,,,,,,,",
+            ",2,U1,,,,,,,",
+            "1,,U1,,,,,,,",
+            "1,-,U1,,,,,,,",
+            "1,2,U1,,,,,,0.1,",
+            "1,2,U1,,,,,,999,1",
+            "1,12345678901234567890,U1,,,,,,,",
+            "1,1e999,U1,,,,,,,",
+            "1,2,U1,,,,,,,\r",
+        ] {
+            check(&p, declined, false);
+        }
+        // A rate beyond the overflow bound, and a delimiter of its own.
+        let dps = parser("time_s,rate_dps", &LogOptions::default());
+        check(&dps, "1,123456789012345678", false);
+        check(&dps, "1,0.5", true);
+        let semicolon = LogOptions {
+            delimiter: b';',
+            ..LogOptions::default()
+        };
+        let p = parser("time_s;rate_dph;position", &semicolon);
+        check(&p, "1;2,5;U1", false);
+        check(&p, "1;2.5;U1", true);
+    }
+
+    proptest! {
+        #[test]
+        fn fast_way_equals_general_way(
+            fields in proptest::collection::vec("[-+0-9.e \"U12]{0,7}", 4),
+        ) {
+            let p = parser("time_s,rate_dph,position,temperature_c", &LogOptions::default());
+            let line = fields.join(",");
+            if let Some(row) = p.plain_row(line.as_bytes(), 7, 100) {
+                prop_assert_eq!(bits(&Item::Row(row)), bits(&general(&p, line.as_bytes())), "{}", line);
+            }
+        }
+    }
 
     #[test]
     fn fast_path_cases() {
