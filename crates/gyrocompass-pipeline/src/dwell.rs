@@ -296,31 +296,34 @@ pub fn reduce_dwell(
     let window = reduction::preaverage_window(options.preaverage_s, interval_s);
     let used_rates = &dwell.rates_dph[cut..];
     let used_lines = &dwell.lines[cut..];
-    let scan = || outlier_warning(&label, used_rates, used_lines, &mut used_rates.to_vec());
-    let reduce = || {
-        let mut rates = used_rates.to_vec();
+    // The scan's scratch is then the reduction's copy of the samples.
+    let scan = |scratch: &mut [f64]| outlier_warning(&label, used_rates, used_lines, scratch);
+    let reduce = |rates: &mut Vec<f64>| {
+        rates.copy_from_slice(used_rates);
         if gap_count == 0 {
-            reduction::reduce(&mut rates, options.reduction, window)
+            reduction::reduce(rates, options.reduction, window)
         } else {
             let slots = grid_slots(used_times, interval_s, gap_threshold_s);
-            reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
+            reduction::reduce_on_grid(rates, &|k| slots[k], options.reduction, window)
         }
     };
+    let mut rates = used_rates.to_vec();
     // The outlier scan and the reduction are independent functions of the same samples: for a
-    // long dwell the scan runs on a second thread meanwhile (when one can be started), which
-    // takes it off the path of the samples; the values are the same either way.
+    // long dwell the scan runs on a second thread meanwhile (when one can be started), on its
+    // own copy, which takes it off the path of the samples; the values are the same either way.
     let (outliers, r) = if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
         std::thread::scope(|s| {
-            let handle = std::thread::Builder::new().spawn_scoped(s, scan);
-            let r = reduce();
+            let handle =
+                std::thread::Builder::new().spawn_scoped(s, || scan(&mut used_rates.to_vec()));
+            let r = reduce(&mut rates);
             let outliers = match handle {
-                Ok(h) => h.join().unwrap_or_else(|_| scan()),
-                Err(_) => scan(),
+                Ok(h) => h.join().unwrap_or_else(|_| scan(&mut used_rates.to_vec())),
+                Err(_) => scan(&mut used_rates.to_vec()),
             };
             (outliers, r)
         })
     } else {
-        (scan(), reduce())
+        (scan(&mut rates), reduce(&mut rates))
     };
     let r = r.map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     let last_line = dwell.lines.last().copied().unwrap_or(first_line);
