@@ -215,6 +215,11 @@ fn rounded(x: f64) -> f64 {
     }
 }
 
+/// A dwell of at least this many samples after the cut scans for outliers on a second thread
+/// while it is reduced (1 kHz dwells of a minute and more); shorter ones, as in Monte Carlo, do
+/// both on the caller's thread, where a thread's start would cost more than it saves.
+pub const PARALLEL_SCAN_SAMPLES: usize = 1 << 16;
+
 /// Reduces a found dwell. `path` names the file in errors.
 ///
 /// # Errors
@@ -289,21 +294,38 @@ pub fn reduce_dwell(
         ));
     }
     let window = reduction::preaverage_window(options.preaverage_s, interval_s);
-    let mut rates = dwell.rates_dph[cut..].to_vec();
-    let outliers = outlier_warning(
-        &label,
-        &dwell.rates_dph[cut..],
-        &dwell.lines[cut..],
-        &mut rates,
-    );
-    rates.copy_from_slice(&dwell.rates_dph[cut..]);
-    let r = if gap_count == 0 {
-        reduction::reduce(&mut rates, options.reduction, window)
+    let used_rates = &dwell.rates_dph[cut..];
+    let used_lines = &dwell.lines[cut..];
+    // The scan's scratch is then the reduction's copy of the samples.
+    let scan = |scratch: &mut [f64]| outlier_warning(&label, used_rates, used_lines, scratch);
+    let reduce = |rates: &mut Vec<f64>| {
+        rates.copy_from_slice(used_rates);
+        if gap_count == 0 {
+            reduction::reduce(rates, options.reduction, window)
+        } else {
+            let slots = grid_slots(used_times, interval_s, gap_threshold_s);
+            reduction::reduce_on_grid(rates, &|k| slots[k], options.reduction, window)
+        }
+    };
+    let mut rates = used_rates.to_vec();
+    // The outlier scan and the reduction are independent functions of the same samples: for a
+    // long dwell the scan runs on a second thread meanwhile (when one can be started), on its
+    // own copy, which takes it off the path of the samples; the values are the same either way.
+    let (outliers, r) = if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
+        std::thread::scope(|s| {
+            let handle =
+                std::thread::Builder::new().spawn_scoped(s, || scan(&mut used_rates.to_vec()));
+            let r = reduce(&mut rates);
+            let outliers = match handle {
+                Ok(h) => h.join().unwrap_or_else(|_| scan(&mut used_rates.to_vec())),
+                Err(_) => scan(&mut used_rates.to_vec()),
+            };
+            (outliers, r)
+        })
     } else {
-        let slots = grid_slots(used_times, interval_s, gap_threshold_s);
-        reduction::reduce_on_grid(&mut rates, &|k| slots[k], options.reduction, window)
-    }
-    .map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
+        (scan(&mut rates), reduce(&mut rates))
+    };
+    let r = r.map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     let last_line = dwell.lines.last().copied().unwrap_or(first_line);
     let non_finite = [
         ("value", Some(r.value)),
@@ -397,6 +419,59 @@ mod tests {
             },
             mode: SegmentationMode::Label,
             evidence: None,
+        }
+    }
+
+    /// A dwell long enough for the outlier scan's own thread gives the values of the two
+    /// functions called one after the other, bit for bit, with and without a gap.
+    #[test]
+    fn a_long_dwell_scans_beside_the_reduction_with_the_same_values() {
+        let n = PARALLEL_SCAN_SAMPLES + 1000;
+        let mut times: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+        let rates: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 5000 {
+                    1e6
+                } else {
+                    (i as f64 * 0.37).sin()
+                }
+            })
+            .collect();
+        let lines: Vec<u64> = (0..n as u64).map(|l| l + 10).collect();
+        for gap in [false, true] {
+            if gap {
+                times.iter_mut().skip(n / 2).for_each(|t| *t += 0.004);
+            }
+            let opts = DwellOptions {
+                max_gap_s: Some(1.0),
+                ..DwellOptions::default()
+            };
+            let d =
+                reduce_dwell(found(&times, &rates), &Cyclogram::paper(), &opts, "f.csv").unwrap();
+            let mut scratch = rates.clone();
+            let warning = outlier_warning("U2", &rates, &lines, &mut scratch);
+            assert!(warning.as_deref().is_some_and(|w| w.contains("line 5010")));
+            assert_eq!(d.outliers, warning);
+            let interval = median_interval(&times);
+            let window = reduction::preaverage_window(opts.preaverage_s, interval);
+            let mut samples = rates.clone();
+            let r = if gap {
+                let slots = grid_slots(&times, interval, GAP_FACTOR * interval);
+                reduction::reduce_on_grid(&mut samples, &|k| slots[k], opts.reduction, window)
+            } else {
+                reduction::reduce(&mut samples, opts.reduction, window)
+            }
+            .unwrap();
+            assert_eq!(d.gap_count, usize::from(gap));
+            assert_eq!(d.value_dph.to_bits(), r.value.to_bits());
+            assert_eq!(
+                d.value_sigma_dph.map(f64::to_bits),
+                r.value_sigma.map(f64::to_bits)
+            );
+            assert_eq!(
+                d.reduced_std_dph.map(f64::to_bits),
+                r.reduced_std.map(f64::to_bits)
+            );
         }
     }
 
