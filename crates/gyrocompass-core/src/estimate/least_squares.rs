@@ -32,8 +32,8 @@ use crate::geometry::Orientation;
 use crate::math;
 use crate::CoreError;
 
-const P: usize = 6;
-const IDX_GX: usize = 3;
+pub(super) const P: usize = 6;
+pub(super) const IDX_GX: usize = 3;
 
 /// A component of g is unobservable when its column explains less than this fraction of its own
 /// norm after the earlier columns (squared Cholesky pivot over the diagonal element).
@@ -81,7 +81,7 @@ impl BiasModel {
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
 
-    fn bias_unknowns(self) -> usize {
+    pub(super) fn bias_unknowns(self) -> usize {
         match self {
             BiasModel::Const => 1,
             BiasModel::ConstHv | BiasModel::Linear => 2,
@@ -329,7 +329,7 @@ fn design_row(o: &Observation, model: BiasModel, kappa: f64, t_ref: f64) -> SVec
 
 /// Checks each active unknown against the ones before it with an unpivoted Cholesky
 /// factorisation, to say *which* part of the model the dwells cannot determine.
-fn check_identifiable(
+pub(super) fn check_identifiable(
     normal: &SMatrix<f64, P, P>,
     active: &[bool; P],
     model: BiasModel,
