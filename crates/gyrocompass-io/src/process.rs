@@ -58,7 +58,7 @@ pub fn process_paths_with(
 ) -> Result<ProcessReport, InputError> {
     let options = session.options();
     for path in paths {
-        let mut reader = LogReader::open(path, options.cyclogram.labels(), &options.log)?;
+        let mut reader = LogReader::open(path, &options.cyclogram.log_labels(), &options.log)?;
         session.read_source(&mut reader, &mut |_| {})?;
     }
     session.finish()

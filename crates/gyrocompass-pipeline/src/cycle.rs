@@ -271,6 +271,8 @@ pub enum LsqSigmaSource {
     Stated,
     /// The residuals of the fit: `residuals`.
     Residuals,
+    /// A carousel group's per-revolution azimuths, their scatter over √N: `batch-means`.
+    BatchMeans,
 }
 
 /// Where the dwell σ behind the closed forms' σ comes from (`sigma_source` in the JSON).
@@ -371,6 +373,10 @@ pub struct CycleReport {
     /// otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tilt: Option<crate::tilt::CycleTilt>,
+    /// A carousel group's turns, demodulation and σ (only for a carousel log, docs/output.md;
+    /// not in the JSON otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub carousel: Option<crate::carousel::CarouselReport>,
     /// The headline estimator's numbers.
     pub headline: Headline,
     /// Quality warnings (weak signal, estimator failures), written as their text.
@@ -581,6 +587,7 @@ pub fn estimate_cycle(
         k_ratio: bias_scale.and_then(|b| b.k_ratio()),
         lsq: lsq_report,
         tilt,
+        carousel: None,
         headline: Headline::empty(estimator.name()),
         warnings,
     };

@@ -533,6 +533,52 @@ impl Cyclogram {
         }
     }
 
+    /// The labels a log's `position` field may hold: the positions' labels
+    /// ([`Cyclogram::labels`]), then for a carousel the rotation's label, whose index is
+    /// therefore `labels().len()` (see [`Cyclogram::rotation_index`]).
+    pub fn log_labels(&self) -> Vec<String> {
+        let mut labels = self.labels.clone();
+        if let Some(r) = &self.rotation {
+            labels.push(r.label.clone());
+        }
+        labels
+    }
+
+    /// The index of a carousel's rotation label among [`Cyclogram::log_labels`] (`None`: an
+    /// indexing table).
+    pub fn rotation_index(&self) -> Option<usize> {
+        self.rotation.as_ref().map(|_| self.labels.len())
+    }
+
+    /// The same carousel grouped by `revolutions` whole turns (`process --revolutions N`)
+    /// instead of the file's `rotation.revolutions`.
+    ///
+    /// # Errors
+    /// [`CyclogramError::Invalid`] on `rotation` for an indexing cyclogram, and on
+    /// `--revolutions` for 0.
+    pub fn with_revolutions(&self, revolutions: u32) -> Result<Self, CyclogramError> {
+        let invalid = |field: &str, reason: &str| CyclogramError::Invalid {
+            path: self.name.clone(),
+            field: field.into(),
+            reason: reason.into(),
+        };
+        let Some(rotation) = &self.rotation else {
+            return Err(invalid(
+                "rotation",
+                "--revolutions groups the turns of a carousel, and this cyclogram declares no rotation",
+            ));
+        };
+        if revolutions == 0 {
+            return Err(invalid("--revolutions", "must be at least 1"));
+        }
+        let mut out = self.clone();
+        out.rotation = Some(Rotation {
+            revolutions,
+            ..rotation.clone()
+        });
+        Ok(out)
+    }
+
     /// Index of a label, if it is one of this cyclogram's positions.
     pub fn position_of(&self, label: &str) -> Option<usize> {
         self.labels.iter().position(|l| l == label)

@@ -14,6 +14,7 @@ pub mod source;
 
 pub use error::{InputError, InputErrorKind, Location};
 pub mod campaign;
+pub mod carousel;
 pub mod cycle;
 pub mod dwell;
 pub mod estimator;

@@ -70,6 +70,10 @@ pub struct FileReport {
     pub rows_in_dwells: u64,
     /// Rows outside any dwell (moves, settling, empty label).
     pub rows_outside_dwells: u64,
+    /// Turning rows of a carousel log (the rotation's label, or every row without a `position`
+    /// column); not in the JSON of an indexing log.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows_turning: Option<u64>,
     /// Rows cut by `--settle`.
     pub rows_settle_cut: u64,
     /// Rows skipped in lenient mode.

@@ -16,6 +16,7 @@ use std::fmt;
 use gyrocompass_core::estimate::least_squares::BiasModel;
 
 use crate::campaign::{cycle_outliers, CampaignStats, CycleOutlier, StatsAccumulator};
+use crate::carousel::{estimate_group, CarouselTracker, Group};
 use crate::cycle::{
     estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator,
     PaperRoles,
@@ -107,6 +108,9 @@ pub enum Warning {
     /// A whole cycle whose azimuth, latitude, bias or scale is far from the campaign's robust
     /// centre (see [`campaign::cycle_outliers`](crate::campaign::cycle_outliers)).
     CycleOutlier(CycleOutlier),
+    /// A carousel's turning rows or dwell that no group could use (less than one whole turn, a
+    /// dwell before any rotation): the message names the lines.
+    Carousel(String),
 }
 
 impl fmt::Display for Warning {
@@ -124,6 +128,7 @@ impl fmt::Display for Warning {
                 missing.join(" ")
             ),
             Warning::CycleOutlier(o) => write!(f, "{o}"),
+            Warning::Carousel(m) => f.write_str(m),
         }
     }
 }
@@ -166,6 +171,11 @@ pub struct Session<'a> {
     open: Option<Open>,
     found: Vec<FoundDwell>,
     done: Vec<CycleDwells>,
+    /// Carousel mode (the cyclogram declares a rotation): the turning rows' grouping.
+    carousel: Option<CarouselTracker>,
+    groups: Vec<Group>,
+    /// The next group's number in its series.
+    group_index: usize,
 }
 
 impl<'a> Session<'a> {
@@ -182,6 +192,9 @@ impl<'a> Session<'a> {
             open: None,
             found: Vec::new(),
             done: Vec::new(),
+            carousel: CarouselTracker::new(&options.cyclogram),
+            groups: Vec::new(),
+            group_index: 1,
         }
     }
 
@@ -196,6 +209,7 @@ impl<'a> Session<'a> {
     /// (for callers that solve the dwells themselves, as Monte Carlo does with every estimator).
     pub fn dwells_only(mut self) -> Self {
         self.cycles_too = false;
+        self.carousel = None;
         self
     }
 
@@ -206,7 +220,12 @@ impl<'a> Session<'a> {
 
     /// The name of the headline estimator.
     pub fn estimator_name(&self) -> &'static str {
-        self.headline.name()
+        match (&self.carousel, self.options.estimate.estimator) {
+            // A carousel's headline is its least squares (docs/method.md §6.5).
+            (Some(_), Estimator::Lsq(m)) => Estimator::Lsq(m).name(),
+            (Some(_), _) => Estimator::Lsq(self.options.estimate.bias_model).name(),
+            (None, _) => self.headline.name(),
+        }
     }
 
     /// The origin of a sample of the open source.
@@ -246,7 +265,13 @@ impl<'a> Session<'a> {
         if self.open.is_some() {
             self.end_source(SourceEnd::default(), out)?;
         }
-        let (segmenter, mode) = make_segmenter(self.options, &info.layout, &info.name)?;
+        let (segmenter, mode) = match self.carousel.as_mut() {
+            Some(tracker) => {
+                tracker.begin_source(info.layout.has_position);
+                carousel_segmenter(self.options, &info.name)?
+            }
+            None => make_segmenter(self.options, &info.layout, &info.name)?,
+        };
         if !self.parts.modes.contains(&mode) {
             self.parts.modes.push(mode);
         }
@@ -255,6 +280,7 @@ impl<'a> Session<'a> {
             rows: 0,
             rows_in_dwells: 0,
             rows_outside_dwells: 0,
+            rows_turning: self.carousel.as_ref().map(|_| 0),
             rows_settle_cut: 0,
             rows_skipped: 0,
             layout: info.layout,
@@ -314,6 +340,19 @@ impl<'a> Session<'a> {
             return Ok(());
         };
         open.last = Some((sample.time_s, sample.run));
+        if let Some(tracker) = self.carousel.as_mut() {
+            if tracker.is_turning(sample) {
+                tracker.push(sample, &open.name, &mut self.groups)?;
+                if !self.groups.is_empty() {
+                    self.estimate(out);
+                }
+                return Ok(());
+            }
+            tracker.end_block(self.options.cyclogram.steps().len(), &mut self.groups);
+        }
+        let Some(open) = self.open.as_mut() else {
+            return Ok(());
+        };
         open.segmenter.push(sample, &mut self.found)?;
         if !self.found.is_empty() {
             self.dwells(out)?;
@@ -346,6 +385,7 @@ impl<'a> Session<'a> {
         }
         // As it always was: the segmenter's count (rows of rejected dwells are not added).
         report.rows_outside_dwells = open.segmenter.rows_outside_dwells();
+        report.rows_turning = self.carousel.as_ref().map(CarouselTracker::rows);
         self.parts.last_min_interval_s = open.min_interval_s;
         self.parts.files.push(report);
         Ok(())
@@ -416,6 +456,7 @@ impl<'a> Session<'a> {
             let mut r = open.report.clone();
             r.rows = open.pushed;
             r.rows_outside_dwells = open.segmenter.rows_outside_dwells();
+            r.rows_turning = self.carousel.as_ref().map(CarouselTracker::rows);
             parts.files.push(r);
         }
         build_report(self.options, self.estimator_name(), parts)
@@ -444,6 +485,10 @@ impl<'a> Session<'a> {
         self.assembler.start_series(&mut self.done);
         self.estimate(out);
         let series = self.assembler.series();
+        if let Some(tracker) = self.carousel.as_mut() {
+            tracker.start_series(series);
+            self.group_index = 1;
+        }
         let src = self.series_source(run);
         if let Some(open) = self.open.as_mut() {
             open.report.series.push(series);
@@ -461,6 +506,9 @@ impl<'a> Session<'a> {
             return Ok(());
         }
         self.assembler.finish(&mut self.done);
+        if let Some(tracker) = self.carousel.as_mut() {
+            tracker.finish_series(self.options.cyclogram.steps().len(), &mut self.groups);
+        }
         self.estimate(out);
         let series = self.assembler.series();
         let mut acc = StatsAccumulator::default();
@@ -501,7 +549,10 @@ impl<'a> Session<'a> {
                     self.parts.slowest_interval_s =
                         self.parts.slowest_interval_s.max(d.sample_interval_s);
                     self.parts.longest_dwell_s = self.parts.longest_dwell_s.max(d.covered_s);
-                    if self.cycles_too {
+                    if let Some(tracker) = self.carousel.as_mut() {
+                        out.push(Event::DwellReduced(d.clone()));
+                        tracker.push_dwell(d, &self.options.cyclogram, &mut self.groups);
+                    } else if self.cycles_too {
                         out.push(Event::DwellReduced(d.clone()));
                         self.assembler.push(d, &open.name, &mut self.done)?;
                     } else {
@@ -532,18 +583,47 @@ impl<'a> Session<'a> {
     }
 
     fn estimate(&mut self, out: &mut Vec<Event>) {
-        for c in self.done.drain(..) {
-            let report = estimate_cycle(c, &self.roles, self.options, self.headline);
-            out.push(Event::CycleEstimated(Box::new(report.clone())));
-            if !report.complete {
-                out.push(Event::Warning(Warning::IncompleteCycle {
-                    series: report.series,
-                    cycle: report.index,
-                    missing: report.missing.clone(),
-                }));
+        if let Some(tracker) = self.carousel.as_mut() {
+            let mut skipped = tracker.take_warnings();
+            let mut reports = Vec::new();
+            for g in self.groups.drain(..) {
+                match g.skipped() {
+                    Some(message) => skipped.push(message),
+                    None => {
+                        reports.push(estimate_group(g, self.group_index, self.options));
+                        self.group_index += 1;
+                    }
+                }
             }
-            self.parts.cycles.push(report);
+            for m in skipped {
+                out.push(Event::Warning(Warning::Carousel(m.clone())));
+                self.parts.warnings.push(m);
+            }
+            for report in reports {
+                self.publish(report, out);
+            }
+            return;
         }
+        if self.done.is_empty() {
+            return;
+        }
+        for c in std::mem::take(&mut self.done) {
+            let report = estimate_cycle(c, &self.roles, self.options, self.headline);
+            self.publish(report, out);
+        }
+    }
+
+    /// Tells an estimated cycle (or carousel group) and keeps it.
+    fn publish(&mut self, report: CycleReport, out: &mut Vec<Event>) {
+        out.push(Event::CycleEstimated(Box::new(report.clone())));
+        if !report.complete {
+            out.push(Event::Warning(Warning::IncompleteCycle {
+                series: report.series,
+                cycle: report.index,
+                missing: report.missing.clone(),
+            }));
+        }
+        self.parts.cycles.push(report);
     }
 }
 
@@ -569,6 +649,33 @@ impl ProcessOptions {
             segment: SegmentOptions::default(),
             k_ratio_source: None,
         }
+    }
+}
+
+/// The segmenter of a carousel log's static rows: their labels (turning rows never reach it).
+fn carousel_segmenter(
+    options: &ProcessOptions,
+    path: &str,
+) -> Result<(Box<dyn Segmenter>, SegmentationMode), InputError> {
+    match options.segmentation {
+        SegmentationChoice::Auto | SegmentationChoice::Label => Ok((
+            Box::new(crate::segment::label::LabelSegmenter::new(
+                (2.0 * options.cyclogram.move_s().max)
+                    .max(30.0)
+                    .max(options.dwell.max_gap_s.unwrap_or(0.0)),
+            )),
+            SegmentationMode::Label,
+        )),
+        other => Err(InputError::file(
+            path,
+            InputErrorKind::Invalid(format!(
+                "a carousel log is segmented by its position labels (--segmentation auto or label), not {}",
+                match other {
+                    SegmentationChoice::Table => "table",
+                    _ => "inferred",
+                }
+            )),
+        )),
     }
 }
 

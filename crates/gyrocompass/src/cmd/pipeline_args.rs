@@ -208,6 +208,13 @@ pub struct PipelineArgs {
     /// Turn bad rows and dwells into counted, reported skips instead of errors.
     #[arg(long)]
     pub lenient: bool,
+    /// Whether the command handles a carousel cyclogram (`process`; set by the command, not an
+    /// option): the others refuse one in one line.
+    #[arg(skip)]
+    pub allow_carousel: bool,
+    /// Whole turns per carousel group (`process --revolutions N`; set by the command).
+    #[arg(skip)]
+    pub revolutions: Option<u32>,
 }
 
 impl PipelineArgs {
@@ -275,11 +282,24 @@ impl PipelineArgs {
             }
             (None, None) => (None, None),
         };
-        let cyclogram = match &self.cyclogram {
+        let mut cyclogram = match &self.cyclogram {
             Some(p) => Cyclogram::from_path(p)?,
             None => Cyclogram::paper(),
         };
-        cyclogram.require_indexing("this command")?;
+        if self.allow_carousel && cyclogram.is_carousel() {
+            if let Some(n) = self.revolutions {
+                cyclogram = cyclogram.with_revolutions(n)?;
+            }
+            self.check_carousel()?;
+        } else {
+            if self.revolutions.is_some() {
+                return Err(usage(format!(
+                    "--revolutions groups the turns of a carousel: the cyclogram {:?} declares no rotation",
+                    cyclogram.name()
+                )));
+            }
+            cyclogram.require_indexing("this command")?;
+        }
         let bias_model = match self.bias_model {
             BiasModelArg::Const => BiasModel::Const,
             BiasModelArg::ConstHv => BiasModel::ConstHv,
@@ -294,6 +314,7 @@ impl PipelineArgs {
             _ => {}
         }
         if estimator == Estimator::Paper
+            && !cyclogram.is_carousel()
             && !gyrocompass_pipeline::cycle::PaperRoles::of(&cyclogram).has_horizontal()
         {
             return Err(usage(format!(
@@ -371,6 +392,26 @@ impl PipelineArgs {
     /// Runs the pipeline on the logs (`-` is standard input), each read once; with `reread`
     /// the logs that can be read only once are first copied to scratch files, so that the
     /// returned [`Inputs`] can be opened again (plots, provenance).
+    /// The options a carousel log cannot take: its headline is the carousel least squares
+    /// (`--bias-model`, or the model of `--estimator lsq-*`), and its rows are labelled.
+    fn check_carousel(&self) -> anyhow::Result<()> {
+        if self.estimator.info().needs_noise {
+            return Err(usage(format!(
+                "--estimator {} does not handle a carousel (continuous rotation) yet: its headline is the carousel least squares with --bias-model (or --estimator lsq-*)",
+                self.estimator.name()
+            )));
+        }
+        if matches!(
+            self.segmentation,
+            SegmentationArg::Table | SegmentationArg::Inferred
+        ) {
+            return Err(usage(
+                "a carousel log is segmented by its position labels: --segmentation auto or label",
+            ));
+        }
+        Ok(())
+    }
+
     pub fn run(
         &self,
         reread: bool,
@@ -396,7 +437,7 @@ impl PipelineArgs {
                     Ok(LogReader::from_reader(
                         inputs.open(i)?,
                         &inputs.names[i],
-                        options.cyclogram.labels(),
+                        &options.cyclogram.log_labels(),
                         &options.log,
                     )?)
                 })

@@ -29,6 +29,7 @@ pub enum ProcessFormat {
   gyrocompass process a.csv b.csv --k-ratio 0.797 --format json
   gyrocompass process log.csv --estimator lsq-linear --settle 10 --format csv
   gyrocompass process examples/paper-campaign.csv --latitude 50.429 --plot plots/
+  gyrocompass process carousel.csv --cyclogram examples/carousel.cyclogram.toml --revolutions 5
 
 PLOTS (--plot DIR): campaign-azimuth, campaign-latitude, campaign-bias, campaign-scale (per cycle
 with 1σ, series means and bands), and for --plot-cycles cycles cycle-sS-cC (time series, dwells
@@ -39,7 +40,9 @@ JSON fields (docs/output.md): cycles[] {series, index, start_s, end_s, complete,
 azimuth_deg, azimuth_sigma_deg, latitude_deg, latitude_corrected_deg, latitude_sigma_deg,
 bias_h_dph, bias_v_dph, scale_h, scale_v, lsq {...}, tilt {...} (only for a log with tilt columns:
 accel_along_mps2/accel_cross_mps2 or base_tilt_x_deg/base_tilt_y_deg; every estimator then
-solves in the level frame, docs/log-format.md)}, series[], summary, input.
+solves in the level frame, docs/log-format.md), carousel {...} (only for a carousel cyclogram:
+revolutions, mean_rate_dps, amplitude_dph, iq_*, sigma_source ..., docs/output.md)}, series[],
+summary, input.
 
 EXIT STATUS: 0 success, 1 bad data (file:line:column named), 2 bad usage.")]
 pub struct ProcessArgs {
@@ -61,6 +64,10 @@ pub struct ProcessArgs {
     /// Plot options.
     #[command(flatten)]
     pub plots: PlotArgs,
+    /// Whole turns per group of a carousel log (a cyclogram with `rotation`); default: the
+    /// cyclogram's `rotation.revolutions`.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub revolutions: Option<u32>,
 }
 
 /// Runs `process`.
@@ -69,6 +76,13 @@ pub fn run(mut args: ProcessArgs) -> anyhow::Result<()> {
         crate::files::check_output_dir(dir, "--plot")?;
     }
     args.scale_ratio.apply_to(&mut args.pipeline);
+    args.pipeline.allow_carousel = true;
+    args.pipeline.revolutions = args.revolutions;
+    if args.plot.is_some() && args.pipeline.to_options()?.cyclogram.is_carousel() {
+        return Err(crate::exit::usage(
+            "--plot does not draw a carousel (continuous rotation) log yet",
+        ));
+    }
     let (report, inputs) = args.pipeline.run(args.plot.is_some())?;
     if let Some(dir) = &args.plot {
         let options = args.pipeline.to_options()?;

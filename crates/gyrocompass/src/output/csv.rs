@@ -30,6 +30,21 @@ pub const CYCLE_COLUMNS: [&str; 22] = [
     "lsq_residual_rms_dph",
 ];
 
+/// Columns added after [`CYCLE_COLUMNS`] for a carousel log (its cycles are groups of turns);
+/// an indexing log's CSV does not have them.
+pub const CAROUSEL_COLUMNS: [&str; 10] = [
+    "headline_azimuth_deg",
+    "headline_azimuth_sigma_deg",
+    "headline_latitude_deg",
+    "carousel_revolutions",
+    "carousel_mean_rate_dps",
+    "carousel_samples",
+    "carousel_amplitude_dph",
+    "carousel_iq_azimuth_deg",
+    "carousel_residual_sigma_dph",
+    "carousel_sigma_source",
+];
+
 fn cell(v: Option<f64>) -> String {
     v.filter(|v| v.is_finite())
         .map_or(String::new(), |v| format!("{v}"))
@@ -38,10 +53,15 @@ fn cell(v: Option<f64>) -> String {
 /// Writes one row per cycle (empty cells for absent values).
 pub fn write_cycles(report: &ProcessReport, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(CYCLE_COLUMNS)?;
+    let carousel = report.cycles.iter().any(|c| c.carousel.is_some());
+    let mut header: Vec<&str> = CYCLE_COLUMNS.to_vec();
+    if carousel {
+        header.extend(CAROUSEL_COLUMNS);
+    }
+    w.write_record(&header)?;
     for c in &report.cycles {
         let l = c.lsq.as_ref();
-        w.write_record([
+        let mut row = vec![
             c.series.to_string(),
             c.index.to_string(),
             format!("{}", c.start_s),
@@ -64,7 +84,34 @@ pub fn write_cycles(report: &ProcessReport, out: &mut dyn Write) -> anyhow::Resu
             cell(l.and_then(|l| l.scale)),
             cell(l.map(|l| l.bias_dph)),
             cell(l.map(|l| l.residual_rms_dph)),
-        ])?;
+        ];
+        if carousel {
+            let k = c.carousel.as_ref();
+            let h = &c.headline;
+            row.extend([
+                cell(h.azimuth_deg),
+                cell(h.azimuth_sigma_deg),
+                cell(h.latitude_corrected_deg.or(h.latitude_deg)),
+                k.map_or(String::new(), |k| k.revolutions.to_string()),
+                cell(k.map(|k| k.mean_rate_dps)),
+                k.map_or(String::new(), |k| k.samples.to_string()),
+                cell(k.and_then(|k| k.amplitude_dph)),
+                cell(k.and_then(|k| k.iq_azimuth_deg)),
+                cell(k.and_then(|k| k.residual_sigma_dph)),
+                k.map_or(String::new(), |k| {
+                    match k.sigma_source {
+                        gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => {
+                            "batch-means"
+                        }
+                        gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => {
+                            "residuals"
+                        }
+                    }
+                    .to_string()
+                }),
+            ]);
+        }
+        w.write_record(&row)?;
     }
     w.flush()?;
     Ok(())

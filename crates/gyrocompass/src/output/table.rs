@@ -58,8 +58,70 @@ pub fn summary_columns(r: &ProcessReport) -> Vec<(String, &CampaignStats)> {
     columns
 }
 
+/// Whether the report is of a carousel log (its cycles are groups of turns).
+fn is_carousel(r: &ProcessReport) -> bool {
+    r.cycles.iter().any(|c| c.carousel.is_some())
+}
+
+/// The per-group table of a carousel log: the headline least squares, its σ and where it comes
+/// from, the turns, the table rate, |g_h|, the bias and the I/Q azimuth beside it.
+fn write_carousel_cycles(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "Carousel groups (headline estimator: {}; σ from batch means over the turns when there are ≥ 3, else from the residuals)",
+        r.estimator
+    )?;
+    writeln!(
+        out,
+        "{:>6} {:>5} {:>4} {:>12} {:>9} {:>5} {:>9} {:>8} {:>5} {:>8} {:>9} {:>10} {:>12}",
+        "series",
+        "group",
+        "ok",
+        "A (°)",
+        "σA (°)",
+        "σ by",
+        "φ (°)",
+        "σφ (°)",
+        "turns",
+        "°/s",
+        "|g_h| °/h",
+        "b (°/h)",
+        "A I/Q (°)"
+    )?;
+    for c in &r.cycles {
+        let h = &c.headline;
+        let Some(k) = &c.carousel else {
+            continue;
+        };
+        writeln!(
+            out,
+            "{:>6} {:>5} {:>4} {:>12} {:>9} {:>5} {:>9} {:>8} {:>5} {:>8} {:>9} {:>10} {:>12}",
+            c.series,
+            c.index,
+            if c.complete { "yes" } else { "no" },
+            opt(h.azimuth_deg, 3),
+            opt(h.azimuth_sigma_deg, 4),
+            match k.sigma_source {
+                gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => "batch",
+                gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => "resid",
+            },
+            opt(h.latitude_corrected_deg.or(h.latitude_deg), 3),
+            opt(h.latitude_sigma_deg, 3),
+            k.revolutions,
+            format!("{:.3}", k.mean_rate_dps),
+            opt(k.amplitude_dph, 3),
+            opt(k.bias_dph, 3),
+            opt(k.iq_azimuth_deg, 3),
+        )?;
+    }
+    Ok(())
+}
+
 /// Writes the per-cycle table, the campaign summary and the input account.
 pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<()> {
+    if is_carousel(r) {
+        return write_carousel(r, out);
+    }
     writeln!(out, "Cycles (headline estimator: {})", r.estimator)?;
     writeln!(
         out,
@@ -100,13 +162,43 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
         writeln!(out, "{note}")?;
     }
     writeln!(out)?;
+    write_summary_and_input(r, &summary_rows(), out)
+}
+
+/// A carousel log's report: the groups, the summary rows that apply (no eq. 10 or eq. 12: the
+/// closed forms need an indexing table) and the input account.
+fn write_carousel(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<()> {
+    write_carousel_cycles(r, out)?;
+    writeln!(out)?;
+    let rows: Vec<(&'static str, StatCell)> = vec![
+        ("cycles", |s| s.cycles.to_string()),
+        ("A ± σ_A (°)", |s| {
+            pm(s.azimuth_mean_deg, s.azimuth_std_deg, 3)
+        }),
+        ("σ_A (° secφ)", |s| opt(s.azimuth_std_secphi_deg, 3)),
+        ("φ ± σ_φ (°)", |s| {
+            pm(
+                s.latitude_corrected_mean_deg.or(s.latitude_mean_deg),
+                s.latitude_corrected_std_deg.or(s.latitude_std_deg),
+                3,
+            )
+        }),
+    ];
+    write_summary_and_input(r, &rows, out)
+}
+
+/// The campaign summary with `rows`, then the input account and the warnings.
+fn write_summary_and_input(
+    r: &ProcessReport,
+    rows: &[(&'static str, StatCell)],
+    out: &mut dyn Write,
+) -> std::io::Result<()> {
     let columns = summary_columns(r);
     writeln!(
         out,
         "Campaign summary ({} cycles; estimator {})",
         r.summary.cycles, r.estimator
     )?;
-    let rows = summary_rows();
     write!(out, "{:<20}", "")?;
     for (name, _) in &columns {
         write!(out, " {name:>18}")?;
@@ -130,6 +222,10 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
         i.segmentation,
         opt(i.sample_rate_hz, 3)
     )?;
+    let turning: u64 = i.files.iter().filter_map(|f| f.rows_turning).sum();
+    if i.files.iter().any(|f| f.rows_turning.is_some()) {
+        writeln!(out, "  {turning} turning row(s)")?;
+    }
     for (reason, n) in &i.skipped.reasons {
         writeln!(out, "  skipped {n} row(s): {reason}")?;
     }

@@ -1,0 +1,699 @@
+//! Carousel mode of the session (docs/method.md §6.5, docs/log-format.md "Carousel logs"):
+//! turning rows grouped by whole revolutions, the static dwells of the cycle joined to their
+//! group, and each group estimated by the core's streaming least squares into a `cycles[]` entry.
+//!
+//! **Rows.** A row whose `position` is the rotation's label (`ROT`), or every row of a log
+//! without a `position` column, is a turning row; consecutive turning rows are a *block*. θ is
+//! the `table_azimuth_deg` column unwrapped by the shortest step between consecutive rows (a raw
+//! jump of more than 180° is accepted only as a wrap of [0, 360)), or without that column
+//! θ(t) = start_deg + rate_dps·(t − t0) with t0 the first row of the block; e is
+//! `table_elevation_deg`, or 0. Other rows go to the label segmenter and its dwell reduction
+//! (settle cut, gap and length checks) exactly as in an indexing log.
+//!
+//! **Groups.** A group is N = `--revolutions` (default `rotation.revolutions`) whole turns of
+//! one block, counted from the group's first row: a turn is complete when the angle has turned
+//! 360° from its start, or at the end of a block when its rows cover 360° with the last step.
+//! A block of more turns than N gives several groups; the rows of a last partial turn are
+//! counted (`carousel.samples_unused`) and left out, so that every revolution used is whole
+//! (the I/Q demodulation and the per-revolution azimuths need it). **Static dwells join the
+//! group whose block ended last before them** (the cyclogram's order: the turns, then the static
+//! steps), in sequence order, until the sequence is complete or the next block starts: so the UP
+//! and DN of a cycle give the latitude of the group of its last N turns. A group of fewer than N
+//! but at least one whole turn at the end of a block is estimated with a warning; one of no whole
+//! turn is skipped with a campaign warning naming its lines. Nothing is dropped silently.
+
+use gyrocompass_core::estimate::carousel::{
+    self, batch_means_sigma, batch_means_sigma_rad, CarouselAccumulator, CarouselDwell,
+    CarouselSolution,
+};
+use gyrocompass_core::estimate::least_squares::{BiasModel, LsqOptions};
+use gyrocompass_core::geometry::{Axis, AxisDeg};
+use gyrocompass_core::math::{wrap_180_deg, wrap_360_deg};
+use gyrocompass_core::units::rad_to_deg;
+
+use crate::cycle::{CycleReport, Headline, LsqReport, LsqSigmaSource};
+use crate::cyclogram::{Cyclogram, Rotation};
+use crate::dwell::DwellReport;
+use crate::error::{InputError, InputErrorKind};
+use crate::estimator::Estimator;
+use crate::pipeline::ProcessOptions;
+use crate::plausibility::{self, MeasuredEarthRate};
+use crate::source::Sample;
+use crate::warning::CycleWarning;
+
+/// A step of the angle against the rotation's direction larger than this, degrees, between two
+/// turning rows is an error (encoder jitter is far smaller).
+pub const MAX_BACKWARD_STEP_DEG: f64 = 5.0;
+
+/// A turn is whole when it covers 360° to this relative tolerance.
+const TURN_TOLERANCE: f64 = 1e-9;
+
+/// Where the headline σ of a carousel group comes from (`carousel.sigma_source`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CarouselSigmaSource {
+    /// The scatter of the per-revolution azimuths over √N (≥ 3 revolutions): `batch-means`.
+    BatchMeans,
+    /// The least-squares residuals (white noise): `residuals`.
+    Residuals,
+}
+
+/// The `carousel` block of a group's `cycles[]` entry (absent for an indexing log).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CarouselReport {
+    /// Whole revolutions used.
+    pub revolutions: u32,
+    /// Whole revolutions a group should have (`--revolutions`).
+    pub revolutions_requested: u32,
+    /// Mean table rate over the turns used, °/s (signed like θ).
+    pub mean_rate_dps: f64,
+    /// Turning samples used.
+    pub samples: u64,
+    /// Turning samples of a partial last turn, not used.
+    pub samples_unused: u64,
+    /// Static dwells joined to the group.
+    pub dwells: usize,
+    /// |g_h| = √(G_x² + G_y²) of the headline fit, °/h.
+    pub amplitude_dph: Option<f64>,
+    /// 1σ of |g_h| (from `sigma_source`), °/h.
+    pub amplitude_sigma_dph: Option<f64>,
+    /// Bias at the group's mid time, °/h (horizontal bias for const-hv).
+    pub bias_dph: Option<f64>,
+    /// 1σ of the bias from the residuals, °/h.
+    pub bias_sigma_dph: Option<f64>,
+    /// Drift at mid time, °/h per hour (linear, quadratic).
+    pub drift_dph_per_h: Option<f64>,
+    /// 1σ of the drift from the residuals, °/h per hour.
+    pub drift_sigma_dph_per_h: Option<f64>,
+    /// I = (2/N) Σ (r − r̄) cos θ over the turns used, °/h (G_x).
+    pub iq_i_dph: Option<f64>,
+    /// Q = (2/N) Σ (r − r̄) sin θ, °/h (G_y).
+    pub iq_q_dph: Option<f64>,
+    /// atan2(−Q, I), degrees in [0, 360).
+    pub iq_azimuth_deg: Option<f64>,
+    /// √(I² + Q²), °/h.
+    pub iq_amplitude_dph: Option<f64>,
+    /// A posteriori σ of one turning sample, °/h.
+    pub residual_sigma_dph: Option<f64>,
+    /// 1σ of the azimuth from the residuals, degrees.
+    pub azimuth_sigma_residuals_deg: Option<f64>,
+    /// 1σ of the azimuth by batch means over revolutions, degrees (≥ 3 revolutions).
+    pub azimuth_sigma_batch_deg: Option<f64>,
+    /// Which σ the headline uses: `batch-means` (≥ 3 revolutions) or `residuals`.
+    pub sigma_source: CarouselSigmaSource,
+    /// The azimuth of each revolution alone, degrees.
+    pub revolution_azimuths_deg: Vec<f64>,
+}
+
+/// The consecutive turning rows being read.
+#[derive(Debug, Clone, Copy)]
+struct Block {
+    t0_s: f64,
+    last_raw_deg: Option<f64>,
+    theta_deg: f64,
+    step_deg: f64,
+}
+
+/// A group being filled: its revolutions, the one in progress and its static dwells.
+#[derive(Debug, Clone)]
+pub(crate) struct Group {
+    origin_s: f64,
+    offset_dph: f64,
+    rev_start_deg: f64,
+    revs: Vec<CarouselAccumulator>,
+    current: CarouselAccumulator,
+    first: (f64, f64),
+    last: (f64, f64),
+    used_last: Option<(f64, f64)>,
+    lines: [u64; 2],
+    turning_done: bool,
+    unused: u64,
+    dwells: Vec<DwellReport>,
+    expected: usize,
+    missing: Vec<String>,
+    series: usize,
+    /// Closed inside its block, by the next group's whole turn: the static steps come after the
+    /// block's last group, so none is missing from this one.
+    mid_block: bool,
+}
+
+/// Groups the turning rows and the dwells of a carousel log (see the module documentation).
+#[derive(Debug)]
+pub(crate) struct CarouselTracker {
+    rotation: Rotation,
+    rot_index: usize,
+    every_row: bool,
+    block: Option<Block>,
+    group: Option<Group>,
+    /// A group of N whole turns, held until the next one has a whole turn or the block ends.
+    pending: Option<Group>,
+    series: usize,
+    warnings: Vec<String>,
+    rows: u64,
+}
+
+impl CarouselTracker {
+    /// A tracker for a carousel cyclogram (`None` for an indexing one).
+    pub(crate) fn new(cyclogram: &Cyclogram) -> Option<Self> {
+        Some(Self {
+            rotation: cyclogram.rotation()?.clone(),
+            rot_index: cyclogram.rotation_index()?,
+            every_row: false,
+            block: None,
+            group: None,
+            pending: None,
+            series: 0,
+            warnings: Vec::new(),
+            rows: 0,
+        })
+    }
+
+    /// A new source: without a `position` column every row is a turning row.
+    pub(crate) fn begin_source(&mut self, has_position: bool) {
+        self.every_row = !has_position;
+        self.rows = 0;
+    }
+
+    /// A new series (its number): the open group is closed first by [`Self::finish_series`].
+    pub(crate) fn start_series(&mut self, series: usize) {
+        self.series = series;
+    }
+
+    /// Turning rows of the open source so far.
+    pub(crate) fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Campaign warnings (skipped groups, dwells outside any group).
+    pub(crate) fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
+    }
+
+    /// Whether `sample` is a turning row.
+    pub(crate) fn is_turning(&self, sample: &Sample) -> bool {
+        self.every_row || sample.position == Some(self.rot_index)
+    }
+
+    /// A turning row; groups that close go to `out`.
+    pub(crate) fn push(
+        &mut self,
+        sample: &Sample,
+        path: &str,
+        out: &mut Vec<Group>,
+    ) -> Result<(), InputError> {
+        self.rows += 1;
+        let sign = self.rotation.rate_dps.signum();
+        let err = |message: String| {
+            InputError::at(path, sample.line, None, InputErrorKind::Invalid(message))
+        };
+        let theta_deg = match self.block.as_mut() {
+            None => {
+                // A new block: the previous group's turns are over, and its dwells in.
+                if let Some(g) = self.group.take() {
+                    out.push(g);
+                }
+                let theta = match sample.table_azimuth_deg {
+                    Some(a) => a,
+                    None => self.rotation.start_deg,
+                };
+                self.block = Some(Block {
+                    t0_s: sample.time_s,
+                    last_raw_deg: sample.table_azimuth_deg,
+                    theta_deg: theta,
+                    step_deg: 0.0,
+                });
+                theta
+            }
+            Some(b) => {
+                let theta = match (sample.table_azimuth_deg, b.last_raw_deg) {
+                    (Some(a), Some(prev)) => {
+                        let raw = a - prev;
+                        let wrapped = (0.0..=360.0).contains(&a) && (0.0..=360.0).contains(&prev);
+                        let step = if raw.abs() <= 180.0 {
+                            raw
+                        } else if wrapped {
+                            wrap_180_deg(raw)
+                        } else {
+                            return Err(err(format!(
+                                "table_azimuth_deg jumps by {raw}° (from {prev} to {a}) between turning rows: more than 180° and not a wrap of [0, 360)"
+                            )));
+                        };
+                        if step * sign < -MAX_BACKWARD_STEP_DEG {
+                            return Err(err(format!(
+                                "table_azimuth_deg steps back by {}° (from {prev} to {a}) against the rotation at {} °/s",
+                                step.abs(),
+                                self.rotation.rate_dps
+                            )));
+                        }
+                        b.theta_deg + step
+                    }
+                    (None, None) => self.rotation.theta_deg_at(sample.time_s - b.t0_s),
+                    _ => {
+                        return Err(err(
+                            "table_azimuth_deg is empty on some turning rows and not on others"
+                                .into(),
+                        ))
+                    }
+                };
+                b.step_deg = theta - b.theta_deg;
+                b.theta_deg = theta;
+                b.last_raw_deg = sample.table_azimuth_deg;
+                theta
+            }
+        };
+        let group = match self.group.as_mut() {
+            Some(g) => g,
+            None => self
+                .group
+                .insert(Group::new(sample, theta_deg, self.series)),
+        };
+        if (theta_deg - group.rev_start_deg) * sign >= 360.0 * (1.0 - TURN_TOLERANCE) {
+            group.close_turn(sign);
+            if group.revs.len() == 1 {
+                // The group before it in this block is final: this one has a whole turn.
+                out.extend(self.pending.take());
+            }
+            if group.revs.len() as u32 >= self.rotation.revolutions {
+                group.turning_done = true;
+                group.mid_block = true;
+                // Held until the next group has a whole turn: a block that ends a few rows
+                // later leaves those rows to this group (unused) and its dwells too.
+                self.pending = self.group.take();
+                self.group = Some(Group::new(sample, theta_deg, self.series));
+            }
+        }
+        let Some(group) = self.group.as_mut() else {
+            return Ok(());
+        };
+        let axis = Axis::from_deg(AxisDeg {
+            theta_deg: wrap_360_deg(theta_deg),
+            elevation_deg: sample.table_elevation_deg.unwrap_or(0.0),
+        });
+        group
+            .current
+            .push(&axis, sample.time_s, sample.rate_dph)
+            .map_err(|e| err(format!("turning row: {e}")))?;
+        group.last = (sample.time_s, theta_deg);
+        group.lines[1] = sample.line;
+        Ok(())
+    }
+
+    /// A row that is not a turning row: the block, if any, ends (its last turn is whole if its
+    /// rows cover 360° with the last step). With an empty sequence the group closes.
+    pub(crate) fn end_block(&mut self, steps: usize, out: &mut Vec<Group>) {
+        let Some(block) = self.block.take() else {
+            return;
+        };
+        let sign = self.rotation.rate_dps.signum();
+        if let Some(g) = self.group.as_mut() {
+            let covered = (g.last.1 - g.rev_start_deg) * sign + block.step_deg.abs();
+            if g.current.samples() > 0 && covered >= 360.0 * (1.0 - TURN_TOLERANCE) {
+                g.close_turn(sign);
+            } else {
+                g.unused += g.current.samples();
+                g.current = CarouselAccumulator::new(g.origin_s, g.offset_dph);
+            }
+            g.turning_done = true;
+        }
+        if let Some(mut p) = self.pending.take() {
+            match self.group.take() {
+                Some(g) if g.revs.is_empty() => {
+                    p.mid_block = false;
+                    p.unused += g.unused;
+                    p.lines[1] = g.lines[1];
+                    self.group = Some(p);
+                }
+                g => {
+                    out.push(p);
+                    self.group = g;
+                }
+            }
+        }
+        if steps == 0 {
+            out.extend(self.group.take());
+        }
+    }
+
+    /// A reduced static dwell: it joins the group whose block ended last, in sequence order.
+    pub(crate) fn push_dwell(
+        &mut self,
+        mut dwell: DwellReport,
+        cyclogram: &Cyclogram,
+        out: &mut Vec<Group>,
+    ) {
+        let steps = cyclogram.steps();
+        let Some(g) = self.group.as_mut().filter(|g| g.turning_done) else {
+            self.warnings.push(format!(
+                "dwell {} at lines {}–{} is not after a rotation: not used",
+                dwell.label, dwell.lines[0], dwell.lines[1]
+            ));
+            return;
+        };
+        let Some(k) = steps[g.expected.min(steps.len())..]
+            .iter()
+            .position(|s| s.position == dwell.position)
+            .map(|k| g.expected + k)
+        else {
+            self.warnings.push(format!(
+                "dwell {} at lines {}–{} is out of the sequence {} after a rotation: not used",
+                dwell.label,
+                dwell.lines[0],
+                dwell.lines[1],
+                steps
+                    .iter()
+                    .map(|s| s.label.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ));
+            return;
+        };
+        g.missing
+            .extend(steps[g.expected..k].iter().map(|s| s.label.clone()));
+        dwell.step = k + 1;
+        dwell.repeat = steps[k].repeat;
+        g.dwells.push(dwell);
+        g.expected = k + 1;
+        if g.expected == steps.len() {
+            out.extend(self.group.take());
+        }
+    }
+
+    /// The end of a series: the block ends and the open group closes.
+    pub(crate) fn finish_series(&mut self, steps: usize, out: &mut Vec<Group>) {
+        self.end_block(steps, out);
+        out.extend(self.group.take());
+    }
+}
+
+impl Group {
+    fn new(sample: &Sample, theta_deg: f64, series: usize) -> Self {
+        Self {
+            origin_s: sample.time_s,
+            offset_dph: sample.rate_dph,
+            rev_start_deg: theta_deg,
+            revs: Vec::new(),
+            current: CarouselAccumulator::new(sample.time_s, sample.rate_dph),
+            first: (sample.time_s, theta_deg),
+            last: (sample.time_s, theta_deg),
+            used_last: None,
+            lines: [sample.line, sample.line],
+            turning_done: false,
+            unused: 0,
+            dwells: Vec::new(),
+            expected: 0,
+            missing: Vec::new(),
+            series,
+            mid_block: false,
+        }
+    }
+
+    fn close_turn(&mut self, sign: f64) {
+        let done = std::mem::replace(
+            &mut self.current,
+            CarouselAccumulator::new(self.origin_s, self.offset_dph),
+        );
+        self.revs.push(done);
+        self.rev_start_deg += 360.0 * sign;
+        self.used_last = Some(self.last);
+    }
+
+    /// Why the group cannot be estimated (no whole turn), naming its lines.
+    pub(crate) fn skipped(&self) -> Option<String> {
+        self.revs.is_empty().then(|| {
+            let turned = (self.last.1 - self.first.1).abs() / 360.0;
+            format!(
+                "series {}: the turning rows at lines {}–{} make {turned:.3} turn(s), less than one whole turn: skipped ({} samples{})",
+                self.series,
+                self.lines[0],
+                self.lines[1],
+                self.unused + self.current.samples(),
+                if self.dwells.is_empty() {
+                    String::new()
+                } else {
+                    format!(" and {} dwell(s)", self.dwells.len())
+                }
+            )
+        })
+    }
+}
+
+/// The bias model of one revolution alone (no vertical dwell to split a vertical bias from).
+fn revolution_model(model: BiasModel) -> BiasModel {
+    match model {
+        BiasModel::ConstHv => BiasModel::Const,
+        m => m,
+    }
+}
+
+/// Estimates a closed group (with at least one whole turn) as the `index`-th cycle of its series.
+pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOptions) -> CycleReport {
+    let cyclogram = &options.cyclogram;
+    let e = &options.estimate;
+    let requested = cyclogram.rotation().map_or(0, |r| r.revolutions);
+    let mut warnings = Vec::new();
+    let mut acc = CarouselAccumulator::new(group.origin_s, group.offset_dph);
+    for r in &group.revs {
+        // Same origin and offset by construction.
+        let _ = acc.merge(r);
+    }
+    let dwells: Vec<CarouselDwell> = group
+        .dwells
+        .iter()
+        .map(|d| CarouselDwell {
+            axis: cyclogram.positions()[d.position].axis(),
+            time_s: d.mid_time_s(),
+            value_dph: d.value_dph,
+            weight: d.n as f64,
+        })
+        .collect();
+    let kappa = e.k_ratio.unwrap_or(1.0);
+    let solve = |bias_model: BiasModel, k_ratio: f64| {
+        carousel::solve(
+            &acc,
+            &dwells,
+            &LsqOptions {
+                bias_model,
+                k_ratio,
+            },
+        )
+    };
+    // Per-revolution azimuths and amplitudes with a model, for the batch-means σ.
+    let per_revolution = |model: BiasModel| -> (Vec<f64>, Vec<f64>) {
+        let options = LsqOptions {
+            bias_model: revolution_model(model),
+            k_ratio: 1.0,
+        };
+        group
+            .revs
+            .iter()
+            .filter_map(|r| carousel::solve(r, &[], &options).ok())
+            .map(|s| (s.azimuth_rad, s.amplitude_dph))
+            .unzip()
+    };
+    let head_model = match e.estimator {
+        Estimator::Lsq(m) => m,
+        _ => e.bias_model,
+    };
+    let lsq = solve(e.bias_model, kappa);
+    let head = solve(head_model, kappa);
+    let lsq = match lsq {
+        Ok(s) => Some(s),
+        Err(error) => {
+            warnings.push(CycleWarning::Lsq {
+                bias_model: e.bias_model,
+                error,
+            });
+            None
+        }
+    };
+    let head = match head {
+        Ok(s) => Some(s),
+        Err(error) if head_model != e.bias_model => {
+            warnings.push(CycleWarning::Lsq {
+                bias_model: head_model,
+                error,
+            });
+            None
+        }
+        Err(_) => None,
+    };
+    let batch = |model: BiasModel| {
+        let (az, amp) = per_revolution(model);
+        (
+            batch_means_sigma_rad(&az),
+            batch_means_sigma(&amp),
+            az.into_iter().map(rad_to_deg).collect::<Vec<_>>(),
+        )
+    };
+    let lsq_report = lsq.as_ref().map(|s| {
+        let (az_batch, _, _) = batch(e.bias_model);
+        lsq_report(s, az_batch)
+    });
+    let (az_batch, amp_batch, rev_az) = batch(head_model);
+    let sigma_source = if az_batch.is_some() {
+        CarouselSigmaSource::BatchMeans
+    } else {
+        CarouselSigmaSource::Residuals
+    };
+    let headline = match &head {
+        Some(h) => {
+            let uncorrected = if e.k_ratio.is_some() {
+                solve(head_model, 1.0).ok().and_then(|s| s.latitude_rad)
+            } else {
+                h.latitude_rad
+            };
+            Headline {
+                estimator: Estimator::Lsq(head_model).name(),
+                azimuth_deg: Some(rad_to_deg(h.azimuth_rad)),
+                azimuth_sigma_deg: az_batch.or(h.azimuth_sigma_rad).map(rad_to_deg),
+                latitude_deg: uncorrected.map(rad_to_deg),
+                latitude_corrected_deg: e.k_ratio.and(h.latitude_rad).map(rad_to_deg),
+                latitude_sigma_deg: h.latitude_sigma_rad.map(rad_to_deg),
+            }
+        }
+        None => Headline::empty(Estimator::Lsq(head_model).name()),
+    };
+    if head.as_ref().is_some_and(|h| h.weak_horizontal) {
+        warnings.push(CycleWarning::WeakHorizontal);
+    }
+    let revolutions = group.revs.len() as u32;
+    if revolutions < requested {
+        warnings.push(CycleWarning::Estimator {
+            name: "carousel",
+            message: format!(
+                "{revolutions} of {requested} whole turns: the block of turning rows ended; estimated from them"
+            ),
+        });
+    }
+    if group.unused > 0 {
+        warnings.push(CycleWarning::Estimator {
+            name: "carousel",
+            message: format!(
+                "{} samples of a partial last turn are not used",
+                group.unused
+            ),
+        });
+    }
+    let iq = acc.demodulate();
+    let (t_used, theta_used) = group.used_last.unwrap_or(group.last);
+    let mean_rate_dps = if t_used > group.first.0 {
+        (theta_used - group.first.1) / (t_used - group.first.0)
+    } else {
+        group.rotation_rate_fallback()
+    };
+    let carousel = CarouselReport {
+        revolutions,
+        revolutions_requested: requested,
+        mean_rate_dps,
+        samples: acc.samples(),
+        samples_unused: group.unused,
+        dwells: dwells.len(),
+        amplitude_dph: head.as_ref().map(|h| h.amplitude_dph),
+        amplitude_sigma_dph: head
+            .as_ref()
+            .and_then(|h| amp_batch.or(h.amplitude_sigma_dph)),
+        bias_dph: head.as_ref().map(|h| h.bias_dph),
+        bias_sigma_dph: head.as_ref().and_then(|h| h.bias_sigma_dph),
+        drift_dph_per_h: head.as_ref().and_then(|h| h.drift_dph_per_h),
+        drift_sigma_dph_per_h: head.as_ref().and_then(|h| h.drift_sigma_dph_per_h),
+        iq_i_dph: iq.map(|d| d.i_dph),
+        iq_q_dph: iq.map(|d| d.q_dph),
+        iq_azimuth_deg: iq.map(|d| rad_to_deg(d.azimuth_rad)),
+        iq_amplitude_dph: iq.map(|d| d.amplitude_dph),
+        residual_sigma_dph: head.as_ref().and_then(|h| h.residual_sigma_dph),
+        azimuth_sigma_residuals_deg: head
+            .as_ref()
+            .and_then(|h| h.azimuth_sigma_rad)
+            .map(rad_to_deg),
+        azimuth_sigma_batch_deg: az_batch.map(rad_to_deg),
+        sigma_source,
+        revolution_azimuths_deg: rev_az,
+    };
+    if let Some(h) = &head {
+        warnings.extend(
+            plausibility::warning(&MeasuredEarthRate {
+                horizontal_dph: Some(h.amplitude_dph),
+                vertical_dph: h.has_vertical.then_some(h.g_dph[2]),
+                scale_h: None,
+                scale_v: None,
+            })
+            .map(CycleWarning::ImplausibleEarthRate),
+        );
+    }
+    let mut missing = group.missing;
+    if !group.mid_block {
+        missing.extend(
+            cyclogram.steps()[group.expected.min(cyclogram.steps().len())..]
+                .iter()
+                .map(|s| s.label.clone()),
+        );
+    }
+    let end_s = group.dwells.iter().map(|d| d.end_s).fold(t_used, f64::max);
+    CycleReport {
+        series: group.series.max(1),
+        index,
+        start_s: group.first.0,
+        end_s,
+        complete: revolutions >= requested && missing.is_empty(),
+        missing,
+        dwells: group.dwells,
+        azimuth_deg: None,
+        azimuth_sigma_deg: None,
+        latitude_deg: None,
+        latitude_corrected_deg: None,
+        latitude_sigma_deg: None,
+        latitude_typeset_deg: None,
+        sigma_source: None,
+        dwell_sigma_dph: None,
+        bias_h_dph: None,
+        bias_h_sigma_dph: None,
+        bias_v_dph: None,
+        bias_v_sigma_dph: None,
+        scale_h: None,
+        scale_v: None,
+        k_ratio: None,
+        lsq: lsq_report,
+        tilt: None,
+        carousel: Some(carousel),
+        headline,
+        warnings,
+    }
+}
+
+impl Group {
+    /// The mean rate when the turns used have a single row's time: the rows' own θ over time.
+    fn rotation_rate_fallback(&self) -> f64 {
+        let dt = self.last.0 - self.first.0;
+        if dt > 0.0 {
+            (self.last.1 - self.first.1) / dt
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The `lsq` block of a group: the carousel fit, its σ by batch means when there are ≥ 3
+/// revolutions, else from the residuals.
+fn lsq_report(s: &CarouselSolution, azimuth_batch_rad: Option<f64>) -> LsqReport {
+    let (azimuth_sigma, source) = match (azimuth_batch_rad, s.azimuth_sigma_rad) {
+        (Some(b), _) => (Some(b), Some(LsqSigmaSource::BatchMeans)),
+        (None, Some(r)) => (Some(r), Some(LsqSigmaSource::Residuals)),
+        (None, None) => (None, None),
+    };
+    LsqReport {
+        bias_model: s.bias_model.name(),
+        azimuth_deg: rad_to_deg(s.azimuth_rad),
+        azimuth_sigma_deg: azimuth_sigma.map(rad_to_deg),
+        latitude_deg: s.latitude_rad.map(rad_to_deg),
+        latitude_sigma_deg: s.latitude_sigma_rad.map(rad_to_deg),
+        scale: s.scale,
+        bias_dph: s.bias_dph,
+        bias_v_dph: s.bias_v_dph,
+        drift_dph_per_h: s.drift_dph_per_h,
+        drift_quadratic_dph_per_h2: s.drift_quadratic_dph_per_h2,
+        residual_rms_dph: s.residual_rms_dph,
+        dof: usize::try_from(s.dof).unwrap_or(usize::MAX),
+        sigma_source: source,
+        weak_horizontal: s.weak_horizontal,
+    }
+}
