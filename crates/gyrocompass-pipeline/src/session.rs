@@ -719,6 +719,21 @@ fn build_report(
             .files
             .first()
             .map_or(String::new(), |f| f.path.clone());
+        let turning: u64 = parts.files.iter().filter_map(|f| f.rows_turning).sum();
+        if let Some(rotation) = opts.cyclogram.rotation() {
+            let why = parts
+                .warnings
+                .iter()
+                .find(|w| w.contains("whole turn"))
+                .map_or(String::new(), |w| format!(": {w}"));
+            return Err(InputError::file(
+                &path,
+                InputErrorKind::Invalid(format!(
+                    "no carousel group of at least one whole turn in {turning} turning row(s) (position {:?}, or every row without a position column){why}",
+                    rotation.label
+                )),
+            ));
+        }
         let e = match parts.dwells_rejected.first() {
             Some(first) => InputError::file(
                 &path,
