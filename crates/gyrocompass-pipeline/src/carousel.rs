@@ -1,4 +1,4 @@
-//! Carousel mode of the session (docs/method.md §6.5, docs/log-format.md "Carousel logs"):
+//! Carousel mode of the session (docs/method.md §6.7, docs/log-format.md "Carousel logs"):
 //! turning rows grouped by whole revolutions, the static dwells of the cycle joined to their
 //! group, and each group estimated by the core's streaming least squares into a `cycles[]` entry.
 //!

@@ -221,7 +221,7 @@ impl<'a> Session<'a> {
     /// The name of the headline estimator.
     pub fn estimator_name(&self) -> &'static str {
         match (&self.carousel, self.options.estimate.estimator) {
-            // A carousel's headline is its least squares (docs/method.md §6.5).
+            // A carousel's headline is its least squares (docs/method.md §6.7).
             (Some(_), Estimator::Lsq(m)) => Estimator::Lsq(m).name(),
             (Some(_), _) => Estimator::Lsq(self.options.estimate.bias_model).name(),
             (None, _) => self.headline.name(),

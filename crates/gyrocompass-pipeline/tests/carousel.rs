@@ -6,9 +6,9 @@ use gyrocompass_pipeline::carousel::CarouselSigmaSource;
 use gyrocompass_pipeline::cyclogram::Cyclogram;
 use gyrocompass_pipeline::dwell::DwellOptions;
 use gyrocompass_pipeline::pipeline::ProcessOptions;
+use gyrocompass_pipeline::pipeline::ProcessReport;
 use gyrocompass_pipeline::session::{Event, PositionKind, Session, SourceEnd, SourceInfo};
 use gyrocompass_pipeline::source::{LogLayout, Sample};
-use gyrocompass_pipeline::pipeline::ProcessReport;
 use proptest::prelude::*;
 
 /// Ω = 7.292115e-5 rad/s in °/h.
@@ -55,7 +55,11 @@ struct Log {
 const ROT: usize = 2; // after UP, DN in the cyclogram's labels
 
 fn cyclogram(log: &Log, revolutions: u32) -> Cyclogram {
-    let sequence = if log.vertical { "[\"UP\", \"DN\"]" } else { "[]" };
+    let sequence = if log.vertical {
+        "[\"UP\", \"DN\"]"
+    } else {
+        "[]"
+    };
     let positions = if log.vertical {
         "\n[positions]\nUP = { elevation_deg = 90.0 }\nDN = { elevation_deg = -90.0 }\n"
     } else {
@@ -138,7 +142,9 @@ fn try_run(
     let mut events = Vec::new();
     let mut layout = LogLayout::labelled();
     layout.has_position = has_position;
-    layout.has_table_angles = samples.first().is_some_and(|x| x.table_azimuth_deg.is_some());
+    layout.has_table_angles = samples
+        .first()
+        .is_some_and(|x| x.table_azimuth_deg.is_some());
     s.begin_source(
         SourceInfo {
             name: "c.csv".into(),
@@ -231,7 +237,10 @@ fn a_log_without_a_position_column_is_all_turning_rows() {
         assert_eq!(c.headline.latitude_deg, None, "no vertical information");
         assert!(c.complete);
     }
-    assert!(r.warnings.iter().any(|w| w.contains("latitude is not observable")));
+    assert!(r
+        .warnings
+        .iter()
+        .any(|w| w.contains("latitude is not observable")));
 }
 
 #[test]
@@ -252,19 +261,22 @@ fn groups_split_a_block_and_the_dwells_join_its_last_group() {
     assert_eq!(turns, [3, 3, 3, 1]);
     let dwells: Vec<usize> = r.cycles.iter().map(|c| c.dwells.len()).collect();
     assert_eq!(dwells, [0, 0, 0, 2]);
-    assert!(r.cycles[..3].iter().all(|c| c.complete && c.missing.is_empty()));
+    assert!(r.cycles[..3]
+        .iter()
+        .all(|c| c.complete && c.missing.is_empty()));
     let last = &r.cycles[3];
     assert!(!last.complete);
-    assert!(last
-        .warnings
-        .iter()
-        .any(|w| w.to_string() == "carousel: 1 of 3 whole turns: the block of turning rows ended; estimated from them"));
+    assert!(last.warnings.iter().any(|w| w.to_string()
+        == "carousel: 1 of 3 whole turns: the block of turning rows ended; estimated from them"));
     assert!((last.headline.latitude_deg.unwrap() - 50.429).abs() < 1e-9);
     // One turn: no batch means, σ from the residuals.
     let k = last.carousel.as_ref().unwrap();
     assert_eq!(k.sigma_source, CarouselSigmaSource::Residuals);
     assert_eq!(k.azimuth_sigma_batch_deg, None);
-    assert_eq!(r.cycles.iter().map(|c| c.index).collect::<Vec<_>>(), [1, 2, 3, 4]);
+    assert_eq!(
+        r.cycles.iter().map(|c| c.index).collect::<Vec<_>>(),
+        [1, 2, 3, 4]
+    );
 }
 
 #[test]
@@ -280,7 +292,11 @@ fn a_partial_last_turn_is_counted_and_a_group_of_no_whole_turn_is_skipped_by_nam
     let c = &r.cycles[0];
     let k = c.carousel.as_ref().unwrap();
     assert_eq!((k.revolutions, k.samples, k.samples_unused), (2, 240, 60));
-    assert_eq!(c.dwells.len(), 2, "the dwells join the group the half turn ends");
+    assert_eq!(
+        c.dwells.len(),
+        2,
+        "the dwells join the group the half turn ends"
+    );
     assert!(c
         .warnings
         .iter()
@@ -337,9 +353,13 @@ fn unwrapped_angles_read_like_wrapped_ones() {
         .iter()
         .enumerate()
         .map(|(i, x)| Sample {
-            table_azimuth_deg: x
-                .table_azimuth_deg
-                .map(|a| if x.position == Some(ROT) { 6.0 * dt * i as f64 } else { a }),
+            table_azimuth_deg: x.table_azimuth_deg.map(|a| {
+                if x.position == Some(ROT) {
+                    6.0 * dt * i as f64
+                } else {
+                    a
+                }
+            }),
             ..*x
         })
         .collect();
@@ -369,7 +389,8 @@ fn bad_angles_are_typed_errors_naming_the_line() {
     rows[30].table_azimuth_deg = Some(10.0);
     let err = try_run(&options(c.clone()), &rows, true).unwrap_err();
     assert!(
-        err.to_string().starts_with("c.csv:32: table_azimuth_deg steps back by "),
+        err.to_string()
+            .starts_with("c.csv:32: table_azimuth_deg steps back by "),
         "{err}"
     );
     let mut rows = samples(&TRUTH, &log);

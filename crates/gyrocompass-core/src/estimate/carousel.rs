@@ -1,4 +1,4 @@
-//! The carousel (continuous rotation) estimator over samples (docs/method.md §6.5).
+//! The carousel (continuous rotation) estimator over samples (docs/method.md §6.7).
 //!
 //! While the table turns, every sample i has its own sensing direction s_i (table angle θ_i,
 //! elevation e_i, s = (cos e cos θ, cos e sin θ, sin e)) and gives
@@ -778,6 +778,45 @@ mod tests {
             assert!((s / sigma_a_deg - 1.0).abs() < 0.05, "{s} vs {sigma_a_deg}");
             assert!((c.residual_sigma_dph.unwrap() / sigma - 1.0).abs() < 0.05);
         }
+    }
+
+    /// The residual σ_A and the batch-means σ_A of a group with `noise`.
+    fn sigmas(noise: &mut dyn FnMut() -> f64) -> (f64, f64) {
+        let g = group(10.0, 45.0, 1.0, |_| 3.0, 6.0, 0.0, 10, 360, false, noise);
+        let s = solve(&g.acc, &[], &model(BiasModel::Const)).unwrap();
+        let per_rev: Vec<f64> = g
+            .revolutions
+            .iter()
+            .map(|r| solve(r, &[], &model(BiasModel::Const)).unwrap().azimuth_rad)
+            .collect();
+        (
+            s.azimuth_sigma_rad.unwrap(),
+            batch_means_sigma_rad(&per_rev).unwrap(),
+        )
+    }
+
+    #[test]
+    fn batch_means_agree_with_the_residuals_on_white_noise_and_not_on_correlated_noise() {
+        // White noise: the ratio batch/residual has the spread of a χ with 9 dof (≈ 24 %), so
+        // its mean over 16 groups is 1 within ±6 % (one σ): accept 0.85 to 1.15.
+        let mut ratio = 0.0;
+        for seed in 0..16 {
+            let mut n = gauss(100 + seed);
+            let (r, b) = sigmas(&mut || 0.3 * n());
+            ratio += b / r / 16.0;
+        }
+        assert!((0.85..1.15).contains(&ratio), "white: {ratio}");
+        // AR(1) noise with ρ = 0.99 per sample (correlated over ~100 samples, a quarter turn):
+        // the variance of a mean is (1 + ρ)/(1 − ρ) ≈ 199 times the white one, so the residual
+        // σ is optimistic by about √199 ≈ 14; the batch means see it (ratio well above 3).
+        let mut n = gauss(7);
+        let mut x = 0.0;
+        let rho: f64 = 0.99;
+        let (r, b) = sigmas(&mut || {
+            x = rho * x + (1.0 - rho * rho).sqrt() * 0.3 * n();
+            x
+        });
+        assert!(b / r > 3.0, "correlated: batch {b} residual {r}");
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! - [`least_squares`]: weighted least squares over any set of dwells in the table frame, with a
 //!   choice of bias model, giving a covariance for every output (docs/method.md §6).
 //! - [`carousel`]: a carousel's turning samples (and the static dwells of its cycle) by streaming
-//!   least squares, their I/Q demodulation and the batch-means σ over revolutions (§6.5).
+//!   least squares, their I/Q demodulation and the batch-means σ over revolutions (§6.7).
 //! - [`propagation`]: error propagation from the Earth-rate vector to azimuth and latitude.
 
 pub mod carousel;

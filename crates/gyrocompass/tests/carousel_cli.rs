@@ -1,0 +1,369 @@
+//! Carousel logs through the real binary: a CSV written here, its azimuth worked out by hand, the
+//! JSON's `carousel` block, the table, and the refusals and errors (one line, exit 1 for bad
+//! data, 2 for bad usage).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde::Deserialize;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gyrocompass"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn fails(args: &[&str], code: i32) -> String {
+    let o = run(args);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {o:?}");
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    err
+}
+
+#[derive(Debug, Deserialize)]
+struct Report {
+    estimator: String,
+    cycles: Vec<Cycle>,
+    summary: Summary,
+    input: Input,
+}
+
+#[derive(Debug, Deserialize)]
+struct Summary {
+    cycles: usize,
+    azimuth_mean_deg: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct Input {
+    files: Vec<File>,
+}
+
+#[derive(Debug, Deserialize)]
+struct File {
+    rows: u64,
+    rows_turning: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Cycle {
+    complete: bool,
+    azimuth_deg: Option<f64>,
+    lsq: Option<Lsq>,
+    carousel: Option<Carousel>,
+    headline: Headline,
+}
+
+#[derive(Debug, Deserialize)]
+struct Lsq {
+    azimuth_deg: f64,
+    bias_dph: f64,
+    sigma_source: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Headline {
+    estimator: String,
+    azimuth_deg: Option<f64>,
+    latitude_deg: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Carousel {
+    revolutions: u32,
+    revolutions_requested: u32,
+    mean_rate_dps: f64,
+    samples: u64,
+    samples_unused: u64,
+    dwells: usize,
+    amplitude_dph: Option<f64>,
+    iq_i_dph: Option<f64>,
+    iq_q_dph: Option<f64>,
+    iq_azimuth_deg: Option<f64>,
+    iq_amplitude_dph: Option<f64>,
+    residual_sigma_dph: Option<f64>,
+    azimuth_sigma_batch_deg: Option<f64>,
+    sigma_source: String,
+    revolution_azimuths_deg: Vec<f64>,
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "gyrocompass-carousel-{name}-{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Turns at 90 °/s sampled once a second: four rows a turn, at θ = 0, 90, 180, 270°, with rates
+/// −31, −45, −45, −31 °/h. By hand: G_x = (r(0) − r(180))/2 = 7, G_y = (r(90) − r(270))/2 = −7,
+/// so A = atan2(−G_y, G_x) = atan2(7, 7) = 45°, |g_h| = 7√2, and the bias is the mean, −38 °/h.
+fn write_log(d: &Path, turns: usize, angle: bool) -> PathBuf {
+    let mut text = String::from(if angle {
+        "time_s,rate_dph,position,table_azimuth_deg\n"
+    } else {
+        "time_s,rate_dph,position\n"
+    });
+    let rates = [-31.0, -45.0, -45.0, -31.0];
+    for i in 0..4 * turns {
+        let theta = 90 * (i % 4);
+        if angle {
+            text += &format!("{i},{},ROT,{theta}\n", rates[i % 4]);
+        } else {
+            text += &format!("{i},{},ROT\n", rates[i % 4]);
+        }
+    }
+    let path = d.join(if angle { "log.csv" } else { "log-noangle.csv" });
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn write_cyclogram(d: &Path) -> PathBuf {
+    let path = d.join("carousel.toml");
+    std::fs::write(
+        &path,
+        "name = \"c90\"\ndwell_s = 60.0\nrotation = { rate_dps = 90.0, revolutions = 3 }\nsequence = []\n",
+    )
+    .unwrap();
+    path
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn a_carousel_log_gives_the_azimuth_worked_out_by_hand() {
+    let d = dir("hand");
+    let cyc = write_cyclogram(&d);
+    for angle in [true, false] {
+        let log = write_log(&d, 3, angle);
+        let out = ok(&[
+            "process",
+            s(&log),
+            "--cyclogram",
+            s(&cyc),
+            "--format",
+            "json",
+        ]);
+        let r: Report = serde_json::from_str(&out).unwrap();
+        assert_eq!(r.estimator, "lsq-const-hv");
+        assert_eq!(r.cycles.len(), 1);
+        let c = &r.cycles[0];
+        assert!(c.complete);
+        assert_eq!(c.azimuth_deg, None, "the paper's closed forms are null");
+        assert_eq!(c.headline.estimator, "lsq-const-hv");
+        assert!((c.headline.azimuth_deg.unwrap() - 45.0).abs() < 1e-9);
+        assert_eq!(c.headline.latitude_deg, None, "no vertical information");
+        let l = c.lsq.as_ref().unwrap();
+        assert!((l.azimuth_deg - 45.0).abs() < 1e-9);
+        assert!((l.bias_dph + 38.0).abs() < 1e-9);
+        assert_eq!(l.sigma_source.as_deref(), Some("batch-means"));
+        let k = c.carousel.as_ref().unwrap();
+        assert_eq!((k.revolutions, k.revolutions_requested), (3, 3));
+        assert_eq!((k.samples, k.samples_unused, k.dwells), (12, 0, 0));
+        assert!((k.mean_rate_dps - 90.0).abs() < 1e-9);
+        let gh = 7.0 * 2f64.sqrt();
+        assert!((k.amplitude_dph.unwrap() - gh).abs() < 1e-9);
+        assert!((k.iq_i_dph.unwrap() - 7.0).abs() < 1e-9);
+        assert!((k.iq_q_dph.unwrap() + 7.0).abs() < 1e-9);
+        assert!((k.iq_azimuth_deg.unwrap() - 45.0).abs() < 1e-9);
+        assert!((k.iq_amplitude_dph.unwrap() - gh).abs() < 1e-9);
+        assert!(k.residual_sigma_dph.unwrap() < 1e-6);
+        assert!(k.azimuth_sigma_batch_deg.unwrap() < 1e-9);
+        assert_eq!(k.sigma_source, "batch-means");
+        assert_eq!(k.revolution_azimuths_deg.len(), 3);
+        assert!((r.summary.azimuth_mean_deg - 45.0).abs() < 1e-9);
+        assert_eq!(r.input.files[0].rows, 12);
+        assert_eq!(r.input.files[0].rows_turning, Some(12));
+    }
+}
+
+#[test]
+fn revolutions_group_the_turns_and_the_table_shows_the_carousel_columns() {
+    let d = dir("groups");
+    let cyc = write_cyclogram(&d);
+    let log = write_log(&d, 3, true);
+    let out = ok(&[
+        "process",
+        s(&log),
+        "--cyclogram",
+        s(&cyc),
+        "--revolutions",
+        "1",
+        "--format",
+        "json",
+    ]);
+    let r: Report = serde_json::from_str(&out).unwrap();
+    assert_eq!(r.summary.cycles, 3);
+    for c in &r.cycles {
+        let k = c.carousel.as_ref().unwrap();
+        assert_eq!(
+            (k.revolutions, k.revolutions_requested, k.samples),
+            (1, 1, 4)
+        );
+        // One turn: no batch means.
+        assert_eq!(k.sigma_source, "residuals");
+        assert!((c.headline.azimuth_deg.unwrap() - 45.0).abs() < 1e-9);
+    }
+    let table = ok(&["process", s(&log), "--cyclogram", s(&cyc)]);
+    assert!(
+        table.starts_with("Carousel groups (headline estimator: lsq-const-hv;"),
+        "{table}"
+    );
+    let row = table.lines().nth(2).unwrap();
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(
+        cells,
+        [
+            "1", "1", "yes", "45.000", "0.0000", "batch", "–", "–", "3", "90.000", "9.899",
+            "-38.000", "45.000"
+        ],
+        "{table}"
+    );
+    assert!(table.contains("  12 turning row(s)"), "{table}");
+    let csv = ok(&[
+        "process",
+        s(&log),
+        "--cyclogram",
+        s(&cyc),
+        "--format",
+        "csv",
+    ]);
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.ends_with(",carousel_residual_sigma_dph,carousel_sigma_source"),
+        "{header}"
+    );
+    assert!(
+        csv.lines().nth(1).unwrap().ends_with(",batch-means"),
+        "{csv}"
+    );
+}
+
+#[test]
+fn refusals_and_bad_input_are_one_line_with_the_right_exit_code() {
+    let d = dir("errors");
+    let cyc = write_cyclogram(&d);
+    let log = write_log(&d, 3, true);
+    // --revolutions needs a carousel cyclogram.
+    let err = fails(&["process", s(&log), "--revolutions", "2"], 2);
+    assert!(
+        err.contains("--revolutions groups the turns of a carousel"),
+        "{err}"
+    );
+    let o = run(&[
+        "process",
+        s(&log),
+        "--cyclogram",
+        s(&cyc),
+        "--revolutions",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let noise = d.join("noise.toml");
+    std::fs::write(&noise, "").unwrap();
+    let err = fails(
+        &[
+            "process",
+            s(&log),
+            "--cyclogram",
+            s(&cyc),
+            "--estimator",
+            "gls",
+            "--noise",
+            s(&noise),
+        ],
+        2,
+    );
+    assert!(
+        err.contains("--estimator gls does not handle a carousel"),
+        "{err}"
+    );
+    let err = fails(
+        &[
+            "process",
+            s(&log),
+            "--cyclogram",
+            s(&cyc),
+            "--segmentation",
+            "table",
+        ],
+        2,
+    );
+    assert!(err.contains("segmented by its position labels"), "{err}");
+    let plots = d.join("plots");
+    let err = fails(
+        &[
+            "process",
+            s(&log),
+            "--cyclogram",
+            s(&cyc),
+            "--plot",
+            s(&plots),
+        ],
+        2,
+    );
+    assert!(err.contains("--plot does not draw a carousel"), "{err}");
+    // calibrate and report still refuse a carousel in one line.
+    for (cmd, out) in [("calibrate", "cal.toml"), ("report", "report.html")] {
+        let out = d.join(out);
+        let o = run(&[
+            cmd,
+            s(&log),
+            "--cyclogram",
+            s(&cyc),
+            "--latitude",
+            "50",
+            "--output",
+            s(&out),
+        ]);
+        assert!(!o.status.success());
+        let err = String::from_utf8(o.stderr).unwrap();
+        assert!(
+            err.contains("handles an indexing table only, not continuous rotation"),
+            "{cmd}: {err}"
+        );
+    }
+    // A jump of more than 180° that is not a wrap names file and line.
+    let bad = d.join("jump.csv");
+    std::fs::write(
+        &bad,
+        "time_s,rate_dph,position,table_azimuth_deg\n0,-31,ROT,400\n1,-45,ROT,490\n2,-45,ROT,900\n",
+    )
+    .unwrap();
+    let err = fails(&["process", s(&bad), "--cyclogram", s(&cyc)], 1);
+    assert!(
+        err.trim_end().ends_with(&format!(
+            "{}:4: table_azimuth_deg jumps by 410° (from 490 to 900) between turning rows: more than 180° and not a wrap of [0, 360)",
+            bad.display()
+        )),
+        "{err}"
+    );
+    // Less than one whole turn anywhere: the typed error says so.
+    let short = d.join("short.csv");
+    std::fs::write(
+        &short,
+        "time_s,rate_dph,position,table_azimuth_deg\n0,-31,ROT,0\n1,-45,ROT,90\n",
+    )
+    .unwrap();
+    let err = fails(&["process", s(&short), "--cyclogram", s(&cyc)], 1);
+    assert!(
+        err.contains("no carousel group of at least one whole turn in 2 turning row(s)"),
+        "{err}"
+    );
+}
