@@ -35,9 +35,10 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::least_squares::{
-    check_identifiable, BiasModel, LsqOptions, IDX_GX, P, WEAK_AZIMUTH_SIGMA_RAD,
+    check_identifiable, design_row, BiasModel, LsqOptions, IDX_GX, P, WEAK_AZIMUTH_SIGMA_RAD,
 };
 use super::propagation;
+use super::Observation;
 use crate::earth::earth_rate_dph;
 use crate::geometry::{Axis, Orientation};
 use crate::math;
@@ -451,56 +452,45 @@ pub fn solve(
     })
 }
 
-/// The row of a static dwell in the least-squares unknowns (bias terms, then s·d with s = 1/κ
-/// on a vertical dwell).
+/// The row of a static dwell in the least-squares unknowns: the least squares' own row (bias
+/// terms in hours from the group's origin, then s·d with s = 1/κ on a vertical dwell).
 fn dwell_row(d: &CarouselDwell, model: BiasModel, kappa: f64, origin_s: f64) -> SVector<f64, P> {
-    let mut h = SVector::<f64, P>::zeros();
-    let t = (d.time_s - origin_s) / S_PER_H;
-    let vertical = d.axis.orientation() == Orientation::Vertical;
-    match model {
-        BiasModel::Const => h[0] = 1.0,
-        BiasModel::ConstHv => h[usize::from(vertical)] = 1.0,
-        BiasModel::Linear => {
-            h[0] = 1.0;
-            h[1] = t;
-        }
-        BiasModel::Quadratic => {
-            h[0] = 1.0;
-            h[1] = t;
-            h[2] = t * t;
-        }
-    }
-    let s = if vertical { 1.0 / kappa } else { 1.0 };
-    let u = d.axis.unit_vector();
-    for k in 0..3 {
-        h[IDX_GX + k] = s * u[k];
-    }
-    h
+    let o = Observation {
+        axis: d.axis,
+        time_s: d.time_s,
+        value_dph: d.value_dph,
+        sigma_dph: None,
+    };
+    design_row(&o, model, kappa, origin_s)
 }
 
 /// The batch-means σ of a group's azimuth from its per-revolution azimuths: their sample
 /// standard deviation about their circular mean over √N, radians. `None` for fewer than three
 /// revolutions (two blocks give one degree of freedom: not an estimate worth a headline).
 pub fn batch_means_sigma_rad(azimuths_rad: &[f64]) -> Option<f64> {
-    if azimuths_rad.len() < 3 {
-        return None;
-    }
-    let mut stats = AngleStats::default();
-    azimuths_rad.iter().for_each(|&a| stats.push(a));
-    stats
-        .std_rad()
-        .map(|s| s / math::sqrt(azimuths_rad.len() as f64))
+    over_root_n(azimuths_rad.len(), || {
+        let mut stats = AngleStats::default();
+        azimuths_rad.iter().for_each(|&a| stats.push(a));
+        stats.std_rad()
+    })
 }
 
 /// The batch-means σ of a linear quantity (e.g. |g_h|) from its per-revolution values, in their
 /// unit; `None` for fewer than three.
 pub fn batch_means_sigma(values: &[f64]) -> Option<f64> {
-    if values.len() < 3 {
+    over_root_n(values.len(), || {
+        let mut stats = crate::stats::RunningStats::new();
+        values.iter().for_each(|&v| stats.push(v));
+        stats.std()
+    })
+}
+
+/// A standard deviation of `n` ≥ 3 batches over √n.
+fn over_root_n(n: usize, std: impl FnOnce() -> Option<f64>) -> Option<f64> {
+    if n < 3 {
         return None;
     }
-    let mut stats = crate::stats::RunningStats::new();
-    values.iter().for_each(|&v| stats.push(v));
-    stats.std().map(|s| s / math::sqrt(values.len() as f64))
+    std().map(|s| s / math::sqrt(n as f64))
 }
 
 #[cfg(test)]
@@ -703,30 +693,8 @@ mod tests {
     #[test]
     fn hemispheres_mirror_in_latitude_and_keep_the_azimuth() {
         for m in [BiasModel::ConstHv, BiasModel::Linear] {
-            let north = group(
-                40.0,
-                50.4,
-                1.0,
-                |_| 1.0,
-                6.0,
-                5.0,
-                2,
-                120,
-                true,
-                &mut || 0.0,
-            );
-            let south = group(
-                40.0,
-                -50.4,
-                1.0,
-                |_| 1.0,
-                6.0,
-                5.0,
-                2,
-                120,
-                true,
-                &mut || 0.0,
-            );
+            let [north, south] = [50.4, -50.4]
+                .map(|phi| group(40.0, phi, 1.0, |_| 1.0, 6.0, 5.0, 2, 120, true, &mut || 0.0));
             let n = solve(&north.acc, &north.dwells, &model(m)).unwrap();
             let s = solve(&south.acc, &south.dwells, &model(m)).unwrap();
             assert!(dangle(n.azimuth_rad.to_degrees(), s.azimuth_rad.to_degrees()).abs() < 1e-9);

@@ -302,7 +302,12 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
 }
 
 /// The design row of one observation: bias terms, then s·d.
-fn design_row(o: &Observation, model: BiasModel, kappa: f64, t_ref: f64) -> SVector<f64, P> {
+pub(super) fn design_row(
+    o: &Observation,
+    model: BiasModel,
+    kappa: f64,
+    t_ref: f64,
+) -> SVector<f64, P> {
     let mut h = SVector::<f64, P>::zeros();
     let t_h = (o.time_s - t_ref) / 3600.0;
     let vertical = o.axis.orientation() == Orientation::Vertical;

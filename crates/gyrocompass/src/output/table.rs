@@ -71,47 +71,56 @@ fn write_carousel_cycles(r: &ProcessReport, out: &mut dyn Write) -> std::io::Res
         "Carousel groups (headline estimator: {}; σ from batch means over the turns when there are ≥ 3, else from the residuals)",
         r.estimator
     )?;
-    writeln!(
+    let row = |out: &mut dyn Write, cells: [&str; 13]| {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m] = cells;
+        writeln!(
+            out,
+            "{a:>6} {b:>5} {c:>4} {d:>12} {e:>9} {f:>5} {g:>9} {h:>8} {i:>5} {j:>8} {k:>9} {l:>10} {m:>12}"
+        )
+    };
+    row(
         out,
-        "{:>6} {:>5} {:>4} {:>12} {:>9} {:>5} {:>9} {:>8} {:>5} {:>8} {:>9} {:>10} {:>12}",
-        "series",
-        "group",
-        "ok",
-        "A (°)",
-        "σA (°)",
-        "σ by",
-        "φ (°)",
-        "σφ (°)",
-        "turns",
-        "°/s",
-        "|g_h| °/h",
-        "b (°/h)",
-        "A I/Q (°)"
+        [
+            "series",
+            "group",
+            "ok",
+            "A (°)",
+            "σA (°)",
+            "σ by",
+            "φ (°)",
+            "σφ (°)",
+            "turns",
+            "°/s",
+            "|g_h| °/h",
+            "b (°/h)",
+            "A I/Q (°)",
+        ],
     )?;
     for c in &r.cycles {
         let h = &c.headline;
         let Some(k) = &c.carousel else {
             continue;
         };
-        writeln!(
+        row(
             out,
-            "{:>6} {:>5} {:>4} {:>12} {:>9} {:>5} {:>9} {:>8} {:>5} {:>8} {:>9} {:>10} {:>12}",
-            c.series,
-            c.index,
-            if c.complete { "yes" } else { "no" },
-            opt(h.azimuth_deg, 3),
-            opt(h.azimuth_sigma_deg, 4),
-            match k.sigma_source {
-                gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => "batch",
-                gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => "resid",
-            },
-            opt(h.latitude_corrected_deg.or(h.latitude_deg), 3),
-            opt(h.latitude_sigma_deg, 3),
-            k.revolutions,
-            format!("{:.3}", k.mean_rate_dps),
-            opt(k.amplitude_dph, 3),
-            opt(k.bias_dph, 3),
-            opt(k.iq_azimuth_deg, 3),
+            [
+                &c.series.to_string(),
+                &c.index.to_string(),
+                if c.complete { "yes" } else { "no" },
+                &opt(h.azimuth_deg, 3),
+                &opt(h.azimuth_sigma_deg, 4),
+                match k.sigma_source {
+                    gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => "batch",
+                    gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => "resid",
+                },
+                &opt(h.latitude_corrected_deg.or(h.latitude_deg), 3),
+                &opt(h.latitude_sigma_deg, 3),
+                &k.revolutions.to_string(),
+                &format!("{:.3}", k.mean_rate_dps),
+                &opt(k.amplitude_dph, 3),
+                &opt(k.bias_dph, 3),
+                &opt(k.iq_azimuth_deg, 3),
+            ],
         )?;
     }
     Ok(())
