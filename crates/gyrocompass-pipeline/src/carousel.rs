@@ -189,6 +189,11 @@ impl CarouselTracker {
         std::mem::take(&mut self.warnings)
     }
 
+    /// Whether a block of turning rows is being read.
+    pub(crate) fn in_block(&self) -> bool {
+        self.block.is_some()
+    }
+
     /// Whether `sample` is a turning row.
     pub(crate) fn is_turning(&self, sample: &Sample) -> bool {
         self.every_row || sample.position == Some(self.rot_index)

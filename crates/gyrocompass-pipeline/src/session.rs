@@ -342,6 +342,18 @@ impl<'a> Session<'a> {
         open.last = Some((sample.time_s, sample.run));
         if let Some(tracker) = self.carousel.as_mut() {
             if tracker.is_turning(sample) {
+                if !tracker.in_block() {
+                    // A static dwell right before the turns ends here (its segmenter never
+                    // sees the turning rows): reduce it now, so that it joins its group.
+                    open.segmenter.finish(&mut self.found)?;
+                    if !self.found.is_empty() {
+                        self.dwells(out)?;
+                    }
+                }
+                let (Some(tracker), Some(open)) = (self.carousel.as_mut(), self.open.as_ref())
+                else {
+                    return Ok(());
+                };
                 tracker.push(sample, &open.name, &mut self.groups)?;
                 if !self.groups.is_empty() {
                     self.estimate(out);

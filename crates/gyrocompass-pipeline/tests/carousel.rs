@@ -50,6 +50,9 @@ struct Log {
     angle: bool,
     /// UP and DN dwells after each block.
     vertical: bool,
+    /// Rows with an empty position after each cycle (0: the next turns follow the last dwell
+    /// at once).
+    idle_rows: usize,
 }
 
 const ROT: usize = 2; // after UP, DN in the cyclogram's labels
@@ -112,7 +115,7 @@ fn samples(truth: &Truth, log: &Log) -> Vec<Sample> {
                 }
             }
         }
-        for _ in 0..10 {
+        for _ in 0..log.idle_rows {
             push(&mut out, t, 0.0, 0.0, None);
             t += 0.5;
         }
@@ -184,6 +187,7 @@ const LOG: Log = Log {
     cycles: 2,
     angle: true,
     vertical: true,
+    idle_rows: 10,
 };
 
 #[test]
@@ -218,6 +222,26 @@ fn noise_free_carousel_with_and_without_the_angle_column_is_exact() {
         assert_eq!(f.rows_in_dwells, 4 * 120);
         assert!((r.summary.azimuth_mean_deg.unwrap() - 18.887).abs() < 1e-9);
     }
+}
+
+#[test]
+fn a_dwell_followed_at_once_by_the_next_turns_joins_its_group() {
+    // The DN dwell ends on the first turning row of the next cycle, which the label segmenter
+    // never sees: it must still be reduced before the next group begins.
+    let log = Log {
+        idle_rows: 0,
+        cycles: 3,
+        ..LOG
+    };
+    let r = run(&options(cyclogram(&log, 4)), &samples(&TRUTH, &log), true);
+    assert_eq!(r.cycles.len(), 3);
+    for c in &r.cycles {
+        let labels: Vec<&str> = c.dwells.iter().map(|d| d.label.as_str()).collect();
+        assert_eq!(labels, ["UP", "DN"]);
+        assert!(c.complete);
+        assert!((c.headline.latitude_deg.unwrap() - 50.429).abs() < 1e-9);
+    }
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
 }
 
 #[test]
@@ -492,6 +516,7 @@ proptest! {
             cycles: 1,
             angle,
             vertical: true,
+            idle_rows: 0,
         };
         let r = run(&options(cyclogram(&log, 2)), &samples(&truth, &log), true);
         prop_assert_eq!(r.cycles.len(), 1);
