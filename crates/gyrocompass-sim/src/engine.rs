@@ -20,7 +20,8 @@
 use gyrocompass_core::earth::{site_projection_dph, Site, SiteDeg};
 use gyrocompass_core::geometry::{Axis, AxisDeg};
 use gyrocompass_core::math::wrap_360_deg;
-use gyrocompass_core::units::{deg_to_rad, rad_per_s_to_dph};
+use gyrocompass_core::units::{deg_to_rad, rad_per_s_to_dph, rad_to_deg};
+use gyrocompass_pipeline::cyclogram::Rotation;
 use gyrocompass_pipeline::Cyclogram;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -29,7 +30,7 @@ use crate::model::{Model, RippleShape};
 use crate::noise::{self, normal, stream, Source, Ziggurat};
 use crate::signal::{exact_round, exact_sqrt, Quantizer, Ripple, Slow};
 use crate::timeline::{self, rows, trapezoid, Move};
-use crate::truth::{DwellTruth, PowerOnTruth, Truth};
+use crate::truth::{DwellTruth, PowerOnTruth, RotationTruth, Truth};
 use crate::SimError;
 
 pub use crate::signal::{quantize, SLOW_STEP_S};
@@ -159,6 +160,337 @@ impl AxisFrame {
     }
 }
 
+/// Three-point Gauss–Legendre rule on [0, 1]: (node, weight), the weights adding up to 2.
+const GAUSS_LEGENDRE_3: [(f64, f64); 3] = [
+    (0.5 - 0.387_298_334_620_741_7, 5.0 / 9.0),
+    (0.5, 8.0 / 9.0),
+    (0.5 + 0.387_298_334_620_741_7, 5.0 / 9.0),
+];
+
+/// sin δ and cos δ for |δ| ≤ 0.05 rad by their series (exact to the last bit there: the first
+/// term left out is below 10⁻¹⁹).
+#[inline]
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let sin = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let cos = 1.0
+        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    (sin, cos)
+}
+
+/// (cos nψ, sin nψ) from (cos ψ, sin ψ) by powers of e^(iψ).
+#[inline]
+fn harmonic(c: f64, s: f64, n: u32) -> (f64, f64) {
+    let (mut rc, mut rs) = (1.0, 0.0);
+    let (mut bc, mut bs) = (c, s);
+    let mut k = n;
+    while k > 0 {
+        if k & 1 == 1 {
+            (rc, rs) = (rc * bc - rs * bs, rc * bs + rs * bc);
+        }
+        (bc, bs) = (bc * bc - bs * bs, 2.0 * bc * bs);
+        k >>= 1;
+    }
+    (rc, rs)
+}
+
+/// One component of the rate ripple, ready to evaluate.
+#[derive(Debug, Clone, Copy)]
+struct RippleTerm {
+    fraction: f64,
+    over_n: f64,
+    per_rev: u32,
+    cos_phase: f64,
+    sin_phase: f64,
+}
+
+/// A carousel's rotation, ready to evaluate: the commanded angle ψ = start + rate·u, the rate
+/// ripple, and the real sensing axis as constant, cos θ and sin θ parts in the level frame
+/// (the table's tilt at mid-rotation, the sensor's misalignment and the re-homing error folded
+/// in), so that a node costs one sin/cos.
+struct Carousel {
+    start_deg: f64,
+    rate_dps: f64,
+    start_rad: f64,
+    rate_rad: f64,
+    /// The nominal table rate, °/h.
+    rate_dph: f64,
+    ripple: Vec<RippleTerm>,
+    /// The axis in the level frame: constant, cos θ, sin θ parts.
+    axis: [[f64; 3]; 3],
+    /// Earth rate on the axis: constant, cos θ, sin θ parts, °/h.
+    earth: [f64; 3],
+    /// The fraction of the table's own rate the axis sees.
+    coupling: f64,
+    tilt_deg: [f64; 2],
+}
+
+impl Carousel {
+    fn new(
+        po: &PowerOn<'_>,
+        rotation: &Rotation,
+        table: &crate::model::TableModel,
+        t_mid_s: f64,
+        rehome_deg: f64,
+    ) -> Self {
+        let r = po.level_frame(t_mid_s);
+        let (mp, mq) = (po.misalign_p_rad, po.misalign_q_rad);
+        let norm = if mp != 0.0 || mq != 0.0 {
+            exact_sqrt(1.0 + mp * mp + mq * mq)
+        } else {
+            1.0
+        };
+        // At elevation 0 the axis is s + m_p p + m_q q with s = (cos θ, sin θ, 0),
+        // p = (−sin θ, cos θ, 0), q = (0, 0, 1) in the table frame; r[j] is the table's axis j
+        // in the level frame. θ = θ_encoder + ρ: fold ρ into the cos and sin parts.
+        let (sr, cr) = libm::sincos(deg_to_rad(rehome_deg));
+        let mut axis = [[0.0; 3]; 3];
+        for i in 0..3 {
+            let c = (r[0][i] + mp * r[1][i]) / norm;
+            let s = (r[1][i] - mp * r[0][i]) / norm;
+            axis[0][i] = mq * r[2][i] / norm;
+            axis[1][i] = c * cr + s * sr;
+            axis[2][i] = s * cr - c * sr;
+        }
+        let earth = axis.map(|v| dot(&v, &po.earth_dph));
+        let days = t_mid_s / 86_400.0;
+        Self {
+            start_deg: rotation.start_deg,
+            rate_dps: rotation.rate_dps,
+            start_rad: deg_to_rad(rotation.start_deg),
+            rate_rad: deg_to_rad(rotation.rate_dps),
+            rate_dph: rotation.rate_dps * 3600.0,
+            ripple: table
+                .rate_ripple
+                .iter()
+                .map(|c| {
+                    let (sp, cp) = libm::sincos(deg_to_rad(c.phase_deg));
+                    RippleTerm {
+                        fraction: c.fraction,
+                        over_n: c.fraction / f64::from(c.per_rev),
+                        per_rev: c.per_rev,
+                        cos_phase: cp,
+                        sin_phase: sp,
+                    }
+                })
+                .collect(),
+            axis,
+            earth,
+            coupling: mq / norm,
+            tilt_deg: [
+                table.tilt_x_deg + table.tilt_creep_x_deg_per_day * days,
+                table.tilt_y_deg + table.tilt_creep_y_deg_per_day * days,
+            ],
+        }
+    }
+
+    /// The ripple at commanded angle ψ (cos ψ, sin ψ): (the real angle's offset δ in rad, the
+    /// real rate over the nominal).
+    #[inline]
+    fn ripple(&self, c: f64, s: f64) -> (f64, f64) {
+        let (mut delta, mut factor) = (0.0, 1.0);
+        for r in &self.ripple {
+            let (cn, sn) = harmonic(c, s, r.per_rev);
+            let cos_arg = cn * r.cos_phase - sn * r.sin_phase;
+            let sin_arg = sn * r.cos_phase + cn * r.sin_phase;
+            delta -= r.over_n * cos_arg;
+            factor += r.fraction * sin_arg;
+        }
+        (delta, factor)
+    }
+
+    /// cos and sin of the real angle ψ + δ from those of ψ.
+    #[inline]
+    fn turned(c: f64, s: f64, delta: f64) -> (f64, f64) {
+        if delta == 0.0 {
+            return (c, s);
+        }
+        let (sd, cd) = small_sin_cos(delta);
+        (c * cd - s * sd, s * cd + c * sd)
+    }
+
+    /// The output without the bias and fast terms `u` s after the rotation began, °/h.
+    #[inline]
+    fn value(&self, po: &PowerOn<'_>, u: f64, dt_c: f64) -> f64 {
+        let (s1, c1) = libm::sincos(self.start_rad + self.rate_rad * u);
+        let (delta, factor) = self.ripple(c1, s1);
+        let (c, s) = Self::turned(c1, s1, delta);
+        let [e0, ec, es] = self.earth;
+        let omega = e0 + ec * c + es * s - self.rate_dph * factor * self.coupling;
+        let dz = self.axis[0][2] + self.axis[1][2] * c + self.axis[2][2] * s;
+        let k = po.scale(dz, dt_c);
+        po.scaled(k, omega) + po.gravity_dph(dz)
+    }
+
+    /// The commanded angle `u` s after the rotation began, degrees (not wrapped), and the real
+    /// angle's offset from it, rad.
+    fn angle(&self, u: f64) -> (f64, f64) {
+        let psi_deg = self.start_deg + self.rate_dps * u;
+        if self.ripple.is_empty() {
+            return (psi_deg, 0.0);
+        }
+        let (s, c) = libm::sincos(self.start_rad + self.rate_rad * u);
+        (psi_deg, self.ripple(c, s).0)
+    }
+
+    /// The vertical component of the axis in the level frame at ψ + δ.
+    fn dz(&self, psi_deg: f64, delta_rad: f64) -> f64 {
+        let (s1, c1) = libm::sincos(deg_to_rad(psi_deg));
+        let (c, s) = Self::turned(c1, s1, delta_rad);
+        self.axis[0][2] + self.axis[1][2] * c + self.axis[2][2] * s
+    }
+
+    /// The gravity terms of the bias at ψ + δ, °/h.
+    fn gravity_dph(&self, po: &PowerOn<'_>, psi_deg: f64, delta_rad: f64) -> f64 {
+        po.gravity_dph(self.dz(psi_deg, delta_rad))
+    }
+
+    /// The geometric part of the rotation's truth.
+    fn truth(&self, po: &PowerOn<'_>) -> RotationTruth {
+        let [_, ec, es] = self.earth;
+        RotationTruth {
+            azimuth_deg: wrap_360_deg(po.model.site.azimuth_deg),
+            latitude_deg: po.model.site.latitude_deg,
+            rehome_deg: 0.0,
+            effective_azimuth_deg: wrap_360_deg(rad_to_deg(libm::atan2(-es, ec))),
+            earth_rate_dph: self.earth,
+            axis_level: self.axis,
+            table_rate_coupling: self.coupling,
+            tilt_deg: self.tilt_deg,
+            ..RotationTruth::default()
+        }
+    }
+}
+
+/// The table's encoder: a carousel's logged θ is a whole number of counts, wrapped into
+/// [0, 360), as the log writes it (6 decimals).
+#[derive(Debug, Clone, Copy)]
+struct Encoder {
+    counts: u64,
+    quantum_deg: f64,
+}
+
+impl Encoder {
+    fn new(counts: u64) -> Self {
+        Self {
+            counts,
+            quantum_deg: if counts > 0 {
+                360.0 / counts as f64
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// The reading of the real angle `theta_deg`, degrees in [0, 360).
+    #[inline]
+    fn read(&self, theta_deg: f64) -> f64 {
+        let wrapped = wrap_360_deg(theta_deg);
+        let value = if self.counts > 0 {
+            let count = exact_round(wrapped / self.quantum_deg) as u64 % self.counts;
+            count as f64 * self.quantum_deg
+        } else {
+            wrapped
+        };
+        let scale = 10f64.powi(CAROUSEL_ANGLE_DECIMALS as i32);
+        let written = exact_round(value * scale) / scale;
+        if written >= 360.0 {
+            0.0
+        } else {
+            written
+        }
+    }
+}
+
+/// Decimals of a carousel log's table angles (10⁻⁶°, 0.0036″: finer than a 2²⁰ encoder's count).
+pub const CAROUSEL_ANGLE_DECIMALS: usize = 6;
+
+/// How a move takes the table from its pose to the next, at normalised time τ ∈ [0, 1].
+trait Profile {
+    /// The real pose and the table's rates (°/h, θ clockwise and elevation) at τ.
+    fn actual(&self, tau: f64) -> (Pose, f64, f64);
+    /// The indexer's reading at τ (θ not wrapped).
+    fn reading(&self, tau: f64) -> Pose;
+}
+
+/// An indexing move: from rest to rest along the trapezoidal rate profile.
+struct Trapezoid {
+    from_nominal: Pose,
+    from_actual: Pose,
+    d_theta: f64,
+    d_elev: f64,
+    d_theta_actual: f64,
+    d_elev_actual: f64,
+    accel_fraction: f64,
+    total_s: f64,
+}
+
+impl Profile for Trapezoid {
+    #[inline]
+    fn actual(&self, tau: f64) -> (Pose, f64, f64) {
+        let (pos, vel) = trapezoid(tau, self.accel_fraction);
+        let to_dph = rad_per_s_to_dph(1.0);
+        let pose = Pose {
+            theta_deg: self.from_actual.theta_deg + self.d_theta_actual * pos,
+            elevation_deg: self.from_actual.elevation_deg + self.d_elev_actual * pos,
+        };
+        let theta_rate = deg_to_rad(self.d_theta_actual) * vel / self.total_s * to_dph;
+        let elev_rate = deg_to_rad(self.d_elev_actual) * vel / self.total_s * to_dph;
+        (pose, theta_rate, elev_rate)
+    }
+
+    fn reading(&self, tau: f64) -> Pose {
+        let (pos, _) = trapezoid(tau, self.accel_fraction);
+        Pose {
+            theta_deg: self.from_nominal.theta_deg + self.d_theta * pos,
+            elevation_deg: self.from_nominal.elevation_deg + self.d_elev * pos,
+        }
+    }
+}
+
+/// A carousel's spin-up or stop: θ along the cubic Hermite curve from rest or the rotation's
+/// rate to the rotation's rate or rest, the elevation along the trapezoid.
+struct Spin {
+    /// Trapezoidal elevation and the endpoints (its θ part is not used).
+    ends: Trapezoid,
+    /// θ rate at τ = 0 and τ = 1, degrees per unit τ (rate times the move's duration).
+    m0: f64,
+    m1: f64,
+}
+
+impl Spin {
+    #[inline]
+    fn theta(&self, d: f64, tau: f64) -> (f64, f64) {
+        timeline::hermite(tau, d, self.m0, self.m1)
+    }
+}
+
+impl Profile for Spin {
+    #[inline]
+    fn actual(&self, tau: f64) -> (Pose, f64, f64) {
+        let e = &self.ends;
+        let (pos, vel) = trapezoid(tau, e.accel_fraction);
+        let (th, th_vel) = self.theta(e.d_theta_actual, tau);
+        let to_dph = rad_per_s_to_dph(1.0);
+        let pose = Pose {
+            theta_deg: e.from_actual.theta_deg + th,
+            elevation_deg: e.from_actual.elevation_deg + e.d_elev_actual * pos,
+        };
+        let theta_rate = deg_to_rad(th_vel) / e.total_s * to_dph;
+        let elev_rate = deg_to_rad(e.d_elev_actual) * vel / e.total_s * to_dph;
+        (pose, theta_rate, elev_rate)
+    }
+
+    fn reading(&self, tau: f64) -> Pose {
+        let e = &self.ends;
+        let (pos, _) = trapezoid(tau, e.accel_fraction);
+        Pose {
+            theta_deg: e.from_nominal.theta_deg + self.theta(e.d_theta, tau).0,
+            elevation_deg: e.from_nominal.elevation_deg + e.d_elev * pos,
+        }
+    }
+}
+
 fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -231,10 +563,23 @@ impl<'a> PowerOn<'a> {
         };
         let start_s = start_row as f64 / rate_hz;
         let slow = Slow::new(model, seed, index, start_s, temperature_offset_c);
-        let first = cyclogram.positions()[cyclogram.steps()[0].position].clone();
-        let home = Pose {
-            theta_deg: first.theta_deg,
-            elevation_deg: first.elevation_deg,
+        // A carousel's table starts at its rotation's start; an indexing table at the first step.
+        let home = match (cyclogram.rotation(), cyclogram.steps().first()) {
+            (Some(r), _) => Pose {
+                theta_deg: wrap_360_deg(r.start_deg),
+                elevation_deg: 0.0,
+            },
+            (None, Some(step)) => {
+                let first = &cyclogram.positions()[step.position];
+                Pose {
+                    theta_deg: first.theta_deg,
+                    elevation_deg: first.elevation_deg,
+                }
+            }
+            (None, None) => Pose {
+                theta_deg: 0.0,
+                elevation_deg: 0.0,
+            },
         };
         Self {
             model,
@@ -303,7 +648,12 @@ impl<'a> PowerOn<'a> {
             if cycle > 0 && cycle % per_run == 0 {
                 self.n += rows(c.run_gap_s, self.rate_hz);
             }
-            self.cycle(sink, truth, cycle, cycle / per_run)?;
+            match self.cyclogram.rotation() {
+                Some(rotation) => {
+                    self.carousel_cycle(sink, truth, rotation, cycle, cycle / per_run)?;
+                }
+                None => self.cycle(sink, truth, cycle, cycle / per_run)?,
+            }
         }
         Ok(self.n)
     }
@@ -315,8 +665,22 @@ impl<'a> PowerOn<'a> {
         cycle: u32,
         run: u32,
     ) -> Result<(), SimError> {
+        let rehome_deg = self.model.table.rehome_sigma_deg * normal(&mut self.table_rng);
+        self.static_steps(sink, truth, cycle, run, rehome_deg, true)
+    }
+
+    /// The static steps of a cycle (move, settle, dwell); the first move re-homes the table when
+    /// `rehome_first` (an indexing cycle), not after a carousel's rotation.
+    fn static_steps<S: Sink>(
+        &mut self,
+        sink: &mut S,
+        truth: &mut Truth,
+        cycle: u32,
+        run: u32,
+        rehome_deg: f64,
+        rehome_first: bool,
+    ) -> Result<(), SimError> {
         let t = &self.model.table;
-        let rehome_deg = t.rehome_sigma_deg * normal(&mut self.table_rng);
         let cyclogram = self.cyclogram;
         for (step_index, step) in cyclogram.steps().iter().enumerate() {
             let spec = &cyclogram.positions()[step.position];
@@ -334,7 +698,7 @@ impl<'a> PowerOn<'a> {
                     + sys_e
                     + t.index_random_sigma_deg * normal(&mut self.table_rng),
             };
-            let rehome = step_index == 0;
+            let rehome = rehome_first && step_index == 0;
             self.move_to(sink, nominal, actual, rehome)?;
             self.stationary(sink, None, rows(t.settle_s, self.rate_hz), None)?;
             let n_dwell = timeline::dwell_rows(step.dwell_s, self.rate_hz);
@@ -365,6 +729,179 @@ impl<'a> PowerOn<'a> {
             truth.dwells.push(acc);
         }
         Ok(())
+    }
+
+    /// One carousel cycle: the spin-up (back to the rotation's start, up to its rate), the
+    /// rotation's rows labelled with its label, the stop, then the static steps.
+    fn carousel_cycle<S: Sink>(
+        &mut self,
+        sink: &mut S,
+        truth: &mut Truth,
+        rotation: &'a Rotation,
+        cycle: u32,
+        run: u32,
+    ) -> Result<(), SimError> {
+        let t = &self.model.table;
+        let rehome_deg = t.rehome_sigma_deg * normal(&mut self.table_rng);
+        let range = self.cyclogram.move_s();
+        let start = Pose {
+            theta_deg: rotation.start_deg,
+            elevation_deg: 0.0,
+        };
+        let start_actual = Pose {
+            theta_deg: rotation.start_deg + rehome_deg,
+            elevation_deg: 0.0,
+        };
+        let count = timeline::move_rows(timeline::spin_up_move_s(range, t.rehome_s), self.rate_hz);
+        let total_s = count as f64 * (1.0 / self.rate_hz);
+        let mv = Move::between(
+            (self.nominal.theta_deg, self.nominal.elevation_deg),
+            (start.theta_deg, start.elevation_deg),
+        );
+        let (from_nominal, from_actual) = (self.nominal, self.actual);
+        let spin_up = Spin {
+            ends: Trapezoid {
+                from_nominal,
+                from_actual,
+                d_theta: mv.d_theta_deg,
+                d_elev: mv.d_elevation_deg,
+                d_theta_actual: mv.d_theta_deg + rehome_deg
+                    - (from_actual.theta_deg - from_nominal.theta_deg),
+                d_elev_actual: -from_actual.elevation_deg,
+                accel_fraction: t.accel_fraction,
+                total_s,
+            },
+            m0: 0.0,
+            m1: rotation.rate_dps * total_s,
+        };
+        self.drive(sink, &spin_up, count)?;
+        self.nominal = start;
+        self.actual = start_actual;
+        let turned = self.rotate(sink, rotation, rehome_deg, cycle, run)?;
+        truth.rotations.push(turned);
+        // The stop: a constant deceleration from the rate to rest.
+        let count = timeline::move_rows(timeline::stop_move_s(range), self.rate_hz);
+        let total_s = count as f64 * (1.0 / self.rate_hz);
+        let d = 0.5 * rotation.rate_dps * total_s;
+        let stop = Spin {
+            ends: Trapezoid {
+                from_nominal: self.nominal,
+                from_actual: self.actual,
+                d_theta: d,
+                d_elev: 0.0,
+                d_theta_actual: d,
+                d_elev_actual: 0.0,
+                accel_fraction: t.accel_fraction,
+                total_s,
+            },
+            m0: rotation.rate_dps * total_s,
+            m1: 0.0,
+        };
+        self.drive(sink, &stop, count)?;
+        self.nominal = Pose {
+            theta_deg: wrap_360_deg(self.nominal.theta_deg + d),
+            elevation_deg: 0.0,
+        };
+        self.actual.theta_deg += d;
+        self.static_steps(sink, truth, cycle, run, rehome_deg, false)
+    }
+
+    /// The rotation of a carousel cycle: its rows, labelled, each the exact average over its
+    /// interval (three-point Gauss–Legendre on sub-intervals of at most
+    /// [`timeline::ROTATION_NODE_STEP_RAD`] of phase); returns its truth.
+    fn rotate<S: Sink>(
+        &mut self,
+        sink: &mut S,
+        rotation: &'a Rotation,
+        rehome_deg: f64,
+        cycle: u32,
+        run: u32,
+    ) -> Result<RotationTruth, SimError> {
+        let dt = 1.0 / self.rate_hz;
+        let count = timeline::rotation_rows(rotation, self.rate_hz);
+        let t0 = self.n as f64 * dt;
+        let t_mid_rotation = t0 + 0.5 * count as f64 * dt;
+        let table = &self.model.table;
+        let axis = Carousel::new(self, rotation, table, t_mid_rotation, rehome_deg);
+        let max_per_rev = table
+            .rate_ripple
+            .iter()
+            .map(|r| r.per_rev)
+            .max()
+            .unwrap_or(1);
+        let m = timeline::rotation_subintervals(rotation.rate_dps, max_per_rev, self.rate_hz);
+        let h = dt / f64::from(m);
+        let encoder = Encoder::new(table.encoder_counts_per_rev);
+        let middle_row = self.n + count / 2;
+        let label = Some(rotation.label.as_str());
+        let mut acc = RotationTruth {
+            power_on: self.index + 1,
+            cycle: cycle + 1,
+            run: run + 1,
+            label: rotation.label.clone(),
+            rate_dps: rotation.rate_dps,
+            start_deg: rotation.start_deg,
+            revolutions: rotation.revolutions,
+            start_s: timeline::row_time_s(self.n, self.rate_hz),
+            end_s: ((self.n + count) as f64 - 0.5) / self.rate_hz,
+            n: count,
+            rehome_deg,
+            ..axis.truth(self)
+        };
+        let (mut sum_expected, mut sum_bias, mut sum_t) = (0.0, 0.0, 0.0);
+        for _ in 0..count {
+            let a = self.n as f64 * dt;
+            let t_mid = a + 0.5 * dt;
+            let (bias, dt_c, temperature_c) = self.slow_terms(t_mid);
+            let u0 = a - t0;
+            let mut sum = 0.0;
+            for j in 0..m {
+                let base = u0 + f64::from(j) * h;
+                for (x, w) in GAUSS_LEGENDRE_3 {
+                    sum += w * axis.value(self, base + x * h, dt_c);
+                }
+            }
+            let expected = sum / f64::from(2 * m) + bias;
+            let value = expected + self.fast_terms(a, a + dt);
+            let (psi_deg, delta_rad) = axis.angle(t_mid - t0);
+            let reading = Pose {
+                theta_deg: encoder.read(psi_deg + rad_to_deg(delta_rad)),
+                elevation_deg: 0.0,
+            };
+            let g_mid = axis.gravity_dph(self, psi_deg, delta_rad);
+            sum_expected += expected;
+            sum_bias += bias + g_mid;
+            sum_t += temperature_c;
+            if self.n == middle_row {
+                acc.true_bias_dph = bias + g_mid;
+                let k = self.scale(axis.dz(psi_deg, delta_rad), dt_c);
+                acc.scale = k;
+                acc.table_rate_dph = -k * axis.coupling * axis.rate_dph;
+            }
+            let tilt = if self.tilt_sensor.is_some() {
+                let pose = Pose {
+                    theta_deg: psi_deg + rad_to_deg(delta_rad) + rehome_deg,
+                    elevation_deg: 0.0,
+                };
+                self.tilt_reading(pose, t_mid)
+            } else {
+                None
+            };
+            self.emit(sink, t_mid, value, label, reading, temperature_c, tilt)?;
+        }
+        let n = count as f64;
+        acc.expected_mean_dph = sum_expected / n;
+        acc.mean_bias_dph = sum_bias / n;
+        acc.temperature_c = sum_t / n;
+        self.nominal = Pose {
+            theta_deg: rotation.theta_deg_at(count as f64 * dt),
+            elevation_deg: 0.0,
+        };
+        self.actual = Pose {
+            theta_deg: self.nominal.theta_deg + rehome_deg,
+            elevation_deg: 0.0,
+        };
+        Ok(acc)
     }
 
     /// Table tilt rotation at campaign time `t_s`: the table frame's axes in the level frame.
@@ -429,6 +966,14 @@ impl<'a> PowerOn<'a> {
         let kh = s.scale_h * (1.0 + 1e-6 * s.scale_h_ppm_per_c * dt_c);
         let kv = s.scale_v * (1.0 + 1e-6 * s.scale_v_ppm_per_c * dt_c);
         self.scale_mult * (kh * (1.0 - v) + kv * v)
+    }
+
+    /// The gravity terms of the bias with the axis' vertical component `dz`, °/h: gravity
+    /// points down, along the axis −dz g, across √(1 − dz²) g.
+    #[inline]
+    fn gravity_dph(&self, dz: f64) -> f64 {
+        let s = &self.model.sensor;
+        s.g_along_dph_per_g * (-dz) + s.g_across_dph_per_g * exact_sqrt((1.0 - dz * dz).max(0.0))
     }
 
     /// k·ω with asymmetry and quadratic nonlinearity.
@@ -588,20 +1133,44 @@ impl<'a> PowerOn<'a> {
             (mv.nominal_s(range) + jitter).clamp(range.min, range.max)
         };
         let count = timeline::move_rows(duration_s, self.rate_hz);
+        // As `drive` counts it: rows times the row's length.
+        let total_s = count as f64 * (1.0 / self.rate_hz);
+        let from_nominal = self.nominal;
+        let from_actual = self.actual;
+        let profile = Trapezoid {
+            from_nominal,
+            from_actual,
+            d_theta,
+            d_elev,
+            d_theta_actual: d_theta + (actual.theta_deg - nominal.theta_deg)
+                - (from_actual.theta_deg - from_nominal.theta_deg),
+            d_elev_actual: actual.elevation_deg - from_actual.elevation_deg,
+            accel_fraction: t.accel_fraction,
+            total_s,
+        };
+        self.drive(sink, &profile, count)?;
+        self.nominal = Pose {
+            theta_deg: wrap_360_deg(nominal.theta_deg),
+            elevation_deg: nominal.elevation_deg,
+        };
+        self.actual = actual;
+        Ok(())
+    }
+
+    /// Emits the `count` rows of a move along `profile` (integrated at `internal_rate_hz`), then
+    /// starts the mount's ringing.
+    fn drive<S: Sink, P: Profile>(
+        &mut self,
+        sink: &mut S,
+        profile: &P,
+        count: u64,
+    ) -> Result<(), SimError> {
         let dt = 1.0 / self.rate_hz;
         let total_s = count as f64 * dt;
         let t_start = self.n as f64 * dt;
-        let from_nominal = self.nominal;
-        let from_actual = self.actual;
-        let d_theta_actual = d_theta + (actual.theta_deg - nominal.theta_deg)
-            - (from_actual.theta_deg - from_nominal.theta_deg);
-        let d_elev_actual = actual.elevation_deg - from_actual.elevation_deg;
         let r = self.level_frame(t_start + 0.5 * total_s);
-        let f = t.accel_fraction;
         let m = self.substeps;
         let h = dt / f64::from(m);
-        let s = &self.model.sensor;
-        let to_dph = rad_per_s_to_dph(1.0);
         for _ in 0..count {
             let a = self.n as f64 * dt;
             let t_mid = a + 0.5 * dt;
@@ -609,48 +1178,21 @@ impl<'a> PowerOn<'a> {
             let mut sum = 0.0;
             for j in 0..m {
                 let tau = (a + (f64::from(j) + 0.5) * h - t_start) / total_s;
-                let (pos, vel) = trapezoid(tau, f);
-                let pose = Pose {
-                    theta_deg: from_actual.theta_deg + d_theta_actual * pos,
-                    elevation_deg: from_actual.elevation_deg + d_elev_actual * pos,
-                };
-                let frame = AxisFrame::at(pose);
-                let (d, level) = self.effective_axis(&frame, &r);
-                // Table rotation in the table frame: a clockwise turn points down (−z); a rise in
-                // elevation turns about the horizontal cross axis p.
-                let theta_rate = deg_to_rad(d_theta_actual) * vel / total_s * to_dph;
-                let elev_rate = deg_to_rad(d_elev_actual) * vel / total_s * to_dph;
-                let w = [elev_rate * frame.p[0], elev_rate * frame.p[1], -theta_rate];
-                let omega = dot(&level, &self.earth_dph) + dot(&d, &w);
-                let dz = level[2];
-                let k = self.scale(dz, dt_c);
-                let g = s.g_along_dph_per_g * (-dz)
-                    + s.g_across_dph_per_g * exact_sqrt((1.0 - dz * dz).max(0.0));
-                sum += self.scaled(k, omega) + g;
+                let (pose, theta_rate, elev_rate) = profile.actual(tau);
+                sum += self.moving_value(pose, theta_rate, elev_rate, &r, dt_c);
             }
             let value = sum / f64::from(m) + bias + self.fast_terms(a, a + dt);
             let tau = (t_mid - t_start) / total_s;
-            let (pos, _) = trapezoid(tau, f);
-            let reading = Pose {
-                theta_deg: wrap_360_deg(from_nominal.theta_deg + d_theta * pos),
-                elevation_deg: from_nominal.elevation_deg + d_elev * pos,
-            };
+            let mut reading = profile.reading(tau);
+            reading.theta_deg = wrap_360_deg(reading.theta_deg);
             let tilt = if self.tilt_sensor.is_some() {
-                let pose = Pose {
-                    theta_deg: from_actual.theta_deg + d_theta_actual * pos,
-                    elevation_deg: from_actual.elevation_deg + d_elev_actual * pos,
-                };
-                self.tilt_reading(pose, t_mid)
+                self.tilt_reading(profile.actual(tau).0, t_mid)
             } else {
                 None
             };
             self.emit(sink, t_mid, value, None, reading, temperature_c, tilt)?;
         }
-        self.nominal = Pose {
-            theta_deg: wrap_360_deg(nominal.theta_deg),
-            elevation_deg: nominal.elevation_deg,
-        };
-        self.actual = actual;
+        let s = &self.model.sensor;
         let phase = core::f64::consts::TAU * self.ring_rng.random::<f64>();
         self.ring = (s.ring_amplitude_dph > 0.0).then_some((
             t_start + total_s,
@@ -658,6 +1200,32 @@ impl<'a> PowerOn<'a> {
             phase,
         ));
         Ok(())
+    }
+
+    /// The sensor's output without bias and fast terms with the table at the real `pose`,
+    /// turning at `theta_rate_dph` (clockwise) and `elev_rate_dph`, °/h.
+    #[inline]
+    fn moving_value(
+        &self,
+        pose: Pose,
+        theta_rate_dph: f64,
+        elev_rate_dph: f64,
+        r: &[[f64; 3]; 3],
+        dt_c: f64,
+    ) -> f64 {
+        let frame = AxisFrame::at(pose);
+        let (d, level) = self.effective_axis(&frame, r);
+        // Table rotation in the table frame: a clockwise turn points down (−z); a rise in
+        // elevation turns about the horizontal cross axis p.
+        let w = [
+            elev_rate_dph * frame.p[0],
+            elev_rate_dph * frame.p[1],
+            -theta_rate_dph,
+        ];
+        let omega = dot(&level, &self.earth_dph) + dot(&d, &w);
+        let dz = level[2];
+        let k = self.scale(dz, dt_c);
+        self.scaled(k, omega) + self.gravity_dph(dz)
     }
 
     /// The true level-frame axis and tilt of a dwell at `t_s`, for the truth of a model with a

@@ -153,7 +153,38 @@ pub struct TableModel {
     pub tilt_creep_x_deg_per_day: f64,
     /// Creep of `tilt_y_deg` with campaign time, degrees per day.
     pub tilt_creep_y_deg_per_day: f64,
+    /// Counts per revolution of the encoder that a carousel's `table_azimuth_deg` is read from:
+    /// the logged θ is a whole number of 360°/counts (0: not quantized). Indexing logs are not
+    /// affected.
+    pub encoder_counts_per_rev: u64,
+    /// Rate ripple of a carousel's rotation, components locked to the revolution (empty: a
+    /// perfectly steady rate). Indexing moves are not affected.
+    pub rate_ripple: Vec<RateRipple>,
 }
+
+/// One component of a carousel's rate ripple: with ψ = start + rate·t the commanded angle, the
+/// table turns at rate·(1 + fraction·sin(per_rev·ψ + phase)), so its angle is
+/// ψ − (fraction/per_rev)·cos(per_rev·ψ + phase) (radians; docs/simulator.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateRipple {
+    /// Amplitude, as a fraction of the table rate.
+    pub fraction: f64,
+    /// Cycles per revolution (1: once per revolution; 1 to 64).
+    pub per_rev: u32,
+    /// Phase at ψ = 0, degrees.
+    pub phase_deg: f64,
+}
+
+/// Largest sum of the rate ripple fractions: the table's angle then stays within 0.05 rad of its
+/// commanded angle, where the engine's series for the ripple are exact to the last bit.
+pub const MAX_RATE_RIPPLE_FRACTION: f64 = 0.05;
+
+/// Highest harmonic of the rate ripple, cycles per revolution.
+pub const MAX_RATE_RIPPLE_PER_REV: u32 = 64;
+
+/// Most encoder counts per revolution (2³², 0.0003″).
+pub const MAX_ENCODER_COUNTS_PER_REV: u64 = 1 << 32;
 
 /// The sensor's temperature: room profile plus self-heating.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -427,6 +458,34 @@ impl Model {
             return bad(
                 "output.internal_rate_hz",
                 "must be at least output.rate_hz and at most 1e6 Hz",
+            );
+        }
+        if t.encoder_counts_per_rev > MAX_ENCODER_COUNTS_PER_REV {
+            return bad(
+                "table.encoder_counts_per_rev",
+                "must be at most 4294967296 (2^32), or 0 for no quantization",
+            );
+        }
+        let mut ripple_sum = 0.0;
+        for (i, r) in t.rate_ripple.iter().enumerate() {
+            if !(r.fraction.is_finite() && r.phase_deg.is_finite()) {
+                return bad(
+                    &format!("table.rate_ripple[{i}]"),
+                    "fraction and phase_deg must be finite",
+                );
+            }
+            if r.per_rev == 0 || r.per_rev > MAX_RATE_RIPPLE_PER_REV {
+                return bad(
+                    &format!("table.rate_ripple[{i}].per_rev"),
+                    "must be within 1..=64 cycles per revolution",
+                );
+            }
+            ripple_sum += r.fraction.abs();
+        }
+        if ripple_sum > MAX_RATE_RIPPLE_FRACTION {
+            return bad(
+                "table.rate_ripple",
+                "the fractions' magnitudes must add up to at most 0.05",
             );
         }
         if let Some((field, reason)) = self.tilt_sensor.as_ref().and_then(|t| t.invalid()) {

@@ -2,8 +2,8 @@
 //! classes of gyro described by their datasheet figures.
 
 use crate::model::{
-    CampaignModel, GaussMarkov, Model, OutputModel, RippleShape, SensorModel, SiteModel,
-    TableModel, TemperatureModel,
+    CampaignModel, GaussMarkov, Model, OutputModel, RateRipple, RippleShape, SensorModel,
+    SiteModel, TableModel, TemperatureModel,
 };
 use crate::SimError;
 
@@ -31,6 +31,26 @@ pub fn by_name(name: &str) -> Result<Model, SimError> {
             name: name.to_string(),
         }),
     }
+}
+
+/// Counts per revolution of a precision table's encoder (2²⁰: 1.24″ per count).
+pub const PRECISION_ENCODER_COUNTS: u64 = 1 << 20;
+
+/// A precision rate table's ripple: 10⁻⁴ of the rate once per revolution (a bearing's
+/// eccentricity) and 3·10⁻⁵ eight times per revolution (the motor's poles).
+pub fn precision_rate_ripple() -> Vec<RateRipple> {
+    vec![
+        RateRipple {
+            fraction: 1.0e-4,
+            per_rev: 1,
+            phase_deg: 0.0,
+        },
+        RateRipple {
+            fraction: 3.0e-5,
+            per_rev: 8,
+            phase_deg: 30.0,
+        },
+    ]
 }
 
 /// A noise-free gyro with bias 0 and scale 1 on a perfect table: for exact-recovery tests.
@@ -82,6 +102,8 @@ pub fn ideal() -> Model {
             tilt_y_deg: 0.0,
             tilt_creep_x_deg_per_day: 0.0,
             tilt_creep_y_deg_per_day: 0.0,
+            encoder_counts_per_rev: 0,
+            rate_ripple: Vec::new(),
         },
         temperature: TemperatureModel {
             mean_c: 20.0,
@@ -165,6 +187,8 @@ pub fn cvg43_paper() -> Model {
             tilt_y_deg: 0.301,
             tilt_creep_x_deg_per_day: -0.0643,
             tilt_creep_y_deg_per_day: -0.0293,
+            encoder_counts_per_rev: PRECISION_ENCODER_COUNTS,
+            rate_ripple: precision_rate_ripple(),
             ..base.table
         },
         temperature: TemperatureModel {
@@ -215,6 +239,8 @@ pub fn tactical_cvg() -> Model {
         table: TableModel {
             move_jitter_s: 1.0,
             index_random_sigma_deg: 0.002,
+            encoder_counts_per_rev: PRECISION_ENCODER_COUNTS,
+            rate_ripple: precision_rate_ripple(),
             ..base.table
         },
         output: OutputModel {
@@ -253,6 +279,23 @@ pub fn mems() -> Model {
             misalignment_elevation_deg: 0.3,
             ring_amplitude_dph: 50.0,
             ..base.sensor
+        },
+        // A low-cost carousel: a 16-bit magnetic encoder and a motor with cogging.
+        table: TableModel {
+            encoder_counts_per_rev: 1 << 16,
+            rate_ripple: vec![
+                RateRipple {
+                    fraction: 1.0e-3,
+                    per_rev: 1,
+                    phase_deg: 0.0,
+                },
+                RateRipple {
+                    fraction: 3.0e-4,
+                    per_rev: 4,
+                    phase_deg: 45.0,
+                },
+            ],
+            ..base.table.clone()
         },
         output: OutputModel {
             quantization_dph: 0.01,

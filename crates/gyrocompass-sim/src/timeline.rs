@@ -17,7 +17,7 @@
 //! simulator adds its `move_jitter_s` and clamps to the range. The table follows a trapezoidal
 //! rate profile ([`trapezoid`]). After each move it settles for `settle_s`, then dwells.
 
-use gyrocompass_pipeline::cyclogram::MoveTime;
+use gyrocompass_pipeline::cyclogram::{MoveTime, Rotation};
 use gyrocompass_pipeline::Cyclogram;
 
 use crate::model::Model;
@@ -185,6 +185,124 @@ pub fn cycle_rows(cyclogram: &Cyclogram, rate_hz: f64, rehome_s: f64, settle_s: 
     (move_rows, other_rows)
 }
 
+/// Rows of a carousel's rotation at `rate_hz`: its `revolutions` turns, rounded to whole rows
+/// (at least one).
+pub fn rotation_rows(rotation: &Rotation, rate_hz: f64) -> u64 {
+    dwell_rows(rotation.duration_s(), rate_hz)
+}
+
+/// Duration of the spin-up move that starts a carousel cycle, s: the table returns to the
+/// rotation's start and reaches its rate, in the time of a re-homing.
+pub fn spin_up_move_s(range: MoveTime, rehome_s: f64) -> f64 {
+    rehome_move_s(range, rehome_s)
+}
+
+/// Duration of the stop after a carousel's rotation, s: a constant deceleration in `move_s.min`
+/// (at least one row).
+pub fn stop_move_s(range: MoveTime) -> f64 {
+    range.min
+}
+
+/// Largest change of phase (the table angle, or `per_rev` times it for the rate ripple) over
+/// which the engine integrates a rotation row with one three-point Gauss–Legendre rule, rad:
+/// the rule's error is below 10⁻¹⁴ of the signal.
+pub const ROTATION_NODE_STEP_RAD: f64 = 0.05;
+
+/// Gauss–Legendre sub-intervals per row of a rotation at `rate_dps` with a rate ripple up to
+/// `max_per_rev` cycles per revolution (at least one).
+pub fn rotation_subintervals(rate_dps: f64, max_per_rev: u32, rate_hz: f64) -> u32 {
+    let phase_rad = rate_dps.abs().to_radians() / rate_hz * f64::from(max_per_rev.max(1));
+    (phase_rad / ROTATION_NODE_STEP_RAD)
+        .ceil()
+        .clamp(1.0, f64::from(u32::MAX)) as u32
+}
+
+/// θ where a carousel's stop leaves the table (not wrapped), degrees: the rotation's whole rows
+/// at the rate, then half the rate over the stop (a constant deceleration).
+pub fn stop_theta_deg(rotation: &Rotation, range: MoveTime, rate_hz: f64) -> f64 {
+    let turned_s = rotation_rows(rotation, rate_hz) as f64 / rate_hz;
+    let stop_s = move_rows(stop_move_s(range), rate_hz) as f64 / rate_hz;
+    rotation.theta_deg_at(turned_s) + 0.5 * rotation.rate_dps * stop_s
+}
+
+/// One carousel cycle laid out without jitter, rows counted from the start of the cycle: the
+/// spin-up, the rotation, the stop, then the static steps (move, settle, dwell).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CarouselLayout {
+    /// Rows of the spin-up move (the cycle's first rows).
+    pub spin_up_rows: u64,
+    /// First row of the rotation (`position` = the rotation's label).
+    pub rotation_first_row: u64,
+    /// Rows of the rotation.
+    pub rotation_rows: u64,
+    /// Rows of the stop after the rotation.
+    pub stop_rows: u64,
+    /// The static steps after the stop.
+    pub steps: Vec<NominalStep>,
+    /// Rows of the whole cycle.
+    pub cycle_rows: u64,
+}
+
+/// The layout of one cycle of a carousel `cyclogram` with nominal moves (no jitter); `None` for
+/// an indexing cyclogram.
+pub fn carousel_layout(cyclogram: &Cyclogram, timing: &CycleTiming) -> Option<CarouselLayout> {
+    let rotation = cyclogram.rotation()?;
+    let f = timing.rate_hz;
+    let range = cyclogram.move_s();
+    let spin_up_rows = move_rows(spin_up_move_s(range, timing.rehome_s), f);
+    let rotation_rows = rotation_rows(rotation, f);
+    let stop_rows = move_rows(stop_move_s(range), f);
+    let mut row = spin_up_rows + rotation_rows + stop_rows;
+    let mut from = (stop_theta_deg(rotation, range, f), 0.0);
+    let mut steps = Vec::with_capacity(cyclogram.steps().len());
+    for (i, step) in cyclogram.steps().iter().enumerate() {
+        let spec = &cyclogram.positions()[step.position];
+        let to = (spec.theta_deg, spec.elevation_deg);
+        row += move_rows(Move::between(from, to).nominal_s(range), f);
+        row += rows(timing.settle_s, f);
+        let n = dwell_rows(step.dwell_s, f);
+        steps.push(NominalStep {
+            step: i,
+            dwell_first_row: row,
+            dwell_rows: n,
+        });
+        row += n;
+        from = to;
+    }
+    Some(CarouselLayout {
+        spin_up_rows,
+        rotation_first_row: spin_up_rows,
+        rotation_rows,
+        stop_rows,
+        steps,
+        cycle_rows: row,
+    })
+}
+
+/// Rows of one carousel cycle, counted in `f64` so that no input overflows: (rows of the moves
+/// at their longest — spin-up, stop, static moves at `move_s.max` —, rows of the rotation, of
+/// settling and of the dwells, quadrature nodes of the rotation).
+fn carousel_cycle_rows(
+    cyclogram: &Cyclogram,
+    rotation: &Rotation,
+    model: &Model,
+) -> (f64, f64, f64) {
+    let f = model.output.rate_hz;
+    let t = &model.table;
+    let range = cyclogram.move_s();
+    let mut move_rows = rows_f64(spin_up_move_s(range, t.rehome_s), f).max(1.0)
+        + rows_f64(stop_move_s(range), f).max(1.0);
+    let rotation_rows = rows_f64(rotation.duration_s(), f).max(1.0);
+    let mut other_rows = rotation_rows;
+    for step in cyclogram.steps() {
+        move_rows += rows_f64(range.max, f).max(1.0);
+        other_rows += rows_f64(t.settle_s, f) + rows_f64(step.dwell_s, f).max(1.0);
+    }
+    let max_per_rev = t.rate_ripple.iter().map(|r| r.per_rev).max().unwrap_or(1);
+    let nodes = 3.0 * f64::from(rotation_subintervals(rotation.rate_dps, max_per_rev, f));
+    (move_rows, other_rows, rotation_rows * nodes)
+}
+
 /// Trapezoidal move profile at normalised time τ ∈ [0, 1] with acceleration fraction `f`:
 /// (fraction of the angle done, rate in angle per unit τ).
 pub fn trapezoid(tau: f64, f: f64) -> (f64, f64) {
@@ -204,6 +322,18 @@ pub fn trapezoid(tau: f64, f: f64) -> (f64, f64) {
     }
 }
 
+/// Cubic Hermite curve at τ ∈ [0, 1] from 0 at rate `m0` to `d` at rate `m1` (rates in angle
+/// per unit τ): (angle, rate per unit τ). With `m1 = 0` and `d = m0/2` it is a constant
+/// deceleration (a carousel's stop); with `m0 = 0` a spin-up from rest.
+pub fn hermite(tau: f64, d: f64, m0: f64, m1: f64) -> (f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let (t2, t3) = (t * t, t * t * t);
+    let pos = (t3 - 2.0 * t2 + t) * m0 + (3.0 * t2 - 2.0 * t3) * d + (t3 - t2) * m1;
+    let vel =
+        (3.0 * t2 - 4.0 * t + 1.0) * m0 + (6.0 * t - 6.0 * t2) * d + (3.0 * t2 - 2.0 * t) * m1;
+    (pos, vel)
+}
+
 /// Most rows one simulation writes (a 24 h log at 1 kHz is 8.64·10⁷ rows): a bigger request is
 /// refused before the first row, instead of filling the disk.
 pub const MAX_ROWS: f64 = 1.0e8;
@@ -213,17 +343,24 @@ pub const MAX_ROWS: f64 = 1.0e8;
 pub const MAX_SPAN_S: f64 = 1.0e8;
 
 /// Most integration sub-steps of the table moves in one simulation (rows of moves times
-/// `internal_rate_hz / rate_hz`).
+/// `internal_rate_hz / rate_hz`, plus a carousel's quadrature nodes: rows of rotation times
+/// three per [`rotation_subintervals`]).
 pub const MAX_MOVE_SUBSTEPS: f64 = 1.0e9;
 
 /// What a simulation of `model` through `cyclogram` costs, counted in `f64` so that no input
-/// overflows: (rows written, campaign span in s, move sub-steps). Moves are counted at their
-/// longest (`move_s.max`), an upper bound of the jittered moves.
+/// overflows: (rows written, campaign span in s, move and rotation sub-steps). Moves are counted
+/// at their longest (`move_s.max`), an upper bound of the jittered moves.
 pub fn campaign_size(model: &Model, cyclogram: &Cyclogram) -> (f64, f64, f64) {
     let f = model.output.rate_hz;
     let t = &model.table;
     let c = &model.campaign;
-    let (move_rows, other_rows) = cycle_rows(cyclogram, f, t.rehome_s, t.settle_s);
+    let (move_rows, other_rows, rotation_nodes) = match cyclogram.rotation() {
+        Some(rotation) => carousel_cycle_rows(cyclogram, rotation, model),
+        None => {
+            let (m, o) = cycle_rows(cyclogram, f, t.rehome_s, t.settle_s);
+            (m, o, 0.0)
+        }
+    };
     let cycles = f64::from(c.power_ons) * f64::from(c.cycles_per_power_on);
     let rows = cycles * (move_rows + other_rows);
     let runs_per_power_on = f64::from(c.cycles_per_power_on.div_ceil(c.cycles_per_run));
@@ -231,7 +368,11 @@ pub fn campaign_size(model: &Model, cyclogram: &Cyclogram) -> (f64, f64, f64) {
         + f64::from(c.power_ons - 1) * c.power_on_gap_s;
     let span_s = rows / f + gaps_s;
     let substeps = (model.output.internal_rate_hz / f).round().max(1.0);
-    (rows, span_s, cycles * move_rows * substeps)
+    (
+        rows,
+        span_s,
+        cycles * (move_rows * substeps + rotation_nodes),
+    )
 }
 
 /// Refuses a simulation larger than [`MAX_ROWS`], [`MAX_SPAN_S`] or [`MAX_MOVE_SUBSTEPS`].
@@ -253,7 +394,7 @@ pub fn check_size(model: &Model, cyclogram: &Cyclogram) -> Result<(), SimError> 
     }
     if substeps.is_nan() || substeps > MAX_MOVE_SUBSTEPS {
         return too_large(format!(
-            "{substeps:.3e} move integration sub-steps, more than the limit of {MAX_MOVE_SUBSTEPS:.0e} (a lower output.internal_rate_hz or fewer cycles)"
+            "{substeps:.3e} move and rotation integration sub-steps, more than the limit of {MAX_MOVE_SUBSTEPS:.0e} (a lower output.internal_rate_hz, a slower rotation, or fewer cycles)"
         ));
     }
     Ok(())

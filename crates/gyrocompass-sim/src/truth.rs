@@ -36,6 +36,76 @@ pub struct Truth {
     pub power_ons: Vec<PowerOnTruth>,
     /// Per dwell values, in time order.
     pub dwells: Vec<DwellTruth>,
+    /// A carousel cyclogram's rotation (rate, start, revolutions, label); absent for an
+    /// indexing table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<gyrocompass_pipeline::cyclogram::Rotation>,
+    /// Per carousel cycle, its rotation, in time order (absent for an indexing table).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rotations: Vec<RotationTruth>,
+}
+
+/// One carousel cycle's rotation. With θ the encoder's reading (the logged
+/// `table_azimuth_deg`, before quantization), the real sensing axis in the level frame is
+/// `axis_level[0] + axis_level[1]·cos θ + axis_level[2]·sin θ` and the Earth rate on it
+/// `earth_rate_dph[0] + earth_rate_dph[1]·cos θ + earth_rate_dph[2]·sin θ`; the gyro also
+/// senses −`table_rate_coupling`·θ̇ of the table's own rate.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RotationTruth {
+    /// Power-on, from 1.
+    pub power_on: u32,
+    /// Cycle within the power-on, from 1.
+    pub cycle: u32,
+    /// Run within the power-on, from 1.
+    pub run: u32,
+    /// The rows' `position` label.
+    pub label: String,
+    /// Table rate, °/s.
+    pub rate_dps: f64,
+    /// Encoder θ at the start of the rotation (the start of its first row), degrees.
+    pub start_deg: f64,
+    /// Whole turns.
+    pub revolutions: u32,
+    /// Time stamp of the rotation's first row, s.
+    pub start_s: f64,
+    /// Time stamp of its last row, s.
+    pub end_s: f64,
+    /// Number of rows.
+    pub n: u64,
+    /// True azimuth of the encoder's zero (θ = 0), degrees clockwise from north.
+    pub azimuth_deg: f64,
+    /// Site latitude, degrees.
+    pub latitude_deg: f64,
+    /// The real axis' offset from the encoder reading in this cycle (re-homing error), degrees.
+    pub rehome_deg: f64,
+    /// Azimuth of the encoder's zero as the first harmonic of the Earth rate on the real axis
+    /// gives it, atan2(−earth_rate_dph[2], earth_rate_dph[1]), degrees in [0, 360): what a
+    /// perfect carousel estimator returns (the table's tilt, misalignment and re-homing error
+    /// included).
+    pub effective_azimuth_deg: f64,
+    /// The Earth rate on the real axis as constant, cos θ and sin θ coefficients, °/h.
+    pub earth_rate_dph: [f64; 3],
+    /// The real axis in the level frame (x at the azimuth of the encoder's zero, y 90° clockwise
+    /// of it, z up) as constant, cos θ and sin θ vectors, at mid-rotation.
+    pub axis_level: [[f64; 3]; 3],
+    /// The fraction of the table's own rate θ̇ about its axis that the sensing axis sees (its
+    /// misalignment out of the table's plane): the gyro reads −coupling·θ̇.
+    pub table_rate_coupling: f64,
+    /// The table's tilt at mid-rotation (the θ = 0 and θ = 90° ends lowered by), degrees.
+    pub tilt_deg: [f64; 2],
+    /// True bias at the middle row (all bias terms, gravity sensitivity included), °/h.
+    pub true_bias_dph: f64,
+    /// Mean of the true bias over the rotation, °/h.
+    pub mean_bias_dph: f64,
+    /// Scale factor at the middle row.
+    pub scale: f64,
+    /// The table's own rate as the gyro outputs it at the nominal rate, −k·coupling·θ̇, °/h.
+    pub table_rate_dph: f64,
+    /// Mean over the rotation of the output without white noise, ripple, ringing and
+    /// quantization, °/h.
+    pub expected_mean_dph: f64,
+    /// Mean sensor temperature, °C.
+    pub temperature_c: f64,
 }
 
 /// One power-on (series).
@@ -140,6 +210,8 @@ impl Truth {
             model: model.clone(),
             power_ons: Vec::new(),
             dwells: Vec::new(),
+            rotation: cyclogram.rotation().cloned(),
+            rotations: Vec::new(),
         }
     }
 }

@@ -72,6 +72,8 @@ pub struct CsvSink<W: Write> {
     counts: bool,
     /// Decimals of the rate when its quantization is a power of ten (fixed-point printing).
     rate_decimals: Option<usize>,
+    /// Decimals of the table angles.
+    angle_decimals: usize,
     header: String,
 }
 
@@ -101,6 +103,9 @@ pub struct LogPrecision {
     /// Decimals of the rate when its quantization is a power of ten (fixed-point printing);
     /// `None`: the shortest text that reads back as the same number.
     pub rate_decimals: Option<usize>,
+    /// Decimals of the table angles (4; a carousel's encoder readings
+    /// [`crate::engine::CAROUSEL_ANGLE_DECIMALS`]).
+    pub angle_decimals: usize,
 }
 
 /// The values of a row as its log line states them: what a reader of the log gets back.
@@ -130,7 +135,18 @@ impl LogPrecision {
         Self {
             time_decimals: exact.unwrap_or(9) as usize,
             rate_decimals: decimals_of(model.output.quantization_dph),
+            angle_decimals: ANGLE_DECIMALS,
         }
+    }
+
+    /// The precision of `model`'s logs through `cyclogram`: a carousel's table angles have
+    /// [`crate::engine::CAROUSEL_ANGLE_DECIMALS`].
+    pub fn of_campaign(model: &Model, cyclogram: &Cyclogram) -> Self {
+        let mut p = Self::of(model);
+        if cyclogram.is_carousel() {
+            p.angle_decimals = crate::engine::CAROUSEL_ANGLE_DECIMALS;
+        }
+        p
     }
 
     /// `row` as its log line states it (the simulator's arrays in the Python package are these,
@@ -141,8 +157,8 @@ impl LogPrecision {
             rate_dph: self
                 .rate_decimals
                 .map_or(row.rate_dph, |d| logged_fixed(row.rate_dph, d)),
-            table_azimuth_deg: logged_fixed(row.table_azimuth_deg, ANGLE_DECIMALS),
-            table_elevation_deg: logged_fixed(row.table_elevation_deg, ANGLE_DECIMALS),
+            table_azimuth_deg: logged_fixed(row.table_azimuth_deg, self.angle_decimals),
+            table_elevation_deg: logged_fixed(row.table_elevation_deg, self.angle_decimals),
             temperature_c: logged_fixed(row.temperature_c, TEMPERATURE_DECIMALS),
         }
     }
@@ -159,7 +175,18 @@ fn logged_fixed(x: f64, decimals: usize) -> f64 {
 impl<W: Write> CsvSink<W> {
     /// A sink for `model`'s rows with `columns`; `comment` is written as `#` lines first.
     pub fn new(out: W, model: &Model, columns: Columns, comment: &str) -> Self {
-        let precision = LogPrecision::of(model);
+        Self::with_precision(out, model, columns, comment, LogPrecision::of(model))
+    }
+
+    /// [`CsvSink::new`] with the numbers printed to `precision` (a carousel's:
+    /// [`LogPrecision::of_campaign`]).
+    pub fn with_precision(
+        out: W,
+        model: &Model,
+        columns: Columns,
+        comment: &str,
+        precision: LogPrecision,
+    ) -> Self {
         let counts = model.output.counts_per_dph > 0.0;
         let mut header = String::new();
         for line in comment.lines() {
@@ -215,6 +242,7 @@ impl<W: Write> CsvSink<W> {
             time_decimals: precision.time_decimals,
             counts,
             rate_decimals: precision.rate_decimals,
+            angle_decimals: precision.angle_decimals,
             header,
         }
     }
@@ -301,9 +329,9 @@ impl<W: Write> Sink for CsvSink<W> {
         }
         if self.columns.table_angles {
             self.buf.push(b',');
-            push_fixed(&mut self.buf, row.table_azimuth_deg, ANGLE_DECIMALS);
+            push_fixed(&mut self.buf, row.table_azimuth_deg, self.angle_decimals);
             self.buf.push(b',');
-            push_fixed(&mut self.buf, row.table_elevation_deg, ANGLE_DECIMALS);
+            push_fixed(&mut self.buf, row.table_elevation_deg, self.angle_decimals);
         }
         if self.columns.run {
             self.buf.push(b',');
@@ -344,6 +372,7 @@ struct DirSink<'a> {
     dir: &'a Path,
     model: &'a Model,
     layout: Layout,
+    precision: LogPrecision,
     comment: String,
     current: Option<CsvSink<File>>,
     files: Vec<Vec<String>>,
@@ -362,9 +391,10 @@ impl DirSink<'_> {
             path: path.display().to_string(),
             source,
         };
-        let mut sink = CsvSink::new(file, self.model, columns, &self.comment)
-            .in_background()
-            .map_err(thread_error)?;
+        let mut sink =
+            CsvSink::with_precision(file, self.model, columns, &self.comment, self.precision)
+                .in_background()
+                .map_err(thread_error)?;
         sink.write_header()?;
         self.current = Some(sink);
         Ok(())
@@ -442,10 +472,14 @@ pub fn write_campaign(
         model.preset,
         cyclogram.name()
     );
+    // A carousel's logs carry the encoder's θ: the processor needs it.
+    let mut layout = layout;
+    layout.columns.table_angles |= cyclogram.is_carousel();
     let mut sink = DirSink {
         dir,
         model,
         layout,
+        precision: LogPrecision::of_campaign(model, cyclogram),
         comment,
         current: None,
         files: Vec::new(),

@@ -19,10 +19,14 @@ use super::model_args::{ModelArgs, SiteArgs};
   gyrocompass simulate --preset cvg43-paper --print-model > my-gyro.toml
   gyrocompass simulate --preset cvg43-paper --model my-gyro.toml --single-file --no-labels -o sim
   gyrocompass simulate --preset cvg43-paper --tilt-sensor accelerometer -o sim-tilt
+  gyrocompass simulate --preset tactical-cvg --cyclogram examples/carousel.cyclogram.toml -o carousel
 
 Writes DIR/power-on-N.csv (one per power-on; DIR/campaign.csv with a `run` column with
 --single-file) in the log format of docs/log-format.md, and DIR/truth.json (every parameter per
-power-on, and per dwell the true axis, Earth-rate projection and bias). Same seed, same bytes.
+power-on, and per dwell the true axis, Earth-rate projection and bias). A carousel cyclogram
+(`rotation = { rate_dps, start_deg, revolutions }`) turns the table continuously: rows labelled
+with the rotation's label (ROT), the encoder's table_azimuth_deg and table_elevation_deg always
+logged, and per rotation its truth in truth.json's rotations[]. Same seed, same bytes.
 Presets: cvg43-paper, ideal, tactical-cvg, mems, fog-nav (docs/simulator.md).
 
 EXIT STATUS:
@@ -33,7 +37,8 @@ pub struct SimulateArgs {
     /// The preset and the model file.
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Cyclogram file (default: the paper's U1 U2 U3 U4 U1 U5 U6 U1, 120 s dwells).
+    /// Cyclogram file (default: the paper's U1 U2 U3 U4 U1 U5 U6 U1, 120 s dwells); a carousel
+    /// cyclogram (with `rotation`) simulates continuous rotation.
     #[arg(long, value_name = "FILE.toml")]
     pub cyclogram: Option<PathBuf>,
     /// Cycles per power-on.
@@ -65,7 +70,7 @@ pub struct SimulateArgs {
     /// Leave out the `position` column (unlabelled logs: segmentation must infer the dwells).
     #[arg(long)]
     pub no_labels: bool,
-    /// Add the indexer readings `table_azimuth_deg`, `table_elevation_deg`.
+    /// Add the indexer readings `table_azimuth_deg`, `table_elevation_deg` (always on a carousel).
     #[arg(long)]
     pub table_angles: bool,
     /// Leave out the `temperature_c` column.
@@ -187,7 +192,6 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         return crate::exit::to_stdout(|o| Ok(o.write_all(text.as_bytes())?));
     }
     let cyclogram = cyclogram(args.cyclogram.as_ref())?;
-    cyclogram.require_indexing("simulate")?;
     let Some(dir) = &args.output else {
         return Err(crate::exit::usage("simulate: -o DIR is required"));
     };
@@ -217,16 +221,30 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         .map(|p| format!(" --cyclogram {}", p.display()))
         .unwrap_or_default();
     crate::exit::to_stdout(|o| {
-        writeln!(
+        let truth = &written.truth;
+        let cycles = if cyclogram.is_carousel() {
+            truth.rotations.len()
+        } else {
+            truth.dwells.len() / cyclogram.steps().len().max(1)
+        };
+        write!(
             o,
-            "simulated preset {} (seed {}): {} power-on(s), {} dwells, {} cycles at {} Hz",
+            "simulated preset {} (seed {}): {} power-on(s), {} dwells, ",
             model.preset,
             args.seed,
-            written.truth.power_ons.len(),
-            written.truth.dwells.len(),
-            written.truth.dwells.len() / cyclogram.steps().len().max(1),
-            model.output.rate_hz
+            truth.power_ons.len(),
+            truth.dwells.len(),
         )?;
+        if let Some(r) = cyclogram.rotation() {
+            write!(
+                o,
+                "{} rotations of {} turns at {} deg/s, ",
+                truth.rotations.len(),
+                r.revolutions,
+                r.rate_dps
+            )?;
+        }
+        writeln!(o, "{cycles} cycles at {} Hz", model.output.rate_hz)?;
         for log in &logs {
             writeln!(o, "log:   {log}")?;
         }
