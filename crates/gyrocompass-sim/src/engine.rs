@@ -198,6 +198,8 @@ fn harmonic(c: f64, s: f64, n: u32) -> (f64, f64) {
 #[derive(Debug, Clone, Copy)]
 struct RippleTerm {
     fraction: f64,
+    /// The fraction times the average of its sine over a row (one-node rows).
+    fraction_row: f64,
     over_n: f64,
     per_rev: u32,
     cos_phase: f64,
@@ -223,6 +225,25 @@ struct Carousel {
     /// The fraction of the table's own rate the axis sees.
     coupling: f64,
     tilt_deg: [f64; 2],
+    /// Whether a row is one node at its middle ([`Carousel::row_value`]), and the average of a
+    /// first harmonic over a row relative to its middle value, sinc(Δ/2).
+    one_node: bool,
+    row_sinc: f64,
+}
+
+/// Largest change of phase over a row (the angle, or `per_rev` times it) for which a rotation
+/// row is evaluated at one node ([`Carousel::row_value`]), rad: the left-out terms are then
+/// below 10⁻¹⁴ of the signal.
+const ONE_NODE_PHASE_RAD: f64 = 2.0e-3;
+
+/// sin x / x.
+fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-4 {
+        let x2 = x * x;
+        1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
+    } else {
+        libm::sin(x) / x
+    }
 }
 
 impl Carousel {
@@ -234,6 +255,14 @@ impl Carousel {
         rehome_deg: f64,
     ) -> Self {
         let r = po.level_frame(t_mid_s);
+        let row_rad = deg_to_rad(rotation.rate_dps) / po.rate_hz;
+        let max_per_rev = table
+            .rate_ripple
+            .iter()
+            .map(|c| c.per_rev)
+            .max()
+            .unwrap_or(1);
+        let one_node = row_rad.abs() * f64::from(max_per_rev) <= ONE_NODE_PHASE_RAD;
         let (mp, mq) = (po.misalign_p_rad, po.misalign_q_rad);
         let norm = if mp != 0.0 || mq != 0.0 {
             exact_sqrt(1.0 + mp * mp + mq * mq)
@@ -267,6 +296,7 @@ impl Carousel {
                     let (sp, cp) = libm::sincos(deg_to_rad(c.phase_deg));
                     RippleTerm {
                         fraction: c.fraction,
+                        fraction_row: c.fraction * sinc(0.5 * row_rad * f64::from(c.per_rev)),
                         over_n: c.fraction / f64::from(c.per_rev),
                         per_rev: c.per_rev,
                         cos_phase: cp,
@@ -281,22 +311,25 @@ impl Carousel {
                 table.tilt_x_deg + table.tilt_creep_x_deg_per_day * days,
                 table.tilt_y_deg + table.tilt_creep_y_deg_per_day * days,
             ],
+            one_node,
+            row_sinc: sinc(0.5 * row_rad),
         }
     }
 
     /// The ripple at commanded angle ψ (cos ψ, sin ψ): (the real angle's offset δ in rad, the
     /// real rate over the nominal).
     #[inline]
-    fn ripple(&self, c: f64, s: f64) -> (f64, f64) {
-        let (mut delta, mut factor) = (0.0, 1.0);
+    fn ripple(&self, c: f64, s: f64) -> (f64, f64, f64) {
+        let (mut delta, mut factor, mut factor_row) = (0.0, 1.0, 1.0);
         for r in &self.ripple {
             let (cn, sn) = harmonic(c, s, r.per_rev);
             let cos_arg = cn * r.cos_phase - sn * r.sin_phase;
             let sin_arg = sn * r.cos_phase + cn * r.sin_phase;
             delta -= r.over_n * cos_arg;
             factor += r.fraction * sin_arg;
+            factor_row += r.fraction_row * sin_arg;
         }
-        (delta, factor)
+        (delta, factor, factor_row)
     }
 
     /// cos and sin of the real angle ψ + δ from those of ψ.
@@ -309,40 +342,68 @@ impl Carousel {
         (c * cd - s * sd, s * cd + c * sd)
     }
 
-    /// The output without the bias and fast terms `u` s after the rotation began, °/h.
+    /// The real angle `u` s after the rotation began.
     #[inline]
-    fn value(&self, po: &PowerOn<'_>, u: f64, dt_c: f64) -> f64 {
+    fn node(&self, u: f64) -> Node {
         let (s1, c1) = libm::sincos(self.start_rad + self.rate_rad * u);
-        let (delta, factor) = self.ripple(c1, s1);
+        let (delta, factor, factor_row) = self.ripple(c1, s1);
         let (c, s) = Self::turned(c1, s1, delta);
+        Node {
+            cos: c,
+            sin: s,
+            delta,
+            factor,
+            factor_row,
+        }
+    }
+
+    /// The vertical component of the axis in the level frame at `node`.
+    #[inline]
+    fn dz(&self, node: &Node) -> f64 {
+        self.axis[0][2] + self.axis[1][2] * node.cos + self.axis[2][2] * node.sin
+    }
+
+    /// The output without the bias and fast terms at `node`, °/h.
+    #[inline]
+    fn value(&self, po: &PowerOn<'_>, node: &Node, dt_c: f64, gravity: bool) -> f64 {
         let [e0, ec, es] = self.earth;
-        let omega = e0 + ec * c + es * s - self.rate_dph * factor * self.coupling;
+        let omega =
+            e0 + ec * node.cos + es * node.sin - self.rate_dph * node.factor * self.coupling;
+        let dz = self.dz(node);
+        let k = po.scale(dz, dt_c);
+        let out = po.scaled(k, omega);
+        if gravity {
+            out + po.gravity_dph(dz)
+        } else {
+            out
+        }
+    }
+
+    /// The row average of the output without the bias and fast terms from its middle `node`,
+    /// for a row short enough to turn by at most [`ONE_NODE_PHASE_RAD`]: the first harmonic
+    /// averages exactly to sinc(Δ/2) of its middle value (and each ripple harmonic to its own
+    /// sinc), and what is left — the scale factor's and the nonlinearity's dependence on the
+    /// angle, the ripple's angle offset — is second order in Δ times quantities of 10⁻⁴ or
+    /// less: below 10⁻¹⁴ of the signal.
+    #[inline]
+    fn row_value(&self, po: &PowerOn<'_>, node: &Node, dt_c: f64, gravity: bool) -> f64 {
+        let (c, s) = (self.row_sinc * node.cos, self.row_sinc * node.sin);
+        let [e0, ec, es] = self.earth;
+        let omega = e0 + ec * c + es * s - self.rate_dph * node.factor_row * self.coupling;
         let dz = self.axis[0][2] + self.axis[1][2] * c + self.axis[2][2] * s;
         let k = po.scale(dz, dt_c);
-        po.scaled(k, omega) + po.gravity_dph(dz)
-    }
-
-    /// The commanded angle `u` s after the rotation began, degrees (not wrapped), and the real
-    /// angle's offset from it, rad.
-    fn angle(&self, u: f64) -> (f64, f64) {
-        let psi_deg = self.start_deg + self.rate_dps * u;
-        if self.ripple.is_empty() {
-            return (psi_deg, 0.0);
+        let out = po.scaled(k, omega);
+        if gravity {
+            out + po.gravity_dph(dz)
+        } else {
+            out
         }
-        let (s, c) = libm::sincos(self.start_rad + self.rate_rad * u);
-        (psi_deg, self.ripple(c, s).0)
     }
 
-    /// The vertical component of the axis in the level frame at ψ + δ.
-    fn dz(&self, psi_deg: f64, delta_rad: f64) -> f64 {
-        let (s1, c1) = libm::sincos(deg_to_rad(psi_deg));
-        let (c, s) = Self::turned(c1, s1, delta_rad);
-        self.axis[0][2] + self.axis[1][2] * c + self.axis[2][2] * s
-    }
-
-    /// The gravity terms of the bias at ψ + δ, °/h.
-    fn gravity_dph(&self, po: &PowerOn<'_>, psi_deg: f64, delta_rad: f64) -> f64 {
-        po.gravity_dph(self.dz(psi_deg, delta_rad))
+    /// The commanded angle `u` s after the rotation began, degrees (not wrapped).
+    #[inline]
+    fn psi_deg(&self, u: f64) -> f64 {
+        self.start_deg + self.rate_dps * u
     }
 
     /// The geometric part of the rotation's truth.
@@ -362,20 +423,39 @@ impl Carousel {
     }
 }
 
+/// The rotation's state at one instant: cos and sin of the real angle, its offset δ from the
+/// commanded angle (rad), and the real rate over the nominal.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    cos: f64,
+    sin: f64,
+    delta: f64,
+    factor: f64,
+    /// The real rate over the nominal averaged over a row (one-node rows).
+    factor_row: f64,
+}
+
 /// The table's encoder: a carousel's logged θ is a whole number of counts, wrapped into
 /// [0, 360), as the log writes it (6 decimals).
 #[derive(Debug, Clone, Copy)]
 struct Encoder {
     counts: u64,
     quantum_deg: f64,
+    inv_quantum: f64,
 }
 
 impl Encoder {
     fn new(counts: u64) -> Self {
+        let quantum_deg = if counts > 0 {
+            360.0 / counts as f64
+        } else {
+            0.0
+        };
         Self {
             counts,
-            quantum_deg: if counts > 0 {
-                360.0 / counts as f64
+            quantum_deg,
+            inv_quantum: if counts > 0 {
+                counts as f64 / 360.0
             } else {
                 0.0
             },
@@ -387,13 +467,12 @@ impl Encoder {
     fn read(&self, theta_deg: f64) -> f64 {
         let wrapped = wrap_360_deg(theta_deg);
         let value = if self.counts > 0 {
-            let count = exact_round(wrapped / self.quantum_deg) as u64 % self.counts;
+            let count = exact_round(wrapped * self.inv_quantum) as u64 % self.counts;
             count as f64 * self.quantum_deg
         } else {
             wrapped
         };
-        let scale = 10f64.powi(CAROUSEL_ANGLE_DECIMALS as i32);
-        let written = exact_round(value * scale) / scale;
+        let written = exact_round(value * CAROUSEL_ANGLE_SCALE) / CAROUSEL_ANGLE_SCALE;
         if written >= 360.0 {
             0.0
         } else {
@@ -404,6 +483,9 @@ impl Encoder {
 
 /// Decimals of a carousel log's table angles (10⁻⁶°, 0.0036″: finer than a 2²⁰ encoder's count).
 pub const CAROUSEL_ANGLE_DECIMALS: usize = 6;
+
+/// 10^[`CAROUSEL_ANGLE_DECIMALS`].
+const CAROUSEL_ANGLE_SCALE: f64 = 1.0e6;
 
 /// How a move takes the table from its pose to the next, at normalised time τ ∈ [0, 1].
 trait Profile {
@@ -848,33 +930,54 @@ impl<'a> PowerOn<'a> {
             rehome_deg,
             ..axis.truth(self)
         };
+        let gravity = {
+            let s = &self.model.sensor;
+            s.g_along_dph_per_g != 0.0 || s.g_across_dph_per_g != 0.0
+        };
+        // With an odd number of sub-intervals the middle node of the middle one is the row's
+        // middle: its state gives the encoder reading and the truth without another sin/cos.
+        let middle_sub = (m % 2 == 1).then_some(m / 2);
         let (mut sum_expected, mut sum_bias, mut sum_t) = (0.0, 0.0, 0.0);
         for _ in 0..count {
             let a = self.n as f64 * dt;
             let t_mid = a + 0.5 * dt;
             let (bias, dt_c, temperature_c) = self.slow_terms(t_mid);
             let u0 = a - t0;
-            let mut sum = 0.0;
-            for j in 0..m {
-                let base = u0 + f64::from(j) * h;
-                for (x, w) in GAUSS_LEGENDRE_3 {
-                    sum += w * axis.value(self, base + x * h, dt_c);
+            let (mid, expected) = if axis.one_node {
+                let mid = axis.node(u0 + 0.5 * dt);
+                let v = axis.row_value(self, &mid, dt_c, gravity);
+                (mid, v + bias)
+            } else {
+                let mut sum = 0.0;
+                let mut mid = None;
+                for j in 0..m {
+                    let base = u0 + f64::from(j) * h;
+                    for (i, (x, w)) in GAUSS_LEGENDRE_3.into_iter().enumerate() {
+                        let node = axis.node(base + x * h);
+                        sum += w * axis.value(self, &node, dt_c, gravity);
+                        if i == 1 && middle_sub == Some(j) {
+                            mid = Some(node);
+                        }
+                    }
                 }
-            }
-            let expected = sum / f64::from(2 * m) + bias;
+                let mid = mid.unwrap_or_else(|| axis.node(t_mid - t0));
+                (mid, sum / f64::from(2 * m) + bias)
+            };
             let value = expected + self.fast_terms(a, a + dt);
-            let (psi_deg, delta_rad) = axis.angle(t_mid - t0);
+            let psi_deg = axis.psi_deg(t_mid - t0);
+            let delta_rad = mid.delta;
             let reading = Pose {
                 theta_deg: encoder.read(psi_deg + rad_to_deg(delta_rad)),
                 elevation_deg: 0.0,
             };
-            let g_mid = axis.gravity_dph(self, psi_deg, delta_rad);
+            let dz_mid = axis.dz(&mid);
+            let g_mid = self.gravity_dph(dz_mid);
             sum_expected += expected;
             sum_bias += bias + g_mid;
             sum_t += temperature_c;
             if self.n == middle_row {
                 acc.true_bias_dph = bias + g_mid;
-                let k = self.scale(axis.dz(psi_deg, delta_rad), dt_c);
+                let k = self.scale(dz_mid, dt_c);
                 acc.scale = k;
                 acc.table_rate_dph = -k * axis.coupling * axis.rate_dph;
             }

@@ -133,8 +133,10 @@ fn ideal_rate_is_the_earth_rate_projection_row_averaged() {
     model.site.azimuth_deg = 123.0;
     model.site.latitude_deg = -33.0;
     model.campaign.cycles_per_power_on = 2;
-    for rate_hz in [1.0, 10.0] {
+    // 1 kHz: one node a row (the sinc rule); 1 and 10 Hz: Gauss–Legendre.
+    for rate_hz in [1.0, 10.0, 1000.0] {
         model.output.rate_hz = rate_hz;
+        model.output.internal_rate_hz = rate_hz.max(100.0);
         let c = carousel(6.0, 30.0, 3, "[]");
         let (rows, truth) = run(&model, &c, 1);
         let n = check_ideal_rows(&rows, rate_hz, 6.0, 30.0, 123.0, -33.0, 0.0);
