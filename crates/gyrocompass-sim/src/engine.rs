@@ -366,17 +366,7 @@ impl Carousel {
     /// The output without the bias and fast terms at `node`, °/h.
     #[inline]
     fn value(&self, po: &PowerOn<'_>, node: &Node, dt_c: f64, gravity: bool) -> f64 {
-        let [e0, ec, es] = self.earth;
-        let omega =
-            e0 + ec * node.cos + es * node.sin - self.rate_dph * node.factor * self.coupling;
-        let dz = self.dz(node);
-        let k = po.scale(dz, dt_c);
-        let out = po.scaled(k, omega);
-        if gravity {
-            out + po.gravity_dph(dz)
-        } else {
-            out
-        }
+        self.output(po, node.cos, node.sin, node.factor, dt_c, gravity)
     }
 
     /// The row average of the output without the bias and fast terms from its middle `node`,
@@ -388,8 +378,23 @@ impl Carousel {
     #[inline]
     fn row_value(&self, po: &PowerOn<'_>, node: &Node, dt_c: f64, gravity: bool) -> f64 {
         let (c, s) = (self.row_sinc * node.cos, self.row_sinc * node.sin);
+        self.output(po, c, s, node.factor_row, dt_c, gravity)
+    }
+
+    /// The output without the bias and fast terms for cos θ = `c`, sin θ = `s` and the real
+    /// rate `factor` times the nominal, °/h.
+    #[inline]
+    fn output(
+        &self,
+        po: &PowerOn<'_>,
+        c: f64,
+        s: f64,
+        factor: f64,
+        dt_c: f64,
+        gravity: bool,
+    ) -> f64 {
         let [e0, ec, es] = self.earth;
-        let omega = e0 + ec * c + es * s - self.rate_dph * node.factor_row * self.coupling;
+        let omega = e0 + ec * c + es * s - self.rate_dph * factor * self.coupling;
         let dz = self.axis[0][2] + self.axis[1][2] * c + self.axis[2][2] * s;
         let k = po.scale(dz, dt_c);
         let out = po.scaled(k, omega);

@@ -1,32 +1,15 @@
 //! `gyrocompass simulate` with a carousel cyclogram, run as the real binary; and the indexing
 //! logs, byte for byte the ones the simulator wrote before the carousel existed.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::{Path, PathBuf};
+
+use common::{run, run_text as ok};
 use sha2::{Digest, Sha256};
 
 fn repo(path: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(path)
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gyrocompass"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
+    common::repo_root().join(path)
 }
 
 fn sha256(path: &Path) -> String {
