@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::model::{Model, RippleShape};
 use crate::noise::{self, normal, stream, Source, Ziggurat};
-use crate::signal::{exact_round, exact_sqrt, Quantizer, Ripple, Slow};
+use crate::signal::{exact_floor, exact_round, exact_sqrt, Quantizer, Ripple, Slow};
 use crate::timeline::{self, rows, trapezoid, Move};
 use crate::truth::{DwellTruth, PowerOnTruth, RotationTruth, Truth};
 use crate::SimError;
@@ -470,7 +470,14 @@ impl Encoder {
     /// The reading of the real angle `theta_deg`, degrees in [0, 360).
     #[inline]
     fn read(&self, theta_deg: f64) -> f64 {
-        let wrapped = wrap_360_deg(theta_deg);
+        // A floor instead of `%` (a libm fmod call per row); the guards keep [0, 360).
+        let mut wrapped = theta_deg - 360.0 * exact_floor(theta_deg * (1.0 / 360.0));
+        if wrapped < 0.0 {
+            wrapped += 360.0;
+        }
+        if wrapped >= 360.0 {
+            wrapped -= 360.0;
+        }
         let value = if self.counts > 0 {
             let count = exact_round(wrapped * self.inv_quantum) as u64 % self.counts;
             count as f64 * self.quantum_deg
