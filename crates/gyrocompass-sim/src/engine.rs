@@ -1418,3 +1418,55 @@ impl<'a> PowerOn<'a> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_encoder_counts_and_wraps() {
+        let e = Encoder::new(4);
+        assert_eq!(e.read(44.9), 0.0);
+        assert_eq!(e.read(45.1), 90.0);
+        assert_eq!(e.read(359.0), 0.0);
+        assert_eq!(e.read(-1.0), 0.0);
+        assert_eq!(e.read(-100.0), 270.0);
+        assert_eq!(e.read(721.0 + 90.0), 90.0);
+        let exact = Encoder::new(0);
+        assert_eq!(exact.read(359.999_999_9), 0.0);
+        assert_eq!(exact.read(-0.5), 359.5);
+        assert_eq!(exact.read(3615.25), 15.25);
+        let fine = Encoder::new(1 << 20);
+        let q = 360.0 / f64::from(1u32 << 20);
+        assert_eq!(
+            fine.read(10.0 * q + 0.4 * q),
+            (10.0 * q * 1e6).round() / 1e6
+        );
+    }
+
+    #[test]
+    fn harmonics_and_small_angles_are_the_library_functions() {
+        for x in [0.3, -1.7, 2.9, 6.0] {
+            let (c, s) = (libm::cos(x), libm::sin(x));
+            for n in [1, 2, 5, 8, 64] {
+                let (cn, sn) = harmonic(c, s, n);
+                let nx = f64::from(n) * x;
+                assert!((cn - libm::cos(nx)).abs() < 1e-13, "{n} {x}");
+                assert!((sn - libm::sin(nx)).abs() < 1e-13, "{n} {x}");
+            }
+        }
+        for d in [0.05, -0.031, 1e-4, 0.0] {
+            let (s, c) = small_sin_cos(d);
+            assert!((s - libm::sin(d)).abs() <= 2.0 * f64::EPSILON * d.abs());
+            assert!((c - libm::cos(d)).abs() <= 2.0 * f64::EPSILON);
+        }
+        // sinc: the average of cos over [−x, x] is sin x / x.
+        assert!((sinc(0.3) - libm::sin(0.3) / 0.3).abs() < 1e-16);
+        assert!((sinc(5e-5) - libm::sin(5e-5) / 5e-5).abs() <= 2.0 * f64::EPSILON);
+        let gl: f64 = GAUSS_LEGENDRE_3
+            .iter()
+            .map(|(x, w)| w * libm::cos(0.1 * x))
+            .sum();
+        assert!((gl / 2.0 - libm::sin(0.1) / 0.1).abs() < 1e-12);
+    }
+}

@@ -457,4 +457,48 @@ mod tests {
         assert_eq!(rows(-1.0, 1.0), 0);
         assert_eq!(dwell_rows(0.1, 1.0), 1);
     }
+
+    #[test]
+    fn hermite_spins_up_and_stops() {
+        // Ends: angle and rate.
+        assert_eq!(hermite(0.0, 30.0, 0.0, 120.0), (0.0, 0.0));
+        let (p, v) = hermite(1.0, 30.0, 0.0, 120.0);
+        assert!((p - 30.0).abs() < 1e-12 && (v - 120.0).abs() < 1e-12);
+        // A stop from rate m0 over half of m0 is a constant deceleration: m0 (τ − τ²/2).
+        for tau in [0.1, 0.25, 0.5, 0.9] {
+            let (p, v) = hermite(tau, 15.0, 30.0, 0.0);
+            assert!((p - 30.0 * (tau - 0.5 * tau * tau)).abs() < 1e-12);
+            assert!((v - 30.0 * (1.0 - tau)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn carousel_timing_by_hand() {
+        // 6 °/s: 0.1047 rad a row at 1 Hz → 3 sub-intervals of ≤ 0.05 rad; with an 8/rev ripple
+        // 0.838 rad → 17; at 1 kHz one.
+        assert_eq!(rotation_subintervals(6.0, 1, 1.0), 3);
+        assert_eq!(rotation_subintervals(6.0, 8, 1.0), 17);
+        assert_eq!(rotation_subintervals(-6.0, 8, 1000.0), 1);
+        let c = Cyclogram::from_toml_str(
+            "dwell_s = 120\nmove_s = { min = 5.0, max = 15.0 }\nrotation = { rate_dps = 6.0, revolutions = 10 }\nsequence = []\n",
+            "c.toml",
+        )
+        .unwrap();
+        let r = c.rotation().unwrap();
+        assert_eq!(rotation_rows(r, 1.0), 600);
+        // 10 turns, then 5 s of deceleration from 6 °/s: 15° more.
+        assert_eq!(stop_theta_deg(r, c.move_s(), 1.0), 3615.0);
+        let timing = CycleTiming {
+            rate_hz: 1.0,
+            rehome_s: 20.0,
+            settle_s: 3.0,
+        };
+        let layout = carousel_layout(&c, &timing).unwrap();
+        assert_eq!(
+            (layout.spin_up_rows, layout.rotation_rows, layout.stop_rows),
+            (20, 600, 5)
+        );
+        assert_eq!(layout.cycle_rows, 625);
+        assert!(carousel_layout(&Cyclogram::paper(), &timing).is_none());
+    }
 }
