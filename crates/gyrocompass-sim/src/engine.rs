@@ -479,8 +479,13 @@ impl Encoder {
             wrapped -= 360.0;
         }
         let value = if self.counts > 0 {
-            let count = exact_round(wrapped * self.inv_quantum) as u64 % self.counts;
-            count as f64 * self.quantum_deg
+            // wrapped < 360: the count is at most `counts`, which is 0 again (no division).
+            let count = exact_round(wrapped * self.inv_quantum);
+            if count >= self.counts as f64 {
+                0.0
+            } else {
+                count * self.quantum_deg
+            }
         } else {
             wrapped
         };
