@@ -627,6 +627,9 @@ struct PowerOn<'a> {
     n: u64,
     /// The tilt sensor, when the model has one.
     tilt_sensor: Option<crate::tilt_sensor::TiltSensor>,
+    /// A carousel's encoder, which every row's θ is read from (`None`: an indexing table's
+    /// readings, as they always were).
+    encoder: Option<Encoder>,
 }
 
 /// The part of one row's value that is fixed over a static stretch.
@@ -717,6 +720,9 @@ impl<'a> PowerOn<'a> {
                 .tilt_sensor
                 .as_ref()
                 .map(|t| crate::tilt_sensor::TiltSensor::new(t, seed, index, rate_hz)),
+            encoder: cyclogram
+                .is_carousel()
+                .then(|| Encoder::new(model.table.encoder_counts_per_rev)),
         }
     }
 
@@ -930,7 +936,6 @@ impl<'a> PowerOn<'a> {
             .unwrap_or(1);
         let m = timeline::rotation_subintervals(rotation.rate_dps, max_per_rev, self.rate_hz);
         let h = dt / f64::from(m);
-        let encoder = Encoder::new(table.encoder_counts_per_rev);
         let middle_row = self.n + count / 2;
         let label = Some(rotation.label.as_str());
         let mut acc = RotationTruth {
@@ -984,7 +989,8 @@ impl<'a> PowerOn<'a> {
             let psi_deg = axis.psi_deg(t_mid - t0);
             let delta_rad = mid.delta;
             let reading = Pose {
-                theta_deg: encoder.read(psi_deg + rad_to_deg(delta_rad)),
+                // Read through the encoder in `emit`.
+                theta_deg: psi_deg + rad_to_deg(delta_rad),
                 elevation_deg: 0.0,
             };
             let dz_mid = axis.dz(&mid);
@@ -1410,12 +1416,17 @@ impl<'a> PowerOn<'a> {
             (self.quantizer.apply(value_dph), None)
         };
         self.n += 1;
+        // A carousel's θ, moving or not, is its encoder's count in [0, 360) at the log's decimals.
+        let theta_deg = match &self.encoder {
+            Some(e) => e.read(reading.theta_deg),
+            None => reading.theta_deg,
+        };
         sink.row(&Row {
             time_s,
             rate_dph,
             counts,
             label,
-            table_azimuth_deg: reading.theta_deg,
+            table_azimuth_deg: theta_deg,
             table_elevation_deg: reading.elevation_deg,
             temperature_c,
             power_on: self.index + 1,

@@ -283,6 +283,8 @@ fn labels_moves_and_static_dwells_follow_the_cycle() {
     ];
     let expected: Vec<(Option<&str>, usize)> = cycle.iter().chain(cycle.iter()).copied().collect();
     assert_eq!(runs, expected);
+    // Every row's θ is in [0, 360), the spin-up's and the stop's too.
+    assert!(rows.iter().all(|r| (0.0..360.0).contains(&r.theta_deg)));
     // Rows sit on the grid, back to back from t = 0.5 s.
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.time_s, i as f64 + 0.5);

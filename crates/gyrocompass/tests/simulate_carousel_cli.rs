@@ -135,6 +135,12 @@ fn a_carousel_cyclogram_writes_rotation_rows_and_their_truth() {
         "time_s,rate_dph,position,table_azimuth_deg,table_elevation_deg,temperature_c"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // Every row, turning, moving or still, reads the encoder into [0, 360) with 6 decimals.
+    for r in &rows {
+        let theta: f64 = r[3].parse().unwrap();
+        assert!((0.0..360.0).contains(&theta), "{r:?}");
+        assert_eq!(r[3].split('.').nth(1).unwrap().len(), 6, "{r:?}");
+    }
     let rot: Vec<&Vec<&str>> = rows.iter().filter(|r| r[2] == "ROT").collect();
     assert_eq!(rot.len(), 2 * 600);
     assert_eq!(rows.iter().filter(|r| r[2] == "UP").count(), 2 * 120);
