@@ -26,10 +26,11 @@ use gyrocompass_core::estimate::carousel::{
     self, batch_means_sigma, batch_means_sigma_rad, CarouselAccumulator, CarouselDwell,
     CarouselSolution,
 };
+use gyrocompass_core::estimate::least_squares::WEAK_AZIMUTH_SIGMA_RAD;
 use gyrocompass_core::estimate::least_squares::{BiasModel, LsqOptions};
-use gyrocompass_core::geometry::{Axis, AxisDeg};
-use gyrocompass_core::math::{wrap_180_deg, wrap_360_deg};
-use gyrocompass_core::units::rad_to_deg;
+use gyrocompass_core::geometry::{is_vertical_deg, Axis, AxisDeg};
+use gyrocompass_core::math::{self, wrap_180_deg, wrap_360_deg};
+use gyrocompass_core::units::{deg_to_rad, rad_to_deg};
 
 use crate::cycle::{CycleReport, Headline, LsqReport, LsqSigmaSource};
 use crate::cyclogram::{Cyclogram, Rotation};
@@ -47,6 +48,14 @@ pub const MAX_BACKWARD_STEP_DEG: f64 = 5.0;
 
 /// A turn is whole when it covers 360° to this relative tolerance.
 const TURN_TOLERANCE: f64 = 1e-9;
+
+/// Whether rows spanning `covered_deg` of turn, one row's step `step_deg` apart, make a whole
+/// turn: within half a step of 360° (a real table's rate ripple and encoder put the row after a
+/// turn a fraction of a count short of or past 360°; a row is a sample of its step, so half a
+/// step is where the next row would belong to the next turn anyway).
+fn turn_is_whole(covered_deg: f64, step_deg: f64) -> bool {
+    covered_deg >= 360.0 * (1.0 - TURN_TOLERANCE) - 0.5 * step_deg
+}
 
 /// Where the headline σ of a carousel group comes from (`carousel.sigma_source`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -112,6 +121,21 @@ struct Block {
     last_raw_deg: Option<f64>,
     theta_deg: f64,
     step_deg: f64,
+    /// The block's first row (direction, time, rate), held until the second gives the step
+    /// its interval turned through.
+    held: Option<([f64; 3], f64, f64)>,
+}
+
+/// The mean direction over a row's interval from its mid-interval axis and the turn of one row:
+/// the horizontal part shortened by sinc(step/2).
+fn interval_direction(mut d: [f64; 3], step_deg: f64) -> [f64; 3] {
+    let half_step_rad = 0.5 * deg_to_rad(step_deg);
+    if half_step_rad > 0.0 {
+        let sinc = math::sin(half_step_rad) / half_step_rad;
+        d[0] *= sinc;
+        d[1] *= sinc;
+    }
+    d
 }
 
 /// A group being filled: its revolutions, the one in progress and its static dwells.
@@ -226,6 +250,7 @@ impl CarouselTracker {
                     last_raw_deg: sample.table_azimuth_deg,
                     theta_deg: theta,
                     step_deg: 0.0,
+                    held: None,
                 });
                 theta
             }
@@ -272,7 +297,8 @@ impl CarouselTracker {
                 .group
                 .insert(Group::new(sample, theta_deg, self.series)),
         };
-        if (theta_deg - group.rev_start_deg) * sign >= 360.0 * (1.0 - TURN_TOLERANCE) {
+        let step_deg = self.block.as_ref().map_or(0.0, |b| b.step_deg.abs());
+        if turn_is_whole((theta_deg - group.rev_start_deg) * sign, step_deg) {
             group.close_turn(sign);
             if group.revs.len() == 1 {
                 // The group before it in this block is final: this one has a whole turn.
@@ -294,10 +320,31 @@ impl CarouselTracker {
             theta_deg: wrap_360_deg(theta_deg),
             elevation_deg: sample.table_elevation_deg.unwrap_or(0.0),
         });
-        group
-            .current
-            .push(&axis, sample.time_s, sample.rate_dph)
-            .map_err(|e| err(format!("turning row: {e}")))?;
+        // A row is the mean rate over its interval (docs/log-format.md), during which the axis
+        // turned by one step: its mean direction is the mid-interval axis with the horizontal
+        // part shortened by sinc(step/2) (0.046 % at 6° a row; without it |g_h| and φ are
+        // biased, the azimuth is not). The block's first row waits for the second's step.
+        let held = self.block.as_mut().map(|b| &mut b.held);
+        if let Some(slot) =
+            held.filter(|h| h.is_none() && group.current.samples() == 0 && step_deg == 0.0)
+        {
+            *slot = Some((axis.unit_vector(), sample.time_s, sample.rate_dph));
+        } else {
+            if let Some((d, t, r)) = self.block.as_mut().and_then(|b| b.held.take()) {
+                group
+                    .current
+                    .push_direction(interval_direction(d, step_deg), t, r)
+                    .map_err(|e| err(format!("turning row: {e}")))?;
+            }
+            group
+                .current
+                .push_direction(
+                    interval_direction(axis.unit_vector(), step_deg),
+                    sample.time_s,
+                    sample.rate_dph,
+                )
+                .map_err(|e| err(format!("turning row: {e}")))?;
+        }
         group.last = (sample.time_s, theta_deg);
         group.lines[1] = sample.line;
         Ok(())
@@ -311,8 +358,12 @@ impl CarouselTracker {
         };
         let sign = self.rotation.rate_dps.signum();
         if let Some(g) = self.group.as_mut() {
+            if let Some((d, t, r)) = block.held {
+                // A block of one row: no step to correct by. Finite by the checks of `push`.
+                let _ = g.current.push_direction(d, t, r);
+            }
             let covered = (g.last.1 - g.rev_start_deg) * sign + block.step_deg.abs();
-            if g.current.samples() > 0 && covered >= 360.0 * (1.0 - TURN_TOLERANCE) {
+            if g.current.samples() > 0 && turn_is_whole(covered, block.step_deg.abs()) {
                 g.close_turn(sign);
             } else {
                 g.unused += g.current.samples();
@@ -553,12 +604,26 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
                 azimuth_sigma_deg: az_batch.or(h.azimuth_sigma_rad).map(rad_to_deg),
                 latitude_deg: uncorrected.map(rad_to_deg),
                 latitude_corrected_deg: e.k_ratio.and(h.latitude_rad).map(rad_to_deg),
-                latitude_sigma_deg: h.latitude_sigma_rad.map(rad_to_deg),
+                latitude_sigma_deg: match (az_batch, amp_batch) {
+                    (Some(_), Some(amp_sigma)) => {
+                        latitude_sigma_batch_rad(h, amp_sigma, &group.dwells, cyclogram, kappa)
+                            .or(h.latitude_sigma_rad)
+                    }
+                    _ => h.latitude_sigma_rad,
+                }
+                .map(rad_to_deg),
             }
         }
         None => Headline::empty(Estimator::Lsq(head_model).name()),
     };
-    if head.as_ref().is_some_and(|h| h.weak_horizontal) {
+    // Weak when the headline σ (batch means when there are enough turns) says so: the
+    // residuals' σ of a gyro with a large high-frequency ripple is not the azimuth's.
+    let weak = headline
+        .azimuth_sigma_deg
+        .map_or(head.as_ref().is_some_and(|h| h.weak_horizontal), |s| {
+            deg_to_rad(s) > WEAK_AZIMUTH_SIGMA_RAD
+        });
+    if weak {
         warnings.push(CycleWarning::WeakHorizontal);
     }
     let revolutions = group.revs.len() as u32;
@@ -663,6 +728,52 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
         headline,
         warnings,
     }
+}
+
+/// 1σ of the latitude when the azimuth's σ comes from batch means: the horizontal amplitude's
+/// σ from the scatter of the per-revolution amplitudes (`amplitude_sigma_dph`), and g_z's from
+/// the vertical dwells' own σ (`value_sigma_dph`, the reduction's batch means) through the
+/// least squares of (b_v, g_z) on those dwells; φ = atan2(g_z, |g_h|) propagated to first
+/// order. `None` without two vertical dwells of different sign that state their σ (then the
+/// residuals' σ stands).
+fn latitude_sigma_batch_rad(
+    head: &CarouselSolution,
+    amplitude_sigma_dph: f64,
+    dwells: &[DwellReport],
+    cyclogram: &Cyclogram,
+    kappa: f64,
+) -> Option<f64> {
+    if !head.has_vertical {
+        return None;
+    }
+    // Normal equations of rows [1, d_z/κ] with weights 1/σ².
+    let (mut n00, mut n01, mut n11) = (0.0, 0.0, 0.0);
+    let (mut up, mut down) = (false, false);
+    for d in dwells {
+        let position = &cyclogram.positions()[d.position];
+        if !is_vertical_deg(position.elevation_deg) {
+            continue;
+        }
+        let dz = position.axis().unit_vector()[2];
+        let sigma = d.value_sigma_dph.filter(|s| s.is_finite() && *s > 0.0)?;
+        let w = 1.0 / (sigma * sigma);
+        let h1 = dz / kappa;
+        n00 += w;
+        n01 += w * h1;
+        n11 += w * h1 * h1;
+        up |= dz > 0.0;
+        down |= dz < 0.0;
+    }
+    let det = n00 * n11 - n01 * n01;
+    if !(up && down && det > 0.0) {
+        return None;
+    }
+    let var_gz = n00 / det;
+    let [gx, gy, gz] = head.g_dph;
+    let gh = gx.hypot(gy);
+    let g2 = gh * gh + gz * gz;
+    let var = (gh * gh * var_gz + gz * gz * amplitude_sigma_dph * amplitude_sigma_dph) / (g2 * g2);
+    var.is_finite().then(|| var.sqrt())
 }
 
 impl Group {

@@ -1,6 +1,8 @@
 //! Carousel logs through the session: synthetic logs written straight from the ideal gyro of
-//! docs/method.md §2, rate = b + k·Ω·(cos φ cos e cos(A+θ) + sin φ sin e), and the expected
-//! numbers from that formula, not from the code.
+//! docs/method.md §2, rate = b + k·Ω·(cos φ cos e cos(A+θ) + sin φ sin e), each turning row the
+//! mean over its interval (the log contract: cos(A+θ) of the mid-interval θ times
+//! sinc(Δ/2) for a turn of Δ in the interval), and the expected numbers from that formula, not
+//! from the code.
 
 use gyrocompass_pipeline::carousel::CarouselSigmaSource;
 use gyrocompass_pipeline::cyclogram::Cyclogram;
@@ -24,7 +26,10 @@ struct Truth {
 }
 
 impl Truth {
-    fn rate(&self, t: f64, theta_deg: f64, e_deg: f64) -> f64 {
+    /// The mean rate of a row centred at `t`, θ during which the axis turns by `step_deg`.
+    fn rate(&self, t: f64, theta_deg: f64, e_deg: f64, step_deg: f64) -> f64 {
+        let half = 0.5 * step_deg.to_radians();
+        let sinc = if half == 0.0 { 1.0 } else { half.sin() / half };
         let (a, phi, th, e) = (
             self.a_deg.to_radians(),
             self.phi_deg.to_radians(),
@@ -33,7 +38,9 @@ impl Truth {
         );
         self.bias_dph
             + self.drift_dph_per_s * t
-            + self.k * OMEGA_DPH * (phi.cos() * e.cos() * (a + th).cos() + phi.sin() * e.sin())
+            + self.k
+                * OMEGA_DPH
+                * (phi.cos() * e.cos() * (a + th).cos() * sinc + phi.sin() * e.sin())
     }
 }
 
@@ -83,11 +90,13 @@ fn samples(truth: &Truth, log: &Log) -> Vec<Sample> {
     let rows = (log.turns * log.per_turn as f64).round() as usize;
     let mut out = Vec::new();
     let mut t = 100.0;
+    let step_deg = log.rate_dps * dt;
     let push = |out: &mut Vec<Sample>, t: f64, theta: f64, e: f64, position: Option<usize>| {
+        let turning = position == Some(rot);
         out.push(Sample {
             line: out.len() as u64 + 2,
             time_s: t,
-            rate_dph: truth.rate(t, theta, e),
+            rate_dph: truth.rate(t, theta, e, if turning { step_deg } else { 0.0 }),
             position,
             table_azimuth_deg: log.angle.then(|| theta.rem_euclid(360.0)),
             table_elevation_deg: log.angle.then_some(e),

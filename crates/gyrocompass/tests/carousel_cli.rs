@@ -111,7 +111,10 @@ fn dir(name: &str) -> PathBuf {
 
 /// Turns at 90 °/s sampled once a second: four rows a turn, at θ = 0, 90, 180, 270°, with rates
 /// −31, −45, −45, −31 °/h. By hand: G_x = (r(0) − r(180))/2 = 7, G_y = (r(90) − r(270))/2 = −7,
-/// so A = atan2(−G_y, G_x) = atan2(7, 7) = 45°, |g_h| = 7√2, and the bias is the mean, −38 °/h.
+/// so A = atan2(−G_y, G_x) = atan2(7, 7) = 45° and the bias is the mean, −38 °/h. A row is the
+/// mean rate over its interval (the log contract), a quarter turn here, so the Earth-rate
+/// components are those differences over sinc(45°) = sin(π/4)/(π/4) = 0.900316: G_x = 7.775,
+/// |g_h| = 7√2/0.900316 = 10.9956 °/h.
 fn write_log(d: &Path, turns: usize, angle: bool) -> PathBuf {
     let mut text = String::from(if angle {
         "time_s,rate_dph,position,table_azimuth_deg\n"
@@ -177,10 +180,12 @@ fn a_carousel_log_gives_the_azimuth_worked_out_by_hand() {
         assert_eq!((k.revolutions, k.revolutions_requested), (3, 3));
         assert_eq!((k.samples, k.samples_unused, k.dwells), (12, 0, 0));
         assert!((k.mean_rate_dps - 90.0).abs() < 1e-9);
-        let gh = 7.0 * 2f64.sqrt();
+        let quarter = std::f64::consts::FRAC_PI_4;
+        let g = 7.0 / (quarter.sin() / quarter);
+        let gh = g * 2f64.sqrt();
         assert!((k.amplitude_dph.unwrap() - gh).abs() < 1e-9);
-        assert!((k.iq_i_dph.unwrap() - 7.0).abs() < 1e-9);
-        assert!((k.iq_q_dph.unwrap() + 7.0).abs() < 1e-9);
+        assert!((k.iq_i_dph.unwrap() - g).abs() < 1e-9);
+        assert!((k.iq_q_dph.unwrap() + g).abs() < 1e-9);
         assert!((k.iq_azimuth_deg.unwrap() - 45.0).abs() < 1e-9);
         assert!((k.iq_amplitude_dph.unwrap() - gh).abs() < 1e-9);
         assert!(k.residual_sigma_dph.unwrap() < 1e-6);
@@ -230,7 +235,7 @@ fn revolutions_group_the_turns_and_the_table_shows_the_carousel_columns() {
     assert_eq!(
         cells,
         [
-            "1", "1", "yes", "45.000", "0.0000", "batch", "–", "–", "3", "90.000", "9.899",
+            "1", "1", "yes", "45.000", "0.0000", "batch", "–", "–", "3", "90.000", "10.996",
             "-38.000", "45.000"
         ],
         "{table}"

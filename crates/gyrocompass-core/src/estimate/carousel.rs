@@ -117,16 +117,32 @@ impl CarouselAccumulator {
     /// infinite time, rate or angle.
     #[inline]
     pub fn push(&mut self, axis: &Axis, time_s: f64, rate_dph: f64) -> Result<(), CoreError> {
-        if !(time_s.is_finite()
-            && rate_dph.is_finite()
-            && axis.theta_rad.is_finite()
-            && axis.elevation_rad.is_finite())
-        {
+        if !(axis.theta_rad.is_finite() && axis.elevation_rad.is_finite()) {
             return Err(CoreError::NonFinite {
                 index: self.samples as usize,
             });
         }
-        let d = axis.unit_vector();
+        self.push_direction(axis.unit_vector(), time_s, rate_dph)
+    }
+
+    /// Adds one sample whose sensing direction over its interval is `d` (table frame): e.g. a
+    /// rate averaged while the axis turned by Δ has the mean direction of its interval, the
+    /// horizontal components of the mid-interval axis times sinc(Δ/2).
+    ///
+    /// # Errors
+    /// [`CoreError::NonFinite`] for a NaN or infinite time, rate or direction.
+    #[inline]
+    pub fn push_direction(
+        &mut self,
+        d: [f64; 3],
+        time_s: f64,
+        rate_dph: f64,
+    ) -> Result<(), CoreError> {
+        if !(time_s.is_finite() && rate_dph.is_finite() && d.iter().all(|c| c.is_finite())) {
+            return Err(CoreError::NonFinite {
+                index: self.samples as usize,
+            });
+        }
         let t = (time_s - self.origin_s) / S_PER_H;
         let h = [1.0, t, t * t, d[0], d[1], d[2]];
         let y = rate_dph - self.offset_dph;
@@ -186,15 +202,24 @@ impl CarouselAccumulator {
         self.offset_dph
     }
 
-    /// I/Q demodulation of the turning samples (`None` with fewer than two samples).
+    /// I/Q demodulation of the turning samples (`None` with fewer than two samples or no
+    /// horizontal turn): I = Σ (r − r̄) d_x / Σ (d_x − d̄_x)², Q likewise with d_y, where d is each
+    /// sample's direction. For whole turns of unit directions Σ d_x² = N/2, the classical
+    /// I = (2/N) Σ r cos θ; for rows that are interval means (directions shortened by sinc) it
+    /// undoes the averaging as the least squares does.
     pub fn demodulate(&self) -> Option<Demodulation> {
         if self.samples < 2 {
             return None;
         }
         let n = self.samples as f64;
         let mean_y = self.rhs[0] / n;
-        let i_dph = 2.0 / n * (self.rhs[3] - mean_y * self.normal[0][3]);
-        let q_dph = 2.0 / n * (self.rhs[4] - mean_y * self.normal[0][4]);
+        let spread = |k: usize| self.normal[k][k] - self.normal[0][k] * self.normal[0][k] / n;
+        let (sx, sy) = (spread(3), spread(4));
+        if !(sx > 0.0 && sy > 0.0) {
+            return None;
+        }
+        let i_dph = (self.rhs[3] - mean_y * self.normal[0][3]) / sx;
+        let q_dph = (self.rhs[4] - mean_y * self.normal[0][4]) / sy;
         let g = [i_dph, q_dph, 0.0];
         Some(Demodulation {
             i_dph,
