@@ -300,11 +300,8 @@ impl McResult {
 /// 0.2 kB a run), and at a few thousand cycles per second a million runs take minutes.
 pub const MAX_RUNS: u64 = 1_000_000;
 
-/// Runs the Monte Carlo; `progress` is called once per finished run (from any thread).
-///
-/// # Errors
-/// [`AccuracyError::Invalid`] for zero runs, the first simulation or reduction error otherwise.
-pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, AccuracyError> {
+/// The model of one run: one power-on of one cycle, after checking the number of runs.
+fn one_cycle_model(config: &Config) -> Result<Model, AccuracyError> {
     if config.runs < 2 {
         return Err(AccuracyError::invalid("runs", "needs at least 2 runs"));
     }
@@ -320,9 +317,23 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
     model.campaign.cycles_per_run = 1;
     // Moves are integrated at the internal rate only for the rows of the move itself, which no
     // dwell uses and which draw no random numbers: one sub-step per row leaves every dwell row
-    // bit for bit the same (tested) and makes a cycle several times cheaper.
+    // bit for bit the same (tested) and makes a cycle several times cheaper. (A carousel's
+    // spin-up is such a move too: its rows carry no label.)
     model.output.internal_rate_hz = model.output.rate_hz;
     model.validate("model")?;
+    Ok(model)
+}
+
+/// Runs the Monte Carlo; `progress` is called once per finished run (from any thread). A
+/// carousel cyclogram goes to [`run_carousel`].
+///
+/// # Errors
+/// [`AccuracyError::Invalid`] for zero runs, the first simulation or reduction error otherwise.
+pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, AccuracyError> {
+    if config.cyclogram.is_carousel() {
+        return run_carousel(config, progress);
+    }
+    let model = one_cycle_model(config)?;
     let roles = estimators::paper_dwells(&config.cyclogram);
     let options = session_options(&config.cyclogram, &config.dwell);
     let az_true = model.site.azimuth_deg.to_radians();
@@ -367,6 +378,141 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
                 .collect())
         })
         .collect::<Result<_, AccuracyError>>()?;
+    Ok(summarise(config, per_run))
+}
+
+/// Records a simulated carousel cycle's rows as the samples a log of them gives (labels among
+/// the cyclogram's log labels, the rotation's `ROT` included; the encoder's θ and the elevation).
+struct RowRecorder {
+    labels: Vec<String>,
+    samples: Vec<Sample>,
+}
+
+impl Sink for RowRecorder {
+    fn begin_power_on(&mut self, _power_on: u32) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    fn row(&mut self, row: &Row<'_>) -> Result<(), SimError> {
+        let position = row
+            .label
+            .and_then(|label| self.labels.iter().position(|l| l == label));
+        self.samples.push(Sample {
+            line: self.samples.len() as u64 + 1,
+            time_s: row.time_s,
+            rate_dph: row.rate_dph,
+            position,
+            table_azimuth_deg: Some(row.table_azimuth_deg),
+            table_elevation_deg: Some(row.table_elevation_deg),
+            run: None,
+            temperature_c: None,
+            tilt: row.tilt,
+        });
+        Ok(())
+    }
+
+    fn end_power_on(&mut self) -> Result<(), SimError> {
+        Ok(())
+    }
+}
+
+/// The first group's headline azimuth and latitude of `samples` through a session with
+/// `options`, radians (`None` when the group could not be solved).
+fn carousel_headline(
+    samples: &[Sample],
+    options: &ProcessOptions,
+) -> Result<Option<(f64, Option<f64>)>, AccuracyError> {
+    let mut session = Session::new(options);
+    let mut events = Vec::new();
+    let mut layout = LogLayout::labelled();
+    layout.has_table_angles = true;
+    session.begin_source(
+        SourceInfo {
+            name: SIMULATED.into(),
+            layout,
+            position: PositionKind::Sequence,
+        },
+        &mut events,
+    )?;
+    for sample in samples {
+        session.push(sample, &mut events)?;
+        events.clear();
+    }
+    let report = session.finish()?;
+    Ok(report.cycles.first().and_then(|c| {
+        c.headline
+            .azimuth_deg
+            .map(|a| (a.to_radians(), c.headline.latitude_deg.map(f64::to_radians)))
+    }))
+}
+
+/// Monte Carlo of a carousel cyclogram: each run simulates one carousel cycle (spin-up, the
+/// turns, the static steps), records its rows, and solves them once per least-squares
+/// estimator through the same [`Session`] as `process` (docs/method.md §6.7); the errors are
+/// against the model's site, as for indexing. Only the `lsq-*` estimators apply.
+///
+/// # Errors
+/// [`AccuracyError::Invalid`] for a bad number of runs or an estimator that is not least
+/// squares; the first simulation or processing error otherwise.
+pub fn run_carousel(
+    config: &Config,
+    progress: &(dyn Fn() + Sync),
+) -> Result<McResult, AccuracyError> {
+    let model = one_cycle_model(config)?;
+    let options: Vec<ProcessOptions> = config
+        .estimators
+        .iter()
+        .map(|&kind| match kind {
+            Estimator::Lsq(m) => {
+                let mut o = session_options(&config.cyclogram, &config.dwell);
+                o.estimate.estimator = kind;
+                o.estimate.bias_model = m;
+                Ok(o)
+            }
+            other => Err(AccuracyError::invalid(
+                "estimators",
+                &format!(
+                    "a carousel is solved by the least-squares estimators (lsq-*) only, not {}",
+                    other.name()
+                ),
+            )),
+        })
+        .collect::<Result<_, _>>()?;
+    let az_true = model.site.azimuth_deg.to_radians();
+    let lat_true = model.site.latitude_deg.to_radians();
+    let labels = config.cyclogram.log_labels();
+    let per_run: Vec<RunErrors> = (0..config.runs)
+        .into_par_iter()
+        .map(|i| {
+            let mut recorder = RowRecorder {
+                labels: labels.clone(),
+                samples: Vec::new(),
+            };
+            gyrocompass_sim::simulate(
+                &model,
+                &config.cyclogram,
+                run_seed(config.seed, i),
+                &mut recorder,
+            )?;
+            progress();
+            options
+                .iter()
+                .map(|o| {
+                    Ok(carousel_headline(&recorder.samples, o)?.map(|(a, p)| {
+                        (
+                            estimators::azimuth_error_rad(a, az_true),
+                            p.map(|p| p - lat_true),
+                        )
+                    }))
+                })
+                .collect::<Result<Vec<_>, AccuracyError>>()
+        })
+        .collect::<Result<_, AccuracyError>>()?;
+    Ok(summarise(config, per_run))
+}
+
+/// The statistics of every estimator over the runs' errors.
+fn summarise(config: &Config, per_run: Vec<RunErrors>) -> McResult {
     let estimators = config
         .estimators
         .iter()
@@ -383,11 +529,11 @@ pub fn run(config: &Config, progress: &(dyn Fn() + Sync)) -> Result<McResult, Ac
             stats(kind.name(), &az, &lat)
         })
         .collect();
-    Ok(McResult {
+    McResult {
         runs: config.runs,
         seed: config.seed,
         estimators,
-    })
+    }
 }
 
 /// Mean, sample standard deviation, RMS and quantiles of |x| (q50, q95 by the nearest rank,

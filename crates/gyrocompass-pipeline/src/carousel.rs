@@ -626,6 +626,14 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
     if weak {
         warnings.push(CycleWarning::WeakHorizontal);
     }
+    if !dwells.is_empty()
+        && (head_model == BiasModel::Quadratic || e.bias_model == BiasModel::Quadratic)
+    {
+        warnings.push(CycleWarning::Estimator {
+            name: "carousel",
+            message: "quadratic: the static dwells share the turning rows' bias (no room for an offset of their own), so a bias seen only while turning (the table's rate through a misaligned axis) moves A and φ; const-hv and linear separate it".into(),
+        });
+    }
     let revolutions = group.revs.len() as u32;
     if revolutions < requested {
         warnings.push(CycleWarning::Estimator {

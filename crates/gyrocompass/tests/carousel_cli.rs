@@ -372,3 +372,137 @@ fn refusals_and_bad_input_are_one_line_with_the_right_exit_code() {
         "{err}"
     );
 }
+
+/// The simulator's carousel (`ideal`: no noise, no tilt, k_h = k_v = 1) through `process`: every
+/// group has its ten whole turns and gives the site of `truth.json` to float precision, which
+/// needs the rows' interval averaging undone (without it φ is 0.013° off, see method.md §6.7).
+#[test]
+fn the_simulated_ideal_carousel_comes_back_exactly() {
+    let d = dir("sim-ideal");
+    let out = d.join("sim");
+    let cyc = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/carousel.cyclogram.toml"
+    );
+    ok(&[
+        "simulate",
+        "--preset",
+        "ideal",
+        "--cyclogram",
+        cyc,
+        "--cycles",
+        "2",
+        "--force",
+        "-o",
+        s(&out),
+    ]);
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    logs.sort();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
+    let mut args = vec!["process"];
+    args.extend(logs.iter().map(|p| s(p)));
+    args.extend(["--cyclogram", cyc, "--format", "json"]);
+    let r: Report = serde_json::from_str(&ok(&args)).unwrap();
+    let rotations = truth["rotations"].as_array().unwrap();
+    assert_eq!(r.cycles.len(), rotations.len());
+    assert!(!r.cycles.is_empty());
+    for (c, t) in r.cycles.iter().zip(rotations) {
+        let k = c.carousel.as_ref().unwrap();
+        assert_eq!((k.revolutions, k.samples_unused, k.dwells), (10, 0, 2));
+        assert!(c.complete);
+        let a = c.headline.azimuth_deg.unwrap();
+        let phi = c.headline.latitude_deg.unwrap();
+        let a_true = t["effective_azimuth_deg"].as_f64().unwrap();
+        let phi_true = t["latitude_deg"].as_f64().unwrap();
+        assert!((a - a_true).abs() < 1e-9, "A {a} against {a_true}");
+        assert!((phi - phi_true).abs() < 1e-9, "φ {phi} against {phi_true}");
+    }
+}
+
+/// Monte Carlo of the example carousel on white noise (`ideal`, 0.05 °/√h): every least-squares
+/// estimator's scatter matches its prediction (`gyrocompass_accuracy::carousel::predict`) within
+/// four sampling σ of a standard deviation, σ/√(2(n − 1)), and its mean error is within four σ/√n
+/// of zero (white noise and an ideal table: no systematic error).
+#[test]
+fn montecarlo_of_a_carousel_matches_its_prediction() {
+    let cyc = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/carousel.cyclogram.toml"
+    );
+    let runs = 400.0_f64;
+    let out = ok(&[
+        "montecarlo",
+        "--preset",
+        "ideal",
+        "--arw",
+        "0.05",
+        "--cyclogram",
+        cyc,
+        "--runs",
+        "400",
+        "--seed",
+        "7",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let estimators = v["estimators"].as_array().unwrap();
+    let names: Vec<&str> = estimators
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["lsq-const", "lsq-const-hv", "lsq-linear", "lsq-quadratic"]
+    );
+    for e in estimators {
+        assert_eq!(e["runs_ok"].as_f64().unwrap(), runs);
+        for (std, pred, mean) in [
+            (
+                "azimuth_error_std_deg",
+                "predicted_azimuth_sigma_deg",
+                "azimuth_error_mean_deg",
+            ),
+            (
+                "latitude_error_std_deg",
+                "predicted_latitude_sigma_deg",
+                "latitude_error_mean_deg",
+            ),
+        ] {
+            let (s, p, m) = (
+                e[std].as_f64().unwrap(),
+                e[pred].as_f64().unwrap(),
+                e[mean].as_f64().unwrap(),
+            );
+            assert!(
+                (s - p).abs() < 4.0 * p / (2.0 * (runs - 1.0)).sqrt(),
+                "{}: {std} {s} against {p}",
+                e["name"]
+            );
+            assert!(m.abs() < 4.0 * p / runs.sqrt(), "{}: {mean} {m}", e["name"]);
+        }
+    }
+    let refused = fails(
+        &[
+            "montecarlo",
+            "--preset",
+            "ideal",
+            "--cyclogram",
+            cyc,
+            "--runs",
+            "10",
+            "--estimators",
+            "paper,lsq-const",
+        ],
+        2,
+    );
+    assert!(
+        refused.contains("least-squares estimators (lsq-*) only, not paper"),
+        "{refused}"
+    );
+}

@@ -257,7 +257,8 @@ pub struct CarouselSolution {
     pub bias_dph: f64,
     /// 1σ of the bias, °/h.
     pub bias_sigma_dph: Option<f64>,
-    /// Vertical bias (`ConstHv` with vertical dwells), °/h.
+    /// The static dwells' own bias, °/h: the vertical bias of `ConstHv` with vertical dwells;
+    /// under `Linear` with static dwells, the turning bias at mid-group plus the dwells' offset.
     pub bias_v_dph: Option<f64>,
     /// 1σ of the vertical bias, °/h.
     pub bias_v_sigma_dph: Option<f64>,
@@ -338,7 +339,13 @@ pub fn solve(
     } else {
         model
     };
-    let bias_unknowns = used_model.bias_unknowns();
+    // Under `Linear` the static dwells get an offset of their own (the free slot 2): a bias seen
+    // only while the table turns — its rate through a misaligned axis, θ̇·m, tens of °/h — would
+    // otherwise be fitted as drift between the turns and the dwells and move A and φ by degrees.
+    // `ConstHv` separates it through the vertical bias; `Const` and `Quadratic` (no free slot)
+    // share one bias, as their names say.
+    let static_offset = used_model == BiasModel::Linear && !dwells.is_empty();
+    let bias_unknowns = used_model.bias_unknowns() + usize::from(static_offset);
     let n_unknowns = bias_unknowns + if has_vertical { 3 } else { 2 };
     let n_obs = acc.samples + dwells.len() as u64;
     if n_obs < n_unknowns as u64 {
@@ -371,7 +378,10 @@ pub fn solve(
     let mut sum_w = acc.samples as f64;
     let (mut t_min, mut t_max) = (acc.t_min_s, acc.t_max_s);
     for d in dwells {
-        let h = dwell_row(d, used_model, kappa, acc.origin_s);
+        let mut h = dwell_row(d, used_model, kappa, acc.origin_s);
+        if static_offset {
+            h[2] = 1.0;
+        }
         let y = d.value_dph - acc.offset_dph;
         normal += h * h.transpose() * d.weight;
         rhs += h * (d.weight * y);
@@ -462,8 +472,16 @@ pub fn solve(
         amplitude_sigma_dph,
         bias_dph: bias + acc.offset_dph,
         bias_sigma_dph: bias_sigma,
-        bias_v_dph: split_hv.then(|| x[1] + acc.offset_dph),
-        bias_v_sigma_dph: split_hv.then(|| sigma_of(&[(1, 1.0)])).flatten(),
+        bias_v_dph: if static_offset {
+            Some(bias + x[2] + acc.offset_dph)
+        } else {
+            split_hv.then(|| x[1] + acc.offset_dph)
+        },
+        bias_v_sigma_dph: if static_offset {
+            sigma_of(&[(0, 1.0), (1, tau), (2, 1.0)])
+        } else {
+            split_hv.then(|| sigma_of(&[(1, 1.0)])).flatten()
+        },
         drift_dph_per_h: drift.filter(|_| polynomial),
         drift_sigma_dph_per_h: drift_sigma.filter(|_| polynomial),
         drift_quadratic_dph_per_h2: (used_model == BiasModel::Quadratic).then_some(x[2]),

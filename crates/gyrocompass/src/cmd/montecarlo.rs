@@ -27,6 +27,7 @@ use crate::exit::usage;
   gyrocompass montecarlo --preset ideal --arw 0.01 --runs 10000 --seed 1
   gyrocompass montecarlo --preset cvg43-paper --runs 2000 --estimators paper,lsq-linear,gls
   gyrocompass montecarlo --preset cvg43-paper --cyclogram designed.toml --estimators gls --format json
+  gyrocompass montecarlo --preset cvg43-paper --cyclogram examples/carousel.cyclogram.toml --runs 2000
 
 Each run is one cycle simulated from its own seed (derived from --seed and the run number), cut
 into dwells by label and reduced like `process` (--reduction, --settle), then solved by every
@@ -34,6 +35,11 @@ estimator. Results are the same for any number of threads. The noise flags overr
 preset's noise terms (--preset ideal --arw 0.01 is white noise only); the prediction and GLS
 use the model's noise (or --noise FILE). The azimuth truth is the model's; table tilt and
 misalignment show as a mean error, not as scatter.
+
+A carousel cyclogram (examples/carousel.cyclogram.toml) simulates one carousel cycle per run and
+solves its rows through `process`'s carousel mode with each least-squares estimator (lsq-*: the
+default list keeps those; naming another is a usage error); the prediction is the carousel's
+bound (`predict --cyclogram`).
 
 JSON: runs, seed, threads, elapsed_s, cycles_per_s, preset, cyclogram, latitude_deg,
 azimuth_deg, estimators[] {name, runs_ok, azimuth_error_mean_deg, azimuth_error_std_deg,
@@ -149,13 +155,32 @@ fn model_of(args: &MonteCarloArgs) -> anyhow::Result<Model> {
 /// Runs `montecarlo`.
 pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
     let model = model_of(&args)?;
-    let kinds = super::estimator_arg::parse_list("--estimators", &args.estimators)?;
+    let mut kinds = super::estimator_arg::parse_list("--estimators", &args.estimators)?;
     if args.runs < 2 {
         return Err(usage("--runs: needs at least 2"));
     }
     args.reduction.check()?;
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
-    cyclogram.require_indexing("montecarlo")?;
+    if cyclogram.is_carousel() {
+        // A carousel is solved by the least squares only (docs/method.md §6.7): the default list
+        // becomes its lsq-* entries; a list that names another estimator is refused.
+        let default = super::estimator_arg::ALL_NAMES
+            .split(',')
+            .collect::<Vec<_>>();
+        if args
+            .estimators
+            .iter()
+            .map(|s| s.trim())
+            .eq(default.iter().copied())
+        {
+            kinds.retain(|k| matches!(k, Estimator::Lsq(_)));
+        } else if let Some(k) = kinds.iter().find(|k| !matches!(k, Estimator::Lsq(_))) {
+            return Err(usage(format!(
+                "--estimators: a carousel cyclogram is solved by the least-squares estimators (lsq-*) only, not {}",
+                k.name()
+            )));
+        }
+    }
     let noise = match &args.noise.noise {
         Some(_) => args.noise.apply(NoiseModel::default())?,
         None => NoiseModel::from_sim_model(&model),
@@ -172,18 +197,27 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         scale_h: model.sensor.scale_h,
         scale_v: model.sensor.scale_v,
     };
-    let setup =
-        Setup::new(&cyclogram, &noise, &options).and_then(|s| s.with_tilt_noise(&noise, &geometry));
+    // A carousel has no indexing schedule to set up (and no gls: refused above).
+    let setup = (!cyclogram.is_carousel()).then(|| {
+        Setup::new(&cyclogram, &noise, &options).and_then(|s| s.with_tilt_noise(&noise, &geometry))
+    });
     let setup = match (setup, kinds.contains(&Estimator::Gls)) {
-        (Ok(s), _) => Some(s),
-        (Err(e), true) => {
+        (None, _) => None,
+        (Some(Ok(s)), _) => Some(s),
+        (Some(Err(e)), true) => {
             return Err(usage(format!(
                 "--estimators gls needs a noise model with a white term (--arw): {e}"
             )))
         }
-        (Err(_), false) => None,
+        (Some(Err(_)), false) => None,
     };
-    let prediction = setup.as_ref().map(|s| s.prediction(&geometry));
+    let prediction = if cyclogram.is_carousel() {
+        gyrocompass_accuracy::carousel::predict(&cyclogram, &noise, &geometry, &options)
+            .ok()
+            .map(|p| p.prediction)
+    } else {
+        setup.as_ref().map(|s| s.prediction(&geometry))
+    };
     let config = Config {
         model: model.clone(),
         cyclogram: cyclogram.clone(),
