@@ -145,6 +145,39 @@ fn write_cyclogram(d: &Path) -> PathBuf {
     path
 }
 
+/// The example carousel cyclogram.
+const EXAMPLE_CAROUSEL: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../examples/carousel.cyclogram.toml"
+);
+
+/// Simulates two cycles of the example carousel with `preset` into `d/sim` (`extra` flags
+/// added); returns the directory and its logs, sorted.
+fn simulate_example(d: &Path, preset: &str, extra: &[&str]) -> (PathBuf, Vec<PathBuf>) {
+    let out = d.join("sim");
+    let mut args = vec![
+        "simulate",
+        "--preset",
+        preset,
+        "--cyclogram",
+        EXAMPLE_CAROUSEL,
+        "--cycles",
+        "2",
+        "--force",
+        "-o",
+        s(&out),
+    ];
+    args.extend_from_slice(extra);
+    ok(&args);
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    logs.sort();
+    (out, logs)
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -311,19 +344,6 @@ fn refusals_and_bad_input_are_one_line_with_the_right_exit_code() {
         2,
     );
     assert!(err.contains("segmented by its position labels"), "{err}");
-    let plots = d.join("plots");
-    let err = fails(
-        &[
-            "process",
-            s(&log),
-            "--cyclogram",
-            s(&cyc),
-            "--plot",
-            s(&plots),
-        ],
-        2,
-    );
-    assert!(err.contains("--plot does not draw a carousel"), "{err}");
     // calibrate and report still refuse a carousel in one line.
     for (cmd, out) in [("calibrate", "cal.toml"), ("report", "report.html")] {
         let out = d.join(out);
@@ -379,29 +399,8 @@ fn refusals_and_bad_input_are_one_line_with_the_right_exit_code() {
 #[test]
 fn the_simulated_ideal_carousel_comes_back_exactly() {
     let d = dir("sim-ideal");
-    let out = d.join("sim");
-    let cyc = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/carousel.cyclogram.toml"
-    );
-    ok(&[
-        "simulate",
-        "--preset",
-        "ideal",
-        "--cyclogram",
-        cyc,
-        "--cycles",
-        "2",
-        "--force",
-        "-o",
-        s(&out),
-    ]);
-    let mut logs: Vec<PathBuf> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
-        .collect();
-    logs.sort();
+    let cyc = EXAMPLE_CAROUSEL;
+    let (out, logs) = simulate_example(&d, "ideal", &[]);
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
     let mut args = vec!["process"];
@@ -430,10 +429,7 @@ fn the_simulated_ideal_carousel_comes_back_exactly() {
 /// of zero (white noise and an ideal table: no systematic error).
 #[test]
 fn montecarlo_of_a_carousel_matches_its_prediction() {
-    let cyc = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/carousel.cyclogram.toml"
-    );
+    let cyc = EXAMPLE_CAROUSEL;
     let runs = 400.0_f64;
     let out = ok(&[
         "montecarlo",
@@ -505,4 +501,33 @@ fn montecarlo_of_a_carousel_matches_its_prediction() {
         refused.contains("least-squares estimators (lsq-*) only, not paper"),
         "{refused}"
     );
+}
+
+/// `process --plot` on a simulated carousel draws each chosen group's rate against table angle
+/// with its fitted sinusoid, beside the campaign figures and the static dwells'.
+#[test]
+fn plot_draws_the_rate_against_the_table_angle() {
+    let d = dir("plot");
+    let cyc = EXAMPLE_CAROUSEL;
+    let (_, logs) = simulate_example(&d, "tactical-cvg", &["--single-file"]);
+    let log = &logs[0];
+    let plots = d.join("plots");
+    ok(&[
+        "process",
+        s(log),
+        "--cyclogram",
+        cyc,
+        "--plot",
+        s(&plots),
+        "--plot-format",
+        "svg",
+    ]);
+    let svg = std::fs::read_to_string(plots.join("carousel-s1-c1.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") || svg.starts_with("<?xml"),
+        "{}",
+        &svg[..80]
+    );
+    assert!(svg.contains("axis north"), "the maximum θ = −A is marked");
+    assert!(plots.join("campaign-azimuth.svg").exists());
 }

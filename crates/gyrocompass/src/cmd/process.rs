@@ -34,7 +34,8 @@ pub enum ProcessFormat {
 PLOTS (--plot DIR): campaign-azimuth, campaign-latitude, campaign-bias, campaign-scale (per cycle
 with 1σ, series means and bands), and for --plot-cycles cycles cycle-sS-cC (time series, dwells
 shaded, full range and a zoom with the moving average) and dwell-sS-cC-NN-LABEL (raw and
-pre-averaged); as .svg and .png (--plot-format).
+pre-averaged); for a carousel log also carousel-sS-cC (rate against table angle in 5° bins,
+with the fitted sinusoid and its maximum at θ = −A); as .svg and .png (--plot-format).
 
 JSON fields (docs/output.md): cycles[] {series, index, start_s, end_s, complete, dwells[],
 azimuth_deg, azimuth_sigma_deg, latitude_deg, latitude_corrected_deg, latitude_sigma_deg,
@@ -78,11 +79,6 @@ pub fn run(mut args: ProcessArgs) -> anyhow::Result<()> {
     args.scale_ratio.apply_to(&mut args.pipeline);
     args.pipeline.allow_carousel = true;
     args.pipeline.revolutions = args.revolutions;
-    if args.plot.is_some() && args.pipeline.to_options()?.cyclogram.is_carousel() {
-        return Err(crate::exit::usage(
-            "--plot does not draw a carousel (continuous rotation) log yet",
-        ));
-    }
     let (report, inputs) = args.pipeline.run(args.plot.is_some())?;
     if let Some(dir) = &args.plot {
         let options = args.pipeline.to_options()?;

@@ -17,8 +17,8 @@ use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
 use gyrocompass_pipeline::source::TiltColumns;
 use gyrocompass_pipeline::tilt::CycleTilt;
 use gyrocompass_plot::{
-    CampaignChart, CampaignPoint, CampaignSet, CycleSeries, DwellDetail, DwellSpan, Plot,
-    Reference, SeriesBand, TiltChart, TiltDwell,
+    AngleBins, CampaignChart, CampaignPoint, CampaignSet, CarouselPlot, CycleSeries, DwellDetail,
+    DwellSpan, Plot, Reference, SeriesBand, Sinusoid, TiltChart, TiltDwell,
 };
 
 /// Options of the plots of a run.
@@ -70,6 +70,7 @@ pub fn run_plots(
     let mut plots = campaign_plots(report, options);
     plots.extend(tilt_plot(report, options));
     let chosen = choose_cycles(report, args.plot_cycles);
+    plots.extend(carousel_plots(report, logs, options, &chosen)?);
     let samples = reread_cycles(report, logs, options, &chosen)?;
     for (ci, samples) in chosen.iter().zip(samples) {
         let c = &report.cycles[*ci];
@@ -169,7 +170,7 @@ fn reread_cycles(
     for (file, ranges) in by_file {
         let Some(path) = logs.get(file) else { continue };
         let last = ranges.iter().map(|r| r.2).max().unwrap_or(0);
-        let mut reader = LogReader::open(path, options.cyclogram.labels(), &options.log)?;
+        let mut reader = LogReader::open(path, &options.cyclogram.log_labels(), &options.log)?;
         while let Some(s) = reader.next_sample()? {
             if s.line > last {
                 break;
@@ -182,6 +183,70 @@ fn reread_cycles(
         }
     }
     Ok(out)
+}
+
+/// Angle bins of a carousel figure: 5° each, 72 around the turn.
+const CAROUSEL_BINS: usize = 72;
+
+/// For a carousel log, each chosen group's rate against the table angle, binned, with the
+/// fitted sinusoid (offset = the group's bias, I/Q of its demodulation) and its maximum at
+/// θ = −A. The turning rows are re-read from the group's start to its end: θ from the angle
+/// column unwrapped, or from the declared rate from the group's first row (a whole turn after
+/// the block's start, so the phase is the rotation's `start_deg`).
+fn carousel_plots(
+    report: &ProcessReport,
+    logs: &[PathBuf],
+    options: &ProcessOptions,
+    chosen: &[usize],
+) -> anyhow::Result<Vec<NamedPlot>> {
+    let (Some(rotation), Some(rot)) = (
+        options.cyclogram.rotation(),
+        options.cyclogram.rotation_index(),
+    ) else {
+        return Ok(Vec::new());
+    };
+    let mut plots = Vec::new();
+    for &ci in chosen {
+        let c = &report.cycles[ci];
+        let (Some(k), Some(file)) = (c.carousel.as_ref(), file_of(report, c)) else {
+            continue;
+        };
+        let (Some(i), Some(q), Some(path)) = (k.iq_i_dph, k.iq_q_dph, logs.get(file)) else {
+            continue;
+        };
+        let mut bins = AngleBins::new(CAROUSEL_BINS)?;
+        let mut reader = LogReader::open(path, &options.cyclogram.log_labels(), &options.log)?;
+        while let Some(s) = reader.next_sample()? {
+            if s.time_s > c.end_s {
+                break;
+            }
+            let turning = s.position == Some(rot) || !reader.layout().has_position;
+            if s.time_s < c.start_s || !turning {
+                continue;
+            }
+            let theta = s
+                .table_azimuth_deg
+                .unwrap_or(rotation.start_deg + k.mean_rate_dps * (s.time_s - c.start_s));
+            bins.push(theta, s.rate_dph);
+        }
+        let fit = Sinusoid::from_iq(k.bias_dph.unwrap_or(0.0), i, q);
+        let name = format!("series {}, group {}", c.series, c.index);
+        plots.push(NamedPlot {
+            stem: format!("carousel-s{}-c{}", c.series, c.index),
+            caption: format!(
+                "{name}: rate against table angle over {} turns, 5° bins, with the fitted sinusoid",
+                k.revolutions
+            ),
+            group: PlotGroup::Cycle,
+            plot: Plot::Carousel(CarouselPlot {
+                title: format!("Rate against table angle — {name}"),
+                bins: bins.bins(),
+                bin_width_deg: 360.0 / CAROUSEL_BINS as f64,
+                fit,
+            }),
+        });
+    }
+    Ok(plots)
 }
 
 /// A cycle's time series figure, times from the cycle's first sample (as the paper's Fig. 3).
