@@ -64,15 +64,20 @@ pub fn non_negative(value: f64, what: &str) -> Result<f64> {
     }
 }
 
-/// The cyclogram of a path argument, or the paper's.
+/// The cyclogram of a path argument, or the paper's; a carousel (`rotation`) is refused.
 pub fn cyclogram(value: Option<&Bound<'_, PyAny>>) -> Result<Cyclogram> {
+    let c = any_cyclogram(value)?;
+    c.require_indexing("this function").map_err(Error::data)?;
+    Ok(c)
+}
+
+/// The cyclogram of a path argument, or the paper's, indexing or carousel.
+pub fn any_cyclogram(value: Option<&Bound<'_, PyAny>>) -> Result<Cyclogram> {
     match value {
         Some(p) => {
             let path = path_of(p, "cyclogram")?;
             check_input(&path)?;
-            let c = Cyclogram::from_path(&path).map_err(Error::data)?;
-            c.require_indexing("this function").map_err(Error::data)?;
-            Ok(c)
+            Cyclogram::from_path(&path).map_err(Error::data)
         }
         None => Ok(Cyclogram::paper()),
     }

@@ -220,19 +220,20 @@ fn run_session(
     if let Some(gls) = gls {
         session = session.with_estimator(gls);
     }
+    let labels = options.cyclogram.log_labels();
     for (i, input) in inputs.iter().enumerate() {
         let mut reader;
         let mut arrays;
         let inner: &mut dyn SampleSource = match input {
             Prepared::Path(path) => {
-                reader = LogReader::open(path, options.cyclogram.labels(), &options.log)?;
+                reader = LogReader::open(path, &labels, &options.log)?;
                 &mut reader
             }
             Prepared::Columns(columns) => {
                 arrays = ArraySource::new(
                     &array_name(i, inputs.len()),
                     *columns,
-                    options.cyclogram.labels(),
+                    &labels,
                     options.log.rate_scale,
                     options.log.lenient,
                 )?;
@@ -353,7 +354,8 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
         }
         (None, None) => (None, None),
     };
-    let cyclogram = crate::args::cyclogram(a.cyclogram)?;
+    // A carousel cyclogram is processed as `process` processes it (docs/method.md §6.7).
+    let cyclogram = crate::args::any_cyclogram(a.cyclogram)?;
     let bias_model = choice(
         a.bias_model,
         "bias_model",
@@ -380,7 +382,15 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
         }),
         (false, None) => None,
     };
-    if estimator == Estimator::Paper && !PaperRoles::of(&cyclogram).has_horizontal() {
+    if cyclogram.is_carousel() && estimator.info().needs_noise {
+        return Err(Error::usage(
+            "estimator=\"gls\" does not handle a carousel (continuous rotation): its headline is the carousel least squares with bias_model",
+        ));
+    }
+    if estimator == Estimator::Paper
+        && !cyclogram.is_carousel()
+        && !PaperRoles::of(&cyclogram).has_horizontal()
+    {
         return Err(Error::usage(format!(
             "the cyclogram {:?} has no positions at 0, 90, 180 and 270 degrees for the paper's estimator: use estimator=\"lsq-const-hv\" (or another lsq-*)",
             cyclogram.name()

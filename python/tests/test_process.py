@@ -182,3 +182,21 @@ def test_half_a_tilt_pair_is_the_cli_error(cli, tmp_path):
     with pytest.raises(ValueError) as e:
         g.process(frame)
     assert str(e.value) == message.replace(str(path), "arrays")
+
+
+def test_a_carousel_log_gives_the_cli_document(cli, tmp_path, monkeypatch):
+    """A carousel (continuous rotation) goes through `process`'s carousel mode, as the CLI's."""
+    carousel = ROOT / "examples" / "carousel.cyclogram.toml"
+    r = cli.run(
+        "simulate", "--preset", "tactical-cvg", "--cyclogram", carousel, "--cycles", "2",
+        "-o", tmp_path,
+    )
+    assert r.returncode == 0, r.stderr
+    monkeypatch.chdir(tmp_path)
+    logs = sorted(p.name for p in tmp_path.glob("power-on-*.csv"))
+    expected = cli.json("process", *logs, "--cyclogram", carousel, cwd=tmp_path)
+    got = g.process(logs, cyclogram=carousel)
+    assert got == expected
+    assert all(c["carousel"]["revolutions"] == 10 for c in got["cycles"])
+    with pytest.raises(TypeError, match="carousel"):
+        g.process(logs, cyclogram=carousel, estimator="gls", noise=ROOT / "examples" / "cvg43-paper.noise.toml")

@@ -902,8 +902,8 @@ mod tests {
         let c = carousel(2.0, 0.0, 5, "");
         let g = geometry(40.0, 33.0);
         let q = 0.36;
-        let t = 900.0;
-        let closed = (2.0 * q / t as f64).sqrt() / (earth_rate_dph() * 40f64.to_radians().cos());
+        let t: f64 = 900.0;
+        let closed = (2.0 * q / t).sqrt() / (earth_rate_dph() * 40f64.to_radians().cos());
         assert!((closed.to_degrees() - 0.14065).abs() < 5e-5);
         for (bin_deg, delta_deg) in [(2.0, 2.0), (5.0, 4.0), (20.0, 20.0)] {
             let delta = f64::to_radians(delta_deg) / 2.0;
