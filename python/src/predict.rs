@@ -1,5 +1,6 @@
 //! `predict`: `gyrocompass predict --format json`.
 
+use gyrocompass_accuracy::carousel::{self, PredictDocument};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{self as prediction_of, Geometry, PredictReport};
 use gyrocompass_accuracy::schedule::ScheduleOptions;
@@ -54,7 +55,7 @@ fn noise(
 ///         noise terms (``--arw``, ``--bias-instability``, ``--rrw``, ``--drift``), over
 ///         ``noise``: a noise file (TOML or ``allan --fit`` JSON) or the dict of
 ///         :func:`allan_fit`.
-///     cyclogram: a cyclogram TOML file (default: the paper's).
+///     cyclogram: a cyclogram TOML file (default: the paper's); a carousel gets its bound and `carousel`.
 ///     scale_h, scale_v: scale factors k_h, k_v.
 ///     rate_hz: output sample rate, Hz.
 ///     reduction: ``"mean"`` or ``"paper"``; preaverage_s, settle_s as the CLI's.
@@ -114,7 +115,8 @@ pub fn predict<'py>(
         "reduction",
         &[("mean", Reduction::Mean), ("paper", Reduction::Paper)],
     )?;
-    let cyclogram = crate::args::cyclogram(cyclogram)?;
+    // A carousel cyclogram gets its bound as `predict --cyclogram` gives it (default bins).
+    let cyclogram = crate::args::any_cyclogram(cyclogram)?;
     let options = ScheduleOptions {
         rate_hz,
         reduction,
@@ -122,9 +124,19 @@ pub fn predict<'py>(
         settle_cut_s: settle_s,
         ..ScheduleOptions::default()
     };
-    let prediction = py
-        .detach(|| prediction_of::predict(&cyclogram, &noise, &geometry, &options))
+    let (prediction, rotation) = py
+        .detach(|| {
+            if cyclogram.is_carousel() {
+                carousel::predict(&cyclogram, &noise, &geometry, &options)
+                    .map(|c| (c.prediction, Some(c.carousel)))
+            } else {
+                prediction_of::predict(&cyclogram, &noise, &geometry, &options).map(|p| (p, None))
+            }
+        })
         .map_err(Error::data)?;
-    let report = PredictReport::new(&cyclogram, &noise, &geometry, &options, &prediction);
-    Ok(crate::errors::to_python(py, &report)?)
+    let document = PredictDocument {
+        report: PredictReport::new(&cyclogram, &noise, &geometry, &options, &prediction),
+        carousel: rotation.as_ref(),
+    };
+    Ok(crate::errors::to_python(py, &document)?)
 }

@@ -28,6 +28,17 @@ def test_prediction_is_the_cli_document(cli, options, flags):
     assert g.predict(50.429, **options) == cli.json("predict", "--latitude", "50.429", *flags)
 
 
+def test_a_carousel_is_the_cli_document(cli, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    carousel = "examples/carousel.cyclogram.toml"
+    flags = ["--arw", "0.01", "--bias-instability", "0.05", "--cyclogram", carousel]
+    got = g.predict(
+        50.429, arw_deg_per_sqrt_h=0.01, bias_instability_dph=0.05, cyclogram=carousel
+    )
+    assert got == cli.json("predict", "--latitude", "50.429", *flags)
+    assert got["carousel"]["revolutions"] == 10
+
+
 def test_noise_from_a_file_or_from_allan_fit(cli, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
     expected = cli.json("predict", "--latitude", "50.429", "--noise", "examples/cvg43-paper.noise.toml",

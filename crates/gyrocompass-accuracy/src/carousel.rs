@@ -596,6 +596,18 @@ pub struct CarouselPrediction {
     pub carousel: CarouselInfo,
 }
 
+/// The document of `predict --format json` (and of the Python `predict`): the indexing
+/// report's fields, and `carousel` for a carousel cyclogram.
+#[derive(Debug, Serialize)]
+pub struct PredictDocument<'a> {
+    /// The prediction's fields, as for an indexing cyclogram.
+    #[serde(flatten)]
+    pub report: crate::predict::PredictReport<'a>,
+    /// The rotation, for a carousel cyclogram.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub carousel: Option<&'a CarouselInfo>,
+}
+
 /// Predicts the bound and the estimators' σ of the carousel `cyclogram` (with the default
 /// bins): the function whose σ Monte Carlo compares its scatter with.
 ///

@@ -8,7 +8,6 @@ use clap::Args;
 use gyrocompass_accuracy::carousel::{self, CarouselInfo};
 use gyrocompass_accuracy::noise::NoiseModel;
 use gyrocompass_accuracy::predict::{self, Geometry, Prediction};
-use serde::Serialize;
 
 use super::accuracy_args::{cell, FormatArg, NoiseArgs, ReductionArgs};
 use super::model_args::PlanSiteArgs;
@@ -116,7 +115,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
                     predict::PredictReport::new(&cyclogram, &noise, &geometry, &options, &p);
                 serde_json::to_writer_pretty(
                     &mut *out,
-                    &Document {
+                    &carousel::PredictDocument {
                         report,
                         carousel: rotation.as_ref(),
                     },
@@ -154,15 +153,6 @@ pub fn run(args: PredictArgs) -> anyhow::Result<()> {
         }
         Ok(())
     })
-}
-
-/// The JSON document: the indexing report's fields, and `carousel` for a carousel cyclogram.
-#[derive(Serialize)]
-struct Document<'a> {
-    #[serde(flatten)]
-    report: predict::PredictReport<'a>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    carousel: Option<&'a CarouselInfo>,
 }
 
 fn write_table(
