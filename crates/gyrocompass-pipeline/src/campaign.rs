@@ -214,6 +214,37 @@ fn round_sig(x: f64) -> f64 {
 /// One quantity of every cycle: (series, cycle, value, the cycle's own 1σ).
 type Values = Vec<(usize, usize, f64, Option<f64>)>;
 
+/// The statistics of each series of `cycles` (in order, `series` set) and of all of them, of the
+/// headline `estimator`; `known_latitude_deg` as in [`StatsAccumulator::finish`].
+pub fn series_and_summary(
+    cycles: &[CycleReport],
+    estimator: &'static str,
+    known_latitude_deg: Option<f64>,
+) -> (Vec<CampaignStats>, CampaignStats) {
+    let mut all = StatsAccumulator::default();
+    let mut per_series: Vec<(usize, StatsAccumulator)> = Vec::new();
+    for c in cycles {
+        all.push(c);
+        match per_series.last_mut() {
+            Some((s, acc)) if *s == c.series => acc.push(c),
+            _ => {
+                let mut acc = StatsAccumulator::default();
+                acc.push(c);
+                per_series.push((c.series, acc));
+            }
+        }
+    }
+    let series = per_series
+        .into_iter()
+        .map(|(s, acc)| {
+            let mut st = acc.finish(estimator, known_latitude_deg);
+            st.series = Some(s);
+            st
+        })
+        .collect();
+    (series, all.finish(estimator, known_latitude_deg))
+}
+
 /// The cycles far from the campaign's robust centre, quantity by quantity, in the order of the
 /// cycles within each quantity. Nothing with fewer than [`CYCLE_OUTLIER_MIN_CYCLES`] values.
 pub fn cycle_outliers(cycles: &[CycleReport]) -> Vec<CycleOutlier> {

@@ -165,6 +165,8 @@ pub(crate) struct Group {
 #[derive(Debug)]
 pub(crate) struct CarouselTracker {
     rotation: Rotation,
+    /// The sensing axis from the encoder's θ, degrees ([`Cyclogram::axis_offset_deg`]).
+    axis_offset_deg: f64,
     rot_index: usize,
     every_row: bool,
     block: Option<Block>,
@@ -181,6 +183,7 @@ impl CarouselTracker {
     pub(crate) fn new(cyclogram: &Cyclogram) -> Option<Self> {
         Some(Self {
             rotation: cyclogram.rotation()?.clone(),
+            axis_offset_deg: cyclogram.axis_offset_deg(),
             rot_index: cyclogram.rotation_index()?,
             every_row: false,
             block: None,
@@ -317,7 +320,7 @@ impl CarouselTracker {
             return Ok(());
         };
         let axis = Axis::from_deg(AxisDeg {
-            theta_deg: wrap_360_deg(theta_deg),
+            theta_deg: wrap_360_deg(theta_deg + self.axis_offset_deg),
             elevation_deg: sample.table_elevation_deg.unwrap_or(0.0),
         });
         // A row is the mean rate over its interval (docs/log-format.md), during which the axis
@@ -734,6 +737,7 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
         tilt: None,
         carousel: Some(carousel),
         headline,
+        channels: None,
         warnings,
     }
 }

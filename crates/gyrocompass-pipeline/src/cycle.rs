@@ -379,6 +379,10 @@ pub struct CycleReport {
     pub carousel: Option<crate::carousel::CarouselReport>,
     /// The headline estimator's numbers.
     pub headline: Headline,
+    /// Each rate column's headline in a two-column run (`--rate-column X,Y`; the headline above
+    /// is then their combination; not in the JSON otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub channels: Option<Vec<crate::channels::ChannelHeadline>>,
     /// Quality warnings (weak signal, estimator failures), written as their text.
     pub warnings: Vec<CycleWarning>,
 }
@@ -589,6 +593,7 @@ pub fn estimate_cycle(
         tilt,
         carousel: None,
         headline: Headline::empty(estimator.name()),
+        channels: None,
         warnings,
     };
     match estimator.headline(&report, process) {

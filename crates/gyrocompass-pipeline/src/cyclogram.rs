@@ -251,6 +251,8 @@ pub struct Cyclogram {
     steps: Vec<Step>,
     move_s: MoveTime,
     rotation: Option<Rotation>,
+    /// A carousel's sensing axis from the encoder's θ, degrees (0; 90 for [`Cyclogram::second_axis`]).
+    axis_offset_deg: f64,
 }
 
 /// Most steps in one cycle's sequence: a cyclogram is a plan for a table, not a data file, and
@@ -448,6 +450,7 @@ impl Cyclogram {
             steps,
             move_s: file.move_s,
             rotation: file.rotation,
+            axis_offset_deg: 0.0,
         })
     }
 
@@ -577,6 +580,28 @@ impl Cyclogram {
             ..rotation.clone()
         });
         Ok(out)
+    }
+
+    /// The cyclogram as a second gyro sees it: a horizontal axis 90° clockwise of this one's
+    /// horizontal direction, on the same mount (`process --rate-column X,Y`, docs/log-format.md).
+    /// Every position becomes horizontal at θ + 90° (the tilt that brings the first axis up or
+    /// down turns about the second, which stays level), and a carousel's axis is the encoder's
+    /// θ + 90°. The labels, steps and rotation are the same, so the same log segments alike.
+    pub fn second_axis(&self) -> Self {
+        let mut c = self.clone();
+        for p in &mut c.positions {
+            p.theta_deg = gyrocompass_core::math::wrap_360_deg(p.theta_deg + 90.0);
+            p.elevation_deg = 0.0;
+        }
+        c.axis_offset_deg += 90.0;
+        c.name = format!("{} (second axis)", self.name);
+        c
+    }
+
+    /// A carousel's sensing axis from the encoder's θ, degrees (0 but for
+    /// [`Cyclogram::second_axis`]).
+    pub fn axis_offset_deg(&self) -> f64 {
+        self.axis_offset_deg
     }
 
     /// Index of a label, if it is one of this cyclogram's positions.

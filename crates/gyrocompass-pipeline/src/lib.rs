@@ -15,6 +15,7 @@ pub mod source;
 pub use error::{InputError, InputErrorKind, Location};
 pub mod campaign;
 pub mod carousel;
+pub mod channels;
 pub mod cycle;
 pub mod dwell;
 pub mod estimator;

@@ -173,6 +173,10 @@ pub struct ProcessReport {
     pub summary: CampaignStats,
     /// Campaign-level warnings (out-of-order dwells in lenient mode, incomplete cycles ...).
     pub warnings: Vec<String>,
+    /// The two rate columns of a two-column run (`--rate-column X,Y`), first and second axis;
+    /// not in the JSON otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub channels: Option<Vec<String>>,
     /// What was read.
     pub input: InputReport,
 }

@@ -15,7 +15,9 @@ use std::fmt;
 
 use gyrocompass_core::estimate::least_squares::BiasModel;
 
-use crate::campaign::{cycle_outliers, CampaignStats, CycleOutlier, StatsAccumulator};
+use crate::campaign::{
+    cycle_outliers, series_and_summary, CampaignStats, CycleOutlier, StatsAccumulator,
+};
 use crate::carousel::{estimate_group, CarouselTracker, Group};
 use crate::cycle::{
     estimate_cycle, CycleAssembler, CycleDwells, CycleReport, EstimateOptions, Estimator,
@@ -760,8 +762,6 @@ fn build_report(
         return Err(time_unit_error_hint(opts, parts.last_min_interval_s, e));
     }
     let known = opts.estimate.latitude_deg;
-    let mut all = StatsAccumulator::default();
-    let mut per_series: Vec<(usize, StatsAccumulator)> = Vec::new();
     let mut warnings = parts.warnings;
     warnings.extend(time_unit_hint(
         opts,
@@ -780,15 +780,6 @@ fn build_report(
         ));
     }
     for c in &parts.cycles {
-        all.push(c);
-        match per_series.last_mut() {
-            Some((s, acc)) if *s == c.series => acc.push(c),
-            _ => {
-                let mut acc = StatsAccumulator::default();
-                acc.push(c);
-                per_series.push((c.series, acc));
-            }
-        }
         if !c.complete {
             warnings.push(
                 Warning::IncompleteCycle {
@@ -806,15 +797,12 @@ fn build_report(
             .into_iter()
             .map(|o| Warning::CycleOutlier(o).to_string()),
     );
-    let series = per_series
-        .into_iter()
-        .map(|(s, acc)| {
-            let mut st = acc.finish(estimator, known);
-            st.series = Some(s);
-            st.source = parts.series_sources.get(s - 1).cloned();
-            st
-        })
-        .collect();
+    let (mut series, summary) = series_and_summary(&parts.cycles, estimator, known);
+    for st in &mut series {
+        st.source = st
+            .series
+            .and_then(|s| parts.series_sources.get(s - 1).cloned());
+    }
     let e = &opts.estimate;
     let input = InputReport {
         rows_read: parts.files.iter().map(|f| f.rows).sum(),
@@ -865,10 +853,11 @@ fn build_report(
     };
     Ok(ProcessReport {
         estimator,
-        summary: all.finish(estimator, known),
+        summary,
         series,
         cycles: parts.cycles,
         warnings,
+        channels: None,
         input,
     })
 }

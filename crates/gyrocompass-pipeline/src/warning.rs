@@ -34,6 +34,23 @@ pub enum CycleWarning {
         /// Its message.
         message: String,
     },
+    /// A warning of the second rate column of a two-column run (`--rate-column X,Y`).
+    Channel {
+        /// The column.
+        column: String,
+        /// Its warning.
+        warning: Box<CycleWarning>,
+    },
+}
+
+impl CycleWarning {
+    /// This warning as one of the second rate column's.
+    pub fn for_channel(self, column: &str) -> Self {
+        CycleWarning::Channel {
+            column: column.to_string(),
+            warning: Box::new(self),
+        }
+    }
 }
 
 impl fmt::Display for CycleWarning {
@@ -56,6 +73,7 @@ impl fmt::Display for CycleWarning {
                 )
             }
             CycleWarning::Estimator { name, message } => write!(f, "{name}: {message}"),
+            CycleWarning::Channel { column, warning } => write!(f, "{column}: {warning}"),
         }
     }
 }

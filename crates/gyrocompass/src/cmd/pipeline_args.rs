@@ -140,7 +140,8 @@ pub struct PipelineArgs {
     /// Unit of the time column (times are converted to seconds on reading).
     #[arg(long, value_enum, default_value = "s", value_name = "UNIT")]
     pub time_unit: TimeUnitArg,
-    /// Name of the rate column (default: rate_dph, rate_dps or rate_radps).
+    /// Name of the rate column (default: rate_dph, rate_dps or rate_radps); in `process`, two
+    /// names X,Y for two gyros of one device, Y horizontal and 90° clockwise of X.
     #[arg(long, value_name = "NAME")]
     pub rate_column: Option<String>,
     /// Unit of the rate column (default: from its suffix).
@@ -215,6 +216,10 @@ pub struct PipelineArgs {
     /// Whole turns per carousel group (`process --revolutions N`; set by the command).
     #[arg(skip)]
     pub revolutions: Option<u32>,
+    /// Process the rate column as the second gyro of a pair (`process --rate-column X,Y`: the
+    /// cyclogram's [`Cyclogram::second_axis`]; set by the command).
+    #[arg(skip)]
+    pub second_axis: bool,
 }
 
 impl PipelineArgs {
@@ -286,6 +291,9 @@ impl PipelineArgs {
             Some(p) => Cyclogram::from_path(p)?,
             None => Cyclogram::paper(),
         };
+        if self.second_axis {
+            cyclogram = cyclogram.second_axis();
+        }
         if self.allow_carousel && cyclogram.is_carousel() {
             if let Some(n) = self.revolutions {
                 cyclogram = cyclogram.with_revolutions(n)?;

@@ -79,13 +79,47 @@ pub fn run(mut args: ProcessArgs) -> anyhow::Result<()> {
     args.scale_ratio.apply_to(&mut args.pipeline);
     args.pipeline.allow_carousel = true;
     args.pipeline.revolutions = args.revolutions;
-    let (report, inputs) = args.pipeline.run(args.plot.is_some())?;
+    let columns = match args.pipeline.rate_column.as_deref() {
+        Some(c) if c.contains(',') => Some(two_columns(c)?),
+        _ => None,
+    };
+    let (report, inputs) = match &columns {
+        None => args.pipeline.run(args.plot.is_some())?,
+        Some([x, y]) => {
+            if args.pipeline.logs.iter().any(|p| p.as_os_str() == "-") {
+                return Err(crate::exit::usage(
+                    "--rate-column X,Y reads each log twice: give files, not - (standard input)",
+                ));
+            }
+            args.pipeline.rate_column = Some(x.clone());
+            let (first, inputs) = args.pipeline.run(args.plot.is_some())?;
+            args.pipeline.rate_column = Some(y.clone());
+            args.pipeline.second_axis = true;
+            let (second, _) = args.pipeline.run(false)?;
+            args.pipeline.rate_column = Some(x.clone());
+            args.pipeline.second_axis = false;
+            let report = gyrocompass_pipeline::channels::combine(first, second, [x, y])
+                .map_err(anyhow::Error::new)?;
+            (report, inputs)
+        }
+    };
     if let Some(dir) = &args.plot {
         let options = args.pipeline.to_options()?;
         let plots = output::plots::run_plots(&report, &inputs.paths, &options, &args.plots)?;
         output::plots::write_plots(&plots, dir, args.plot_format)?;
     }
     crate::exit::to_stdout(|out| write_report(&report, args.format, out))
+}
+
+/// The two names of `--rate-column X,Y`.
+fn two_columns(value: &str) -> anyhow::Result<[String; 2]> {
+    let names: Vec<&str> = value.split(',').map(str::trim).collect();
+    match names.as_slice() {
+        [x, y] if !x.is_empty() && !y.is_empty() && x != y => Ok([x.to_string(), y.to_string()]),
+        _ => Err(crate::exit::usage(format!(
+            "--rate-column: give one column, or two different ones X,Y for two gyros of one device, not {value:?}"
+        ))),
+    }
 }
 
 /// Writes the report in a format.

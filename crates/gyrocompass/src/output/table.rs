@@ -132,6 +132,12 @@ pub fn write_process(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<
         return write_carousel(r, out);
     }
     writeln!(out, "Cycles (headline estimator: {})", r.estimator)?;
+    if let Some([x, y]) = r.channels.as_deref() {
+        writeln!(
+            out,
+            "two gyros: A is the 1/σ²-weighted mean of {x} and {y} (its axis level, 90° clockwise), φ is {x}'s; each gyro's numbers are in the JSON's cycles[].channels"
+        )?;
+    }
     writeln!(
         out,
         "{:>6} {:>5} {:>4} {:>12} {:>8} {:>9} {:>9} {:>8} {:>9} {:>9} {:>7} {:>7}",
