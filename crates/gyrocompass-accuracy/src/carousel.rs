@@ -144,20 +144,8 @@ impl CarouselSchedule {
                 AccuracyError::invalid("cyclogram", "is not a carousel (it has no rotation)")
             })?
             .clone();
+        options.check()?;
         let f = options.rate_hz;
-        if !(f.is_finite() && f > 0.0) {
-            return Err(AccuracyError::invalid("rate_hz", "must be positive"));
-        }
-        for (name, v) in [
-            ("table_settle_s", options.table_settle_s),
-            ("rehome_s", options.rehome_s),
-            ("settle_cut_s", options.settle_cut_s),
-            ("preaverage_s", options.preaverage_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(AccuracyError::invalid(name, "must be a finite number >= 0"));
-            }
-        }
         if !(bins.bin_deg.is_finite() && bins.bin_deg > 0.0) || bins.max_bins == 0 {
             return Err(AccuracyError::invalid(
                 "bin_deg",

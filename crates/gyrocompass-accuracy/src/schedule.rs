@@ -47,6 +47,28 @@ impl Default for ScheduleOptions {
 }
 
 impl ScheduleOptions {
+    /// Checks the options: a positive finite rate, finite non-negative times.
+    ///
+    /// # Errors
+    /// [`AccuracyError::Invalid`] naming the option.
+    pub fn check(&self) -> Result<(), AccuracyError> {
+        let f = self.rate_hz;
+        if !(f.is_finite() && f > 0.0) {
+            return Err(AccuracyError::invalid("rate_hz", "must be positive"));
+        }
+        for (name, v) in [
+            ("table_settle_s", self.table_settle_s),
+            ("rehome_s", self.rehome_s),
+            ("settle_cut_s", self.settle_cut_s),
+            ("preaverage_s", self.preaverage_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(AccuracyError::invalid(name, "must be a finite number >= 0"));
+            }
+        }
+        Ok(())
+    }
+
     /// The timing of a simulator model (rate, settling, re-homing) with a reduction.
     pub fn from_sim_model(
         model: &gyrocompass_sim::Model,
@@ -129,20 +151,8 @@ impl Schedule {
     /// [`AccuracyError::Invalid`] for a non-positive rate, a negative settling time or a dwell
     /// that the settling cut leaves with fewer than two samples.
     pub fn new(cyclogram: &Cyclogram, options: &ScheduleOptions) -> Result<Self, AccuracyError> {
+        options.check()?;
         let f = options.rate_hz;
-        if !(f.is_finite() && f > 0.0) {
-            return Err(AccuracyError::invalid("rate_hz", "must be positive"));
-        }
-        for (name, v) in [
-            ("table_settle_s", options.table_settle_s),
-            ("rehome_s", options.rehome_s),
-            ("settle_cut_s", options.settle_cut_s),
-            ("preaverage_s", options.preaverage_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(AccuracyError::invalid(name, "must be a finite number >= 0"));
-            }
-        }
         // The cycle's length in samples, counted in f64 so that no input overflows.
         let (move_rows, other_rows) =
             timeline::cycle_rows(cyclogram, f, options.rehome_s, options.table_settle_s);

@@ -35,7 +35,8 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::least_squares::{
-    check_identifiable, design_row, BiasModel, LsqOptions, IDX_GX, P, WEAK_AZIMUTH_SIGMA_RAD,
+    active_unknowns, checked_k_ratio, design_row, solve_active, BiasModel, LsqOptions, IDX_GX, P,
+    WEAK_AZIMUTH_SIGMA_RAD,
 };
 use super::propagation;
 use super::Observation;
@@ -310,13 +311,7 @@ pub fn solve(
     dwells: &[CarouselDwell],
     options: &LsqOptions,
 ) -> Result<CarouselSolution, CoreError> {
-    let kappa = options.k_ratio;
-    if !(kappa.is_finite() && kappa > 0.0) {
-        return Err(CoreError::InvalidParameter {
-            name: "k_ratio",
-            reason: "the scale ratio k_h/k_v must be a positive finite number",
-        });
-    }
+    let kappa = checked_k_ratio(options.k_ratio)?;
     for (index, d) in dwells.iter().enumerate() {
         if !(d.value_dph.is_finite() && d.time_s.is_finite() && d.weight.is_finite()) {
             return Err(CoreError::NonFinite { index });
@@ -390,25 +385,8 @@ pub fn solve(
         t_min = t_min.min(d.time_s);
         t_max = t_max.max(d.time_s);
     }
-    let mut active = [false; P];
-    active[..bias_unknowns].iter_mut().for_each(|a| *a = true);
-    active[IDX_GX] = true;
-    active[IDX_GX + 1] = true;
-    active[IDX_GX + 2] = has_vertical;
-    for (i, &on) in active.iter().enumerate() {
-        if !on {
-            normal.row_mut(i).fill(0.0);
-            normal.column_mut(i).fill(0.0);
-            normal[(i, i)] = 1.0;
-            rhs[i] = 0.0;
-        }
-    }
-    check_identifiable(&normal, &active, used_model)?;
-    let chol = normal.cholesky().ok_or(CoreError::DegenerateGeometry {
-        reason: "the normal equations are not positive definite",
-    })?;
-    let x = chol.solve(&rhs);
-    let inverse = chol.inverse();
+    let active = active_unknowns(bias_unknowns, has_vertical);
+    let (x, inverse) = solve_active(&mut normal, &mut rhs, &active, used_model)?;
     let rss = (sum_wy2 - (x.transpose() * rhs)[(0, 0)]).max(0.0);
     let dof = n_obs - n_unknowns as u64;
     let residual_sigma = (dof > 0).then(|| math::sqrt(rss / dof as f64));

@@ -168,13 +168,7 @@ pub const WEAK_AZIMUTH_SIGMA_RAD: f64 = 0.5;
 /// a bad κ or a non-positive σ, and [`CoreError::DegenerateGeometry`] when the positions do not
 /// determine the horizontal Earth rate or the bias model (e.g. drift without repeats).
 pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, CoreError> {
-    let kappa = options.k_ratio;
-    if !(kappa.is_finite() && kappa > 0.0) {
-        return Err(CoreError::InvalidParameter {
-            name: "k_ratio",
-            reason: "the scale ratio k_h/k_v must be a positive finite number",
-        });
-    }
+    let kappa = checked_k_ratio(options.k_ratio)?;
     for (index, o) in obs.iter().enumerate() {
         let sigma_ok = o.sigma_dph.is_none_or(|s| s.is_finite());
         if !(o.value_dph.is_finite() && o.time_s.is_finite() && sigma_ok) {
@@ -218,11 +212,7 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
         _ => 1.0,
     };
 
-    let mut active = [false; P];
-    active[..bias_unknowns].iter_mut().for_each(|a| *a = true);
-    active[IDX_GX] = true;
-    active[IDX_GX + 1] = true;
-    active[IDX_GX + 2] = has_vertical;
+    let active = active_unknowns(bias_unknowns, has_vertical);
 
     let mut normal = SMatrix::<f64, P, P>::zeros();
     let mut rhs = SVector::<f64, P>::zeros();
@@ -232,20 +222,7 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
         normal += h * h.transpose() * w;
         rhs += h * (w * o.value_dph);
     }
-    for (i, &on) in active.iter().enumerate() {
-        if !on {
-            normal.row_mut(i).fill(0.0);
-            normal.column_mut(i).fill(0.0);
-            normal[(i, i)] = 1.0;
-            rhs[i] = 0.0;
-        }
-    }
-    check_identifiable(&normal, &active, model)?;
-    let chol = normal.cholesky().ok_or(CoreError::DegenerateGeometry {
-        reason: "the normal equations are not positive definite",
-    })?;
-    let x = chol.solve(&rhs);
-    let inverse = chol.inverse();
+    let (x, inverse) = solve_active(&mut normal, &mut rhs, &active, model)?;
 
     let mut rss_w = 0.0;
     let mut rss = 0.0;
@@ -301,6 +278,57 @@ pub fn solve(obs: &[Observation], options: &LsqOptions) -> Result<LsqSolution, C
     })
 }
 
+/// κ = k_h/k_v checked: positive and finite.
+pub(super) fn checked_k_ratio(kappa: f64) -> Result<f64, CoreError> {
+    if kappa.is_finite() && kappa > 0.0 {
+        Ok(kappa)
+    } else {
+        Err(CoreError::InvalidParameter {
+            name: "k_ratio",
+            reason: "the scale ratio k_h/k_v must be a positive finite number",
+        })
+    }
+}
+
+/// The unknowns in use: the first `bias_unknowns` bias terms, g_x and g_y, and g_z when
+/// something sees the vertical.
+pub(super) fn active_unknowns(bias_unknowns: usize, has_vertical: bool) -> [bool; P] {
+    let mut active = [false; P];
+    active[..bias_unknowns].iter_mut().for_each(|a| *a = true);
+    active[IDX_GX] = true;
+    active[IDX_GX + 1] = true;
+    active[IDX_GX + 2] = has_vertical;
+    active
+}
+
+/// Solves the normal equations for the `active` unknowns: the others are pinned to 0 in
+/// `normal` and `rhs` (in place), each active one is checked against those before it (to name
+/// what the data cannot determine), and Cholesky gives the solution and the inverse.
+///
+/// # Errors
+/// [`CoreError::DegenerateGeometry`] as [`check_identifiable`], or when the system is not
+/// positive definite.
+pub(super) fn solve_active(
+    normal: &mut SMatrix<f64, P, P>,
+    rhs: &mut SVector<f64, P>,
+    active: &[bool; P],
+    model: BiasModel,
+) -> Result<(SVector<f64, P>, SMatrix<f64, P, P>), CoreError> {
+    for (i, &on) in active.iter().enumerate() {
+        if !on {
+            normal.row_mut(i).fill(0.0);
+            normal.column_mut(i).fill(0.0);
+            normal[(i, i)] = 1.0;
+            rhs[i] = 0.0;
+        }
+    }
+    check_identifiable(normal, active, model)?;
+    let chol = normal.cholesky().ok_or(CoreError::DegenerateGeometry {
+        reason: "the normal equations are not positive definite",
+    })?;
+    Ok((chol.solve(rhs), chol.inverse()))
+}
+
 /// The design row of one observation: bias terms, then s·d.
 pub(super) fn design_row(
     o: &Observation,
@@ -334,7 +362,7 @@ pub(super) fn design_row(
 
 /// Checks each active unknown against the ones before it with an unpivoted Cholesky
 /// factorisation, to say *which* part of the model the dwells cannot determine.
-pub(super) fn check_identifiable(
+fn check_identifiable(
     normal: &SMatrix<f64, P, P>,
     active: &[bool; P],
     model: BiasModel,
