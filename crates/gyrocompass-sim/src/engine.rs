@@ -623,6 +623,9 @@ struct PowerOn<'a> {
     actual: Pose,
     /// The ringing of the last move: (start time, amplitude, phase).
     ring: Option<(f64, f64, f64)>,
+    /// The ringing's e^(λu)·e^(iφ) at the end of the last row averaged (the bits of u, the
+    /// real and imaginary parts): the next row starts where it ended.
+    ring_end: Option<(u64, f64, f64)>,
     /// The output row counter.
     n: u64,
     /// The tilt sensor, when the model has one.
@@ -715,6 +718,7 @@ impl<'a> PowerOn<'a> {
             nominal: home,
             actual: home,
             ring: None,
+            ring_end: None,
             n: start_row,
             tilt_sensor: model
                 .tilt_sensor
@@ -1123,8 +1127,10 @@ impl<'a> PowerOn<'a> {
         }
     }
 
-    /// Average of the ringing over [a, b] of campaign time, °/h.
-    fn ring_average(&self, a: f64, b: f64) -> f64 {
+    /// Average of the ringing over [a, b] of campaign time, °/h. The antiderivative at a row's
+    /// start is the one at the previous row's end when the two times have the same bits (every
+    /// row at 1 Hz): the same `libm` calls on the same argument, made once.
+    fn ring_average(&mut self, a: f64, b: f64) -> f64 {
         let Some((t0, amp, phase)) = self.ring else {
             return 0.0;
         };
@@ -1142,8 +1148,13 @@ impl<'a> PowerOn<'a> {
             let m = libm::exp(lr * u);
             (m * libm::cos(li * u + phase), m * libm::sin(li * u + phase))
         };
-        let (r1, i1) = e(b - t0);
-        let (r0, i0) = e(a - t0);
+        let (u0, u1) = (a - t0, b - t0);
+        let (r0, i0) = match self.ring_end {
+            Some((bits, r, i)) if bits == u0.to_bits() => (r, i),
+            _ => e(u0),
+        };
+        let (r1, i1) = e(u1);
+        self.ring_end = Some((u1.to_bits(), r1, i1));
         let (nr, ni) = (r1 - r0, i1 - i0);
         let den = lr * lr + li * li;
         // Im((nr + i ni)/(lr + i li)) = (ni lr − nr li)/den
@@ -1320,6 +1331,7 @@ impl<'a> PowerOn<'a> {
         }
         let s = &self.model.sensor;
         let phase = core::f64::consts::TAU * self.ring_rng.random::<f64>();
+        self.ring_end = None;
         self.ring = (s.ring_amplitude_dph > 0.0).then_some((
             t_start + total_s,
             s.ring_amplitude_dph,
@@ -1458,6 +1470,32 @@ mod tests {
             fine.read(10.0 * q + 0.4 * q),
             (10.0 * q * 1e6).round() / 1e6
         );
+    }
+
+    #[test]
+    fn the_ringing_reuses_the_previous_rows_end_bit_for_bit() {
+        let model = crate::preset::cvg43_paper();
+        let cyclogram = Cyclogram::paper();
+        let site = Site::from_deg(SiteDeg {
+            latitude_deg: 50.0,
+            azimuth_deg: 20.0,
+        });
+        let systematic = vec![(0.0, 0.0); cyclogram.labels().len()];
+        let mut po = PowerOn::new(&model, &cyclogram, 3, 0, 0, [1.0; 3], &site, &systematic);
+        for (t0, dt) in [(100.0, 1.0), (100.0, 1e-3), (7.3, 0.1)] {
+            po.ring = Some((t0, 30.0, 1.1));
+            po.ring_end = None;
+            for k in 0..200 {
+                let a = t0 + (f64::from(k) - 3.0) * dt;
+                let b = t0 + (f64::from(k) - 2.0) * dt;
+                let reused = po.ring_average(a, b);
+                let end = po.ring_end;
+                po.ring_end = None;
+                let fresh = po.ring_average(a, b);
+                assert_eq!(reused.to_bits(), fresh.to_bits(), "{t0} {dt} {k}");
+                assert_eq!(po.ring_end, end);
+            }
+        }
     }
 
     #[test]

@@ -124,6 +124,77 @@ pub fn quantize(x: f64, step: f64) -> f64 {
     Quantizer::new(step).apply(x)
 }
 
+/// Most knots of a power-on whose temperature terms [`KnotMemo`] keeps: 4.5 h of 1 s knots
+/// (393 kB), several times a Monte Carlo cycle; later knots are computed as they come.
+const MEMO_KNOTS: usize = 1 << 14;
+
+/// The deterministic temperature terms at the slow knots of the last power-on on this thread —
+/// the daily term A·cos(2π(t/3600 − peak)/24) and the warm-up W·(1 − e^(−(t − t₀)/τ)) at each
+/// knot time t — so that the next power-on with the same temperature model and start, whose
+/// knots fall at the same times, takes them instead of two `libm` calls per knot. Monte Carlo
+/// simulates one power-on per run with the same model, start and knot times (the slow grid
+/// does not depend on the table's random timeline), so every run after a thread's first
+/// finds them all. A knot is taken only if its time has the same bits as the one stored at
+/// its place: the values are those the calls give, bit for bit.
+#[derive(Debug, Default)]
+struct KnotMemo {
+    /// The bits of the daily amplitude and peak, the warm-up amplitude and time constant, and
+    /// the power-on's start.
+    key: [u64; 5],
+    /// Knot time's bits, daily term, warm-up term, in the order the knots came.
+    knots: Vec<(u64, f64, f64)>,
+}
+
+thread_local! {
+    static LAST_KNOTS: std::cell::RefCell<KnotMemo> =
+        std::cell::RefCell::new(KnotMemo::default());
+}
+
+impl KnotMemo {
+    /// The thread's memo for `tm` and `start_s` (emptied when it was another's).
+    fn take(tm: &crate::model::TemperatureModel, start_s: f64) -> Self {
+        let key = [
+            tm.daily_amplitude_c.to_bits(),
+            tm.daily_peak_h.to_bits(),
+            tm.warmup_c.to_bits(),
+            tm.warmup_tau_s.to_bits(),
+            start_s.to_bits(),
+        ];
+        let mut memo = LAST_KNOTS
+            .try_with(|m| std::mem::take(&mut *m.borrow_mut()))
+            .unwrap_or_default();
+        if memo.key != key {
+            memo.key = key;
+            memo.knots.clear();
+        }
+        memo
+    }
+
+    /// The daily and warm-up terms of knot number `index` at `t_s`: the stored ones when that
+    /// knot came at the same time, else `compute`'s (stored in its place, the later ones
+    /// dropped).
+    #[inline]
+    fn terms(
+        &mut self,
+        index: usize,
+        t_s: f64,
+        compute: impl FnOnce() -> (f64, f64),
+    ) -> (f64, f64) {
+        let bits = t_s.to_bits();
+        if let Some(&(b, daily, warmup)) = self.knots.get(index) {
+            if b == bits {
+                return (daily, warmup);
+            }
+        }
+        let (daily, warmup) = compute();
+        if index < MEMO_KNOTS && index <= self.knots.len() {
+            self.knots.truncate(index);
+            self.knots.push((bits, daily, warmup));
+        }
+        (daily, warmup)
+    }
+}
+
 /// The slow random processes, stepped every [`SLOW_STEP_S`] and interpolated linearly.
 pub(crate) struct Slow {
     model_temperature: crate::model::TemperatureModel,
@@ -146,6 +217,17 @@ pub(crate) struct Slow {
     rrw_rng: ChaCha8Rng,
     temp_rng: ChaCha8Rng,
     zig: &'static Ziggurat,
+    /// The temperature terms of the knots ([`KnotMemo`]) and the number of the next knot.
+    memo: KnotMemo,
+    knot: usize,
+}
+
+impl Drop for Slow {
+    fn drop(&mut self) {
+        let memo = std::mem::take(&mut self.memo);
+        // During the thread's own teardown the memo is simply dropped.
+        let _ = LAST_KNOTS.try_with(|m| *m.borrow_mut() = memo);
+    }
 }
 
 impl Slow {
@@ -194,23 +276,31 @@ impl Slow {
             rrw_rng: stream(seed, index, Source::RateRandomWalk),
             temp_rng,
             zig: Ziggurat::tables(),
+            memo: KnotMemo::take(tm, start_s),
+            knot: 0,
         };
         slow.v1 = slow.current(start_s);
         slow.v0 = slow.v1;
         slow
     }
 
-    fn current(&self, t_s: f64) -> [f64; 2] {
+    /// The processes' values at knot time `t_s` (the next knot).
+    fn current(&mut self, t_s: f64) -> [f64; 2] {
         let bias = self.bank.iter().map(|g| g.value).sum::<f64>()
             + self.extra.iter().map(|g| g.value).sum::<f64>()
             + self.rrw;
         let tm = &self.model_temperature;
-        let day_phase = core::f64::consts::TAU * (t_s / 3600.0 - tm.daily_peak_h) / 24.0;
-        let temperature = tm.mean_c
-            + self.offset_c
-            + tm.daily_amplitude_c * libm::cos(day_phase)
-            + tm.warmup_c * (1.0 - libm::exp(-(t_s - self.start_s) / tm.warmup_tau_s))
-            + self.temp.value;
+        let start_s = self.start_s;
+        let (daily, warmup) = self.memo.terms(self.knot, t_s, || {
+            let day_phase = core::f64::consts::TAU * (t_s / 3600.0 - tm.daily_peak_h) / 24.0;
+            (
+                tm.daily_amplitude_c * libm::cos(day_phase),
+                tm.warmup_c * (1.0 - libm::exp(-(t_s - start_s) / tm.warmup_tau_s)),
+            )
+        });
+        self.knot += 1;
+        // Summed in the order of the model's formula: mean, offset, daily, warm-up, random.
+        let temperature = tm.mean_c + self.offset_c + daily + warmup + self.temp.value;
         [bias, temperature]
     }
 
@@ -307,6 +397,64 @@ mod tests {
             assert_eq!(exact_floor(x).to_bits(), x.floor().to_bits(), "floor {x:e}");
         }
         assert!(exact_round(f64::NAN).is_nan() && exact_floor(f64::NAN).is_nan());
+    }
+
+    /// The slow values at `times` of a power-on of `model` starting at `start_s`.
+    fn slow_values(model: &Model, start_s: f64, times: &[f64]) -> Vec<[u64; 2]> {
+        let mut slow = Slow::new(model, 5, 0, start_s, 0.25);
+        times
+            .iter()
+            .map(|&t| slow.value(t).map(f64::to_bits))
+            .collect()
+    }
+
+    #[test]
+    fn the_knot_memo_gives_the_bits_of_the_calls() {
+        let model = crate::preset::cvg43_paper();
+        // At 1 Hz after the warm-up gap (one irregular step), as a Monte Carlo cycle runs.
+        let times: Vec<f64> = (0..3000).map(|k| 1800.5 + f64::from(k)).collect();
+        // Knots at other times: a gap after 1000 rows, then rows at 2 Hz, past the memo's end.
+        let shifted: Vec<f64> = times[..1000]
+            .iter()
+            .copied()
+            .chain((0..40_000).map(|k| 4000.25 + 0.5 * f64::from(k)))
+            .collect();
+        // On fresh threads the memo is empty: every term comes from `libm`.
+        let fresh = |start_s: f64, t: Vec<f64>| {
+            let model = model.clone();
+            std::thread::spawn(move || slow_values(&model, start_s, &t))
+                .join()
+                .unwrap()
+        };
+        let (plain, plain_shifted) = (fresh(0.0, times.clone()), fresh(0.0, shifted.clone()));
+        let plain_other_start = fresh(7.0, times.clone());
+        let mut warm = model.clone();
+        warm.temperature.warmup_tau_s *= 2.0;
+        let plain_other_model = std::thread::spawn({
+            let (warm, times) = (warm.clone(), times.clone());
+            move || slow_values(&warm, 0.0, &times)
+        })
+        .join()
+        .unwrap();
+        // On one thread, one power-on after another: each finds the previous one's knots.
+        std::thread::spawn(move || {
+            assert_eq!(slow_values(&model, 0.0, &times), plain);
+            let stored = LAST_KNOTS.with(|m| m.borrow().knots.len());
+            assert_eq!(stored, times.len() + 1, "the start's knot and one per row");
+            assert_eq!(slow_values(&model, 0.0, &times), plain);
+            assert_eq!(slow_values(&model, 0.0, &shifted), plain_shifted);
+            assert_eq!(
+                LAST_KNOTS.with(|m| m.borrow().knots.len()),
+                MEMO_KNOTS,
+                "the memo stops at its size"
+            );
+            assert_eq!(slow_values(&model, 0.0, &times), plain);
+            assert_eq!(slow_values(&model, 7.0, &times), plain_other_start);
+            assert_eq!(slow_values(&warm, 0.0, &times), plain_other_model);
+            assert_ne!(plain_other_model, plain);
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
