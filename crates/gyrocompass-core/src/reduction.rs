@@ -108,7 +108,7 @@ pub fn reduce(
 /// not increase.
 pub fn reduce_on_grid(
     samples: &mut [f64],
-    slot: &dyn Fn(usize) -> u64,
+    slot: &impl Fn(usize) -> u64,
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
@@ -202,7 +202,7 @@ fn std_about(xs: impl Iterator<Item = f64>, mean: f64) -> Option<f64> {
 /// visited in runs of equal content: O(n) whatever the length of the gaps.
 fn moving_average_stats(
     xs: &[f64],
-    slot: &dyn Fn(usize) -> u64,
+    slot: &impl Fn(usize) -> u64,
     w: u64,
     mean: f64,
 ) -> (f64, Option<f64>) {
@@ -262,7 +262,7 @@ fn moving_average_stats(
 /// Means of the samples in each full, non-empty time block of w slots, in order.
 fn block_means<'a>(
     xs: &'a [f64],
-    slot: &'a dyn Fn(usize) -> u64,
+    slot: &'a impl Fn(usize) -> u64,
     w: u64,
 ) -> impl Iterator<Item = f64> + 'a {
     let blocks = (slot(xs.len() - 1) + 1) / w;
@@ -285,7 +285,7 @@ fn block_means<'a>(
 
 /// Standard error of the mean from the means of non-overlapping w-slot time blocks (empty ones
 /// skipped); `None` with < 2 blocks.
-fn batch_means_sigma(xs: &[f64], slot: &dyn Fn(usize) -> u64, w: u64, mean: f64) -> Option<f64> {
+fn batch_means_sigma(xs: &[f64], slot: &impl Fn(usize) -> u64, w: u64, mean: f64) -> Option<f64> {
     let blocks = block_means(xs, slot, w).count();
     if blocks < 2 {
         return None;
