@@ -154,6 +154,12 @@ impl Sink for SessionSink<'_> {
             .end_source(SourceEnd::default(), &mut self.events);
         self.take(r)
     }
+
+    /// An indexing cycle's session reads the labelled rows' rates only (a carousel's reads its
+    /// turning rows too).
+    fn reads_move_rates(&self) -> bool {
+        self.cyclogram.is_carousel()
+    }
 }
 
 /// Simulates and reduces one cycle; returns its observations in cyclogram order.

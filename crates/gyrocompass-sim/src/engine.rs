@@ -69,6 +69,14 @@ pub trait Sink {
     fn row(&mut self, row: &Row<'_>) -> Result<(), SimError>;
     /// The current power-on ends.
     fn end_power_on(&mut self) -> Result<(), SimError>;
+    /// Whether the sink reads the rates of the rows of an indexing move (unlabelled rows
+    /// while the table turns). A sink that does not — Monte Carlo's, which reduces the dwells
+    /// only — returns `false`, and the simulator leaves out the moves' integration: those rows'
+    /// `rate_dph` then holds the bias, noise, ripple and ringing without the Earth's and the
+    /// table's rates. Every random number is drawn as always, so every other row is the same.
+    fn reads_move_rates(&self) -> bool {
+        true
+    }
 }
 
 /// Extent of the ringing after a move, in decay times (e^−8 ≈ 3·10⁻⁴ of the amplitude).
@@ -626,6 +634,8 @@ struct PowerOn<'a> {
     /// The ringing's e^(λu)·e^(iφ) at the end of the last row averaged (the bits of u, the
     /// real and imaginary parts): the next row starts where it ended.
     ring_end: Option<(u64, f64, f64)>,
+    /// The ripple's antiderivative at the end of the last row (the bits of the time, the value).
+    ripple_end: Option<(u64, f64)>,
     /// The output row counter.
     n: u64,
     /// The tilt sensor, when the model has one.
@@ -719,6 +729,7 @@ impl<'a> PowerOn<'a> {
             actual: home,
             ring: None,
             ring_end: None,
+            ripple_end: None,
             n: start_row,
             tilt_sensor: model
                 .tilt_sensor
@@ -1117,14 +1128,21 @@ impl<'a> PowerOn<'a> {
                 + s.scale_quadratic_per_dps * omega_dph.abs() / 3600.0)
     }
 
-    /// Average of the ripple over [a, b] of power-on time, °/h.
+    /// Average of the ripple over [a, b] of power-on time, °/h. The antiderivative at a row's
+    /// start is the previous row's at its end when the two times have the same bits.
     #[inline]
-    fn ripple_average(&self, a: f64, b: f64) -> f64 {
-        match self.ripple {
-            None => 0.0,
-            // Rows are one output interval long: multiply by the rate instead of dividing.
-            Some(r) => (r.antiderivative(b) - r.antiderivative(a)) * self.rate_hz,
-        }
+    fn ripple_average(&mut self, a: f64, b: f64) -> f64 {
+        let Some(r) = self.ripple else {
+            return 0.0;
+        };
+        let at_a = match self.ripple_end {
+            Some((bits, v)) if bits == a.to_bits() => v,
+            _ => r.antiderivative(a),
+        };
+        let at_b = r.antiderivative(b);
+        self.ripple_end = Some((b.to_bits(), at_b));
+        // Rows are one output interval long: multiply by the rate instead of dividing.
+        (at_b - at_a) * self.rate_hz
     }
 
     /// Average of the ringing over [a, b] of campaign time, °/h. The antiderivative at a row's
@@ -1230,7 +1248,11 @@ impl<'a> PowerOn<'a> {
                     acc.scale = k;
                 }
             }
-            let tilt = self.tilt_reading(self.actual, t);
+            let tilt = if self.tilt_sensor.is_some() {
+                self.tilt_reading(self.actual, t)
+            } else {
+                None
+            };
             self.emit(sink, t, value, label, reading, temperature_c, tilt)?;
         }
         if let Some(acc) = acc {
@@ -1305,6 +1327,7 @@ impl<'a> PowerOn<'a> {
         let dt = 1.0 / self.rate_hz;
         let total_s = count as f64 * dt;
         let t_start = self.n as f64 * dt;
+        let integrate = sink.reads_move_rates();
         let r = self.level_frame(t_start + 0.5 * total_s);
         let m = self.substeps;
         let h = dt / f64::from(m);
@@ -1313,10 +1336,12 @@ impl<'a> PowerOn<'a> {
             let t_mid = a + 0.5 * dt;
             let (bias, dt_c, temperature_c) = self.slow_terms(t_mid);
             let mut sum = 0.0;
-            for j in 0..m {
-                let tau = (a + (f64::from(j) + 0.5) * h - t_start) / total_s;
-                let (pose, theta_rate, elev_rate) = profile.actual(tau);
-                sum += self.moving_value(pose, theta_rate, elev_rate, &r, dt_c);
+            if integrate {
+                for j in 0..m {
+                    let tau = (a + (f64::from(j) + 0.5) * h - t_start) / total_s;
+                    let (pose, theta_rate, elev_rate) = profile.actual(tau);
+                    sum += self.moving_value(pose, theta_rate, elev_rate, &r, dt_c);
+                }
             }
             let value = sum / f64::from(m) + bias + self.fast_terms(a, a + dt);
             let tau = (t_mid - t_start) / total_s;
@@ -1473,8 +1498,8 @@ mod tests {
     }
 
     #[test]
-    fn the_ringing_reuses_the_previous_rows_end_bit_for_bit() {
-        let model = crate::preset::cvg43_paper();
+    fn the_ringing_and_the_ripple_reuse_the_previous_rows_end_bit_for_bit() {
+        let mut model = crate::preset::cvg43_paper();
         let cyclogram = Cyclogram::paper();
         let site = Site::from_deg(SiteDeg {
             latitude_deg: 50.0,
@@ -1494,6 +1519,24 @@ mod tests {
                 let fresh = po.ring_average(a, b);
                 assert_eq!(reused.to_bits(), fresh.to_bits(), "{t0} {dt} {k}");
                 assert_eq!(po.ring_end, end);
+            }
+        }
+        for shape in [RippleShape::Square, RippleShape::Sine] {
+            model.sensor.ripple_shape = shape;
+            for rate_hz in [1.0, 1000.0, 7.0] {
+                model.output.rate_hz = rate_hz;
+                let mut po =
+                    PowerOn::new(&model, &cyclogram, 3, 0, 0, [1.0; 3], &site, &systematic);
+                let dt = 1.0 / rate_hz;
+                for n in 0..3000 {
+                    let (a, b) = (f64::from(n) * dt, f64::from(n) * dt + dt);
+                    let reused = po.ripple_average(a, b);
+                    let end = po.ripple_end;
+                    po.ripple_end = None;
+                    let fresh = po.ripple_average(a, b);
+                    assert_eq!(reused.to_bits(), fresh.to_bits(), "{rate_hz} {n}");
+                    assert_eq!(po.ripple_end, end);
+                }
             }
         }
     }

@@ -168,3 +168,57 @@ fn labels_are_empty_during_moves_and_settling_and_dwells_have_their_length() {
         .iter()
         .all(|t| t.n == 120 && t.end_s - t.start_s == 119.0));
 }
+
+/// Keeps every row's rate bits, label and time; says whether it reads the moves' rates.
+struct Rates {
+    reads_moves: bool,
+    rows: Vec<(u64, u64, Option<String>)>,
+}
+
+impl gyrocompass_sim::Sink for Rates {
+    fn begin_power_on(&mut self, _: u32) -> Result<(), gyrocompass_sim::SimError> {
+        Ok(())
+    }
+    fn row(&mut self, row: &gyrocompass_sim::Row<'_>) -> Result<(), gyrocompass_sim::SimError> {
+        let label = row.label.map(str::to_string);
+        self.rows
+            .push((row.time_s.to_bits(), row.rate_dph.to_bits(), label));
+        Ok(())
+    }
+    fn end_power_on(&mut self) -> Result<(), gyrocompass_sim::SimError> {
+        Ok(())
+    }
+    fn reads_move_rates(&self) -> bool {
+        self.reads_moves
+    }
+}
+
+#[test]
+fn a_sink_that_skips_the_moves_rates_gets_every_other_row_unchanged() {
+    let c = Cyclogram::paper();
+    let run = |reads_moves| {
+        let mut sink = Rates {
+            reads_moves,
+            rows: Vec::new(),
+        };
+        gyrocompass_sim::simulate(&paper(2, 2), &c, 5, &mut sink).unwrap();
+        sink.rows
+    };
+    let (all, dwells_only) = (run(true), run(false));
+    assert_eq!(all.len(), dwells_only.len());
+    let labelled = all.iter().filter(|r| r.2.is_some()).count();
+    assert_eq!(labelled, 2 * 2 * 8 * 120, "8 dwells of 120 rows a cycle");
+    // Every labelled row is the same; of the unlabelled ones only the moves' (not settling)
+    // rows change.
+    let mut changed = 0;
+    for (x, y) in all.iter().zip(&dwells_only) {
+        assert_eq!(x.0, y.0);
+        assert_eq!(x.2, y.2);
+        if x.2.is_some() {
+            assert_eq!(x.1, y.1, "dwell row at {}", f64::from_bits(x.0));
+        } else if x.1 != y.1 {
+            changed += 1;
+        }
+    }
+    assert!(changed > 2 * 2 * 8 * 5, "{changed} move rows changed");
+}
