@@ -1,6 +1,7 @@
 //! Where a Monte Carlo cycle's time goes: the whole cycle as `montecarlo` runs it (simulator
 //! rows into the session, dwells reduced), the simulator alone (rows into a sink that only
-//! counts them), and the limit below which a faster simulator cannot take a cycle — the
+//! counts them; once reading the moves' rates, once declining them as Monte Carlo's session
+//! does), and the limit below which a faster simulator cannot take a cycle — the
 //! session and the estimators alone on the same rows, simulated beforehand and held in memory.
 //!
 //! `cargo bench -p gyrocompass-accuracy --bench montecarlo_limit` — environment:
@@ -27,9 +28,10 @@ fn cpu_s(start: Instant) -> f64 {
         .map_or_else(|| start.elapsed().as_secs_f64(), |ns| ns * 1e-9)
 }
 
-/// Counts rows and sums the rates so that the work is not optimised away.
+/// Counts rows and sums the rates so that the work is not optimised away; reads the moves'
+/// rates or, as Monte Carlo's session, declines them.
 #[derive(Default)]
-struct Count(u64, f64);
+struct Count(u64, f64, bool);
 
 impl Sink for Count {
     fn begin_power_on(&mut self, _: u32) -> Result<(), SimError> {
@@ -42,6 +44,9 @@ impl Sink for Count {
     }
     fn end_power_on(&mut self) -> Result<(), SimError> {
         Ok(())
+    }
+    fn reads_move_rates(&self) -> bool {
+        !self.2
     }
 }
 
@@ -112,15 +117,20 @@ fn main() {
     }
     let whole = cpu_s(t) - c0;
 
-    let c0 = cpu_s(t);
-    let mut count = Count::default();
-    for &seed in &seeds {
-        if let Err(e) = gyrocompass_sim::simulate(&model, &cyclogram, seed, &mut count) {
-            eprintln!("simulate: {e}");
-            std::process::exit(1);
+    let simulate_all = |count: &mut Count| {
+        let c0 = cpu_s(t);
+        for &seed in &seeds {
+            if let Err(e) = gyrocompass_sim::simulate(&model, &cyclogram, seed, count) {
+                eprintln!("simulate: {e}");
+                std::process::exit(1);
+            }
         }
-    }
-    let sim = cpu_s(t) - c0;
+        cpu_s(t) - c0
+    };
+    let mut count = Count::default();
+    let sim = simulate_all(&mut count);
+    let mut dwells_count = Count(0, 0.0, true);
+    let sim_dwells = simulate_all(&mut dwells_count);
 
     let recorded: Vec<Vec<Sample>> = seeds
         .iter()
@@ -185,6 +195,10 @@ fn main() {
         "  simulator alone:                  {:.4} ms (checksum {:.6e})",
         per_cycle(sim),
         count.1
+    );
+    println!(
+        "  simulator alone, moves' rates declined (as montecarlo): {:.4} ms",
+        per_cycle(sim_dwells),
     );
     println!(
         "  limit, session + {} estimators on recorded rows: {:.4} ms = {:.0} cycles per CPU-second ({solved} solutions)",
