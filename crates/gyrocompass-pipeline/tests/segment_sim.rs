@@ -221,3 +221,72 @@ fn coverage_of_the_true_dwells_on_every_preset() {
         }
     }
 }
+
+/// The seeds of [`coverage_sweep`]: `SEGMENT_SEEDS` as `A-B` (inclusive) or a comma-separated
+/// list, 1–20 without it.
+fn sweep_seeds() -> Vec<u64> {
+    let Ok(text) = std::env::var("SEGMENT_SEEDS") else {
+        return (1..=20).collect();
+    };
+    text.split(',')
+        .flat_map(|part| {
+            let part = part.trim();
+            let (a, b) = part.split_once('-').unwrap_or((part, part));
+            let parse = |s: &str| -> u64 {
+                s.trim()
+                    .parse()
+                    .unwrap_or_else(|_| panic!("SEGMENT_SEEDS: not a seed or range: {part:?}"))
+            };
+            parse(a)..=parse(b)
+        })
+        .collect()
+}
+
+/// The coverage sweep of `docs/segmentation.md` over many seeds (1–20, or `SEGMENT_SEEDS`,
+/// e.g. `SEGMENT_SEEDS=1-40` or `SEGMENT_SEEDS=6,17`), every preset, the default placement:
+/// one line per preset and seed (mean, smallest dwell, move samples, or the refusal) and per
+/// preset the number of seeds that meet Issue 10's goal. It measures and does not assert (the
+/// pinned seeds are asserted by [`coverage_of_the_true_dwells_on_every_preset`]); run it with
+/// `cargo test -p gyrocompass-pipeline --release --test segment_sim coverage_sweep --
+/// --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement over many seeds; run with --ignored"]
+fn coverage_sweep() {
+    let seeds = sweep_seeds();
+    for name in preset::NAMES {
+        let mut met = 0;
+        let mut segmented = 0;
+        let (mut mean_lo, mut mean_hi, mut worst, mut move_samples) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, 0);
+        for &seed in &seeds {
+            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, InferredOptions::default());
+            let found = match found {
+                Ok(found) => found,
+                Err(e) => {
+                    eprintln!("sweep {name:12} seed {seed:3}: refused: {e}");
+                    continue;
+                }
+            };
+            let (mean, min, foreign) = coverage(&found, &sink);
+            segmented += 1;
+            let ok = foreign == 0 && mean >= MEAN_COVERAGE && min >= MIN_COVERAGE;
+            met += usize::from(ok);
+            (mean_lo, mean_hi) = (mean_lo.min(mean), mean_hi.max(mean));
+            worst = worst.min(min);
+            move_samples += foreign;
+            eprintln!(
+                "sweep {name:12} seed {seed:3}: mean {:5.1} %, min {:5.1} %, move samples {foreign}{}",
+                100.0 * mean,
+                100.0 * min,
+                if ok { "" } else { "  (goal missed)" }
+            );
+        }
+        eprintln!(
+            "sweep {name:12} goal met at {met} of {} seeds ({segmented} segmented): mean {:.1}–{:.1} %, worst dwell {:.1} %, move samples {move_samples}",
+            seeds.len(),
+            100.0 * mean_lo,
+            100.0 * mean_hi,
+            100.0 * worst,
+        );
+    }
+}
