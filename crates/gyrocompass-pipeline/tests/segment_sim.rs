@@ -211,14 +211,40 @@ fn coverage_of_the_true_dwells_on_every_preset() {
                 100.0 * min,
             );
             assert_eq!(foreign_t, 0, "{name} seed {seed}: template fit");
-            assert_eq!(foreign, 0, "{name} seed {seed}");
             if name == "mems" {
+                assert_eq!(foreign, 0, "{name} seed {seed}: move samples");
                 assert!(mean >= MEMS_MEAN_COVERAGE, "{name} seed {seed}: {mean}");
             } else {
-                assert!(mean >= MEAN_COVERAGE, "{name} seed {seed}: mean {mean}");
-                assert!(min >= MIN_COVERAGE, "{name} seed {seed}: min {min}");
+                assert_goal(name, seed, (mean, min, foreign));
             }
         }
+    }
+}
+
+/// Issue 10's goal on one log: no move sample, mean ≥ [`MEAN_COVERAGE`], every dwell ≥
+/// [`MIN_COVERAGE`].
+fn assert_goal(name: &str, seed: u64, (mean, min, foreign): (f64, f64, usize)) {
+    assert_eq!(foreign, 0, "{name} seed {seed}: move samples");
+    assert!(mean >= MEAN_COVERAGE, "{name} seed {seed}: mean {mean}");
+    assert!(min >= MIN_COVERAGE, "{name} seed {seed}: min {min}");
+}
+
+/// `cvg43-paper` at the seeds of the sweep where the goal was missed before the sharp-end
+/// check and the cut-record rule of `locate_move` / `locate_dwell` (seed 6: a move sample in
+/// U6, its next move located 2 s early; seeds 16 and 20: a record's last U1″ kept 84 % and
+/// 88 %): the default placement now meets the goal there (`docs/segmentation.md`).
+#[test]
+fn coverage_goal_at_the_seeds_fixed_on_the_paper_preset() {
+    for seed in [6, 16, 20] {
+        let (found, sink) = run_preset("cvg43-paper", 1.0, 2, 3, seed, InferredOptions::default());
+        let found = found.unwrap();
+        let (mean, min, foreign) = coverage(&found, &sink);
+        eprintln!(
+            "cvg43-paper  seed {seed}: mean {:.1} %, min {:.1} %, move samples {foreign}",
+            100.0 * mean,
+            100.0 * min
+        );
+        assert_goal("cvg43-paper", seed, (mean, min, foreign));
     }
 }
 
@@ -245,7 +271,8 @@ fn sweep_seeds() -> Vec<u64> {
 /// The coverage sweep of `docs/segmentation.md` over many seeds (1–20, or `SEGMENT_SEEDS`,
 /// e.g. `SEGMENT_SEEDS=1-40` or `SEGMENT_SEEDS=6,17`), every preset, the default placement:
 /// one line per preset and seed (mean, smallest dwell, move samples, or the refusal) and per
-/// preset the number of seeds that meet Issue 10's goal. It measures and does not assert (the
+/// preset the number of seeds that meet Issue 10's goal; `SEGMENT_PRESETS=cvg43-paper,mems`
+/// sweeps those presets only. It measures and does not assert (the
 /// pinned seeds are asserted by [`coverage_of_the_true_dwells_on_every_preset`]); run it with
 /// `cargo test -p gyrocompass-pipeline --release --test segment_sim coverage_sweep --
 /// --ignored --nocapture`.
@@ -253,7 +280,13 @@ fn sweep_seeds() -> Vec<u64> {
 #[ignore = "a measurement over many seeds; run with --ignored"]
 fn coverage_sweep() {
     let seeds = sweep_seeds();
-    for name in preset::NAMES {
+    let presets = std::env::var("SEGMENT_PRESETS").ok();
+    let chosen = |name: &str| {
+        presets
+            .as_ref()
+            .is_none_or(|p| p.split(',').any(|p| p.trim() == name))
+    };
+    for name in preset::NAMES.iter().filter(|n| chosen(n)) {
         let mut met = 0;
         let mut segmented = 0;
         let (mut mean_lo, mut mean_hi, mut worst, mut move_samples) =

@@ -372,7 +372,18 @@ impl InferredSegmenter {
         ];
         let kept_start = start_bounds.iter().flatten().copied().min()?.max(record.0);
         let mut kept_end = end_bounds.iter().flatten().copied().max()?.min(record.1);
-        if after.is_none() && !runs_to_end && abs(span.end) < rec.end() && !span.truncated {
+        // Where the fit's last element is a dwell cut by the end of the data right after this
+        // one (the next cycle's first step at the same level behind a re-homing of no length:
+        // an artefact of the cut, not a move seen), the fit's end of this dwell caps nothing
+        // and the bounds of the move before decide (a record's last U1″ kept 16 s short at
+        // seeds 16 and 20 of `segment_sim::coverage_sweep` without this).
+        let cut_after = fit.spans.len() == i + 3 && fit.spans[i + 2].truncated;
+        if after.is_none()
+            && !runs_to_end
+            && !cut_after
+            && abs(span.end) < rec.end()
+            && !span.truncated
+        {
             // A move follows that could not be located: end no later than the fit puts it.
             kept_end = kept_end.min(abs(span.end));
         }
@@ -593,12 +604,35 @@ impl InferredSegmenter {
         if q - p <= len_lo.max(1) {
             p_lo = p_lo.min(qi_lo.saturating_sub(len_hi));
         }
+        // A sharp end of the move in the data overrules the model: the move started by the
+        // first filtered bin off the level before it, and ended after the last filtered bin off
+        // the level after it (a filtered bin holds the `period` raw bins up to it), when that
+        // bin stands [`SHARP_SIGMAS`] clear of the level. A model that misses the shape of a
+        // move (a level change from the first bin of an elevation move off the vertical) puts
+        // its start a bin or two early, or its end late, with a narrow interval.
+        let sharp = |j: usize, (m, sd): (f64, f64)| (y[j] - m).abs() > SHARP_SIGMAS * sd;
+        let mut p_hi = pi_hi;
+        if let Some(j) = (rel(p_lo)..rel(q).min(n))
+            .find(|&j| !at_level(j, left))
+            .filter(|&j| sharp(j, left))
+        {
+            p_hi = p_hi.max(lo + j);
+        }
+        let mut q_lo = qi_lo;
+        let last = (rel(q_hi) + period).min(n);
+        if let Some(j) = (rel(p).max(period)..last)
+            .rev()
+            .find(|&j| !at_level(j, right))
+            .filter(|&j| sharp(j, right))
+        {
+            q_lo = q_lo.min((lo + j + 2).saturating_sub(period).max(p_hi));
+        }
         Some(LocatedMove {
             p,
             q,
             p_lo,
-            p_hi: pi_hi,
-            q_lo: qi_lo,
+            p_hi,
+            q_lo,
             q_hi,
         })
     }
@@ -652,6 +686,12 @@ fn y_range(y: &[f64], counts: &[f64]) -> f64 {
 /// of the filtered dwells clear of the noise (a ripple the filter does not remove leaves
 /// nothing to locate).
 const LOCATE_CLEAR_SIGMAS: f64 = 20.0;
+
+/// A filtered bin next to a located move that leaves the level by this many robust σ marks a
+/// sharp start or end of the move, which the move's interval is widened to include (see
+/// [`InferredSegmenter::locate_move`]); a gentler first or last bin (white noise of a few σ per
+/// bin over a slow change) is left to the model's own interval.
+const SHARP_SIGMAS: f64 = 20.0;
 
 /// A dwell's bin next to a located move is at the dwell's level if it lies within this many
 /// robust σ (of the filtered bins inside the dwell) of their median; the located end of the
