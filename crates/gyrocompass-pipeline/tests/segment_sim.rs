@@ -272,7 +272,8 @@ fn sweep_seeds() -> Vec<u64> {
 /// e.g. `SEGMENT_SEEDS=1-40` or `SEGMENT_SEEDS=6,17`), every preset, the default placement:
 /// one line per preset and seed (mean, smallest dwell, move samples, or the refusal) and per
 /// preset the number of seeds that meet Issue 10's goal; `SEGMENT_PRESETS=cvg43-paper,mems`
-/// sweeps those presets only. It measures and does not assert (the
+/// sweeps those presets only, and `SEGMENT_LEVEL_WINDOW_S=60` sets
+/// [`InferredOptions::level_window_s`]. It measures and does not assert (the
 /// pinned seeds are asserted by [`coverage_of_the_true_dwells_on_every_preset`]); run it with
 /// `cargo test -p gyrocompass-pipeline --release --test segment_sim coverage_sweep --
 /// --ignored --nocapture`.
@@ -280,6 +281,12 @@ fn sweep_seeds() -> Vec<u64> {
 #[ignore = "a measurement over many seeds; run with --ignored"]
 fn coverage_sweep() {
     let seeds = sweep_seeds();
+    let mut options = InferredOptions::default();
+    if let Ok(v) = std::env::var("SEGMENT_LEVEL_WINDOW_S") {
+        options.level_window_s = v
+            .parse()
+            .unwrap_or_else(|_| panic!("SEGMENT_LEVEL_WINDOW_S: not a number: {v:?}"));
+    }
     let presets = std::env::var("SEGMENT_PRESETS").ok();
     let chosen = |name: &str| {
         presets
@@ -292,7 +299,7 @@ fn coverage_sweep() {
         let (mut mean_lo, mut mean_hi, mut worst, mut move_samples) =
             (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, 0);
         for &seed in &seeds {
-            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, InferredOptions::default());
+            let (found, sink) = run_preset(name, 1.0, 2, 3, seed, options);
             let found = match found {
                 Ok(found) => found,
                 Err(e) => {

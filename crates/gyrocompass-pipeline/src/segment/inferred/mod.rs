@@ -63,7 +63,9 @@
 //!    the dwell's end from below (p's interval) and its start from above (p − d), and the move
 //!    before bounds its start (q's interval plus unseen settling) and its end (q + d); the
 //!    dwell keeps what lies inside every bound, less one bin (two at the end). The dwell's last
-//!    bins must sit at its level, or the end moves back past them.
+//!    bins must sit at its level, or the end moves back past them; a sharp start or end of the
+//!    move in the data (a filtered bin far off the level next to it) widens its interval to
+//!    include it.
 //!
 //! # Memory
 //! The samples of at most one cycle (the cyclogram's dwell time plus its longest moves) are held,
