@@ -33,7 +33,6 @@
 
 use gyrocompass_core::earth::{Site, SiteDeg};
 use gyrocompass_core::estimate::least_squares::BiasModel;
-use gyrocompass_core::estimate::propagation;
 use gyrocompass_core::geometry::{Axis, Orientation};
 use gyrocompass_core::reduction::preaverage_window;
 use gyrocompass_pipeline::cyclogram::{
@@ -47,41 +46,25 @@ use serde::Serialize;
 
 use crate::covariance::dwell_covariance;
 use crate::estimators::Estimator;
+use crate::gls::{AngleSigmas, Gls};
 use crate::noise::NoiseModel;
 use crate::predict::{check_geometry, Bound, EstimatorPrediction, Geometry, Prediction};
+use crate::process_gls;
 use crate::schedule::{reduction_weights, DwellTiming, Schedule, ScheduleOptions};
 use crate::AccuracyError;
+use gyrocompass_pipeline::carousel::CarouselGroup;
+use gyrocompass_pipeline::pipeline::ProcessOptions;
 
-/// Default largest turn of one bin, degrees.
-pub const DEFAULT_BIN_DEG: f64 = 5.0;
-
-/// Most bins of one rotation: the bound solves a dense system of one row per bin (about 0.1 s
-/// at 1000 bins). A rotation with more bins of `bin_deg` gets longer bins.
-pub const MAX_BINS: usize = 1000;
-
-/// How the rotation is binned.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BinOptions {
-    /// Largest turn of one bin, degrees (a bin holds at least one sample).
-    pub bin_deg: f64,
-    /// Most bins.
-    pub max_bins: usize,
-}
-
-impl Default for BinOptions {
-    fn default() -> Self {
-        Self {
-            bin_deg: DEFAULT_BIN_DEG,
-            max_bins: MAX_BINS,
-        }
-    }
-}
+/// The bin rule, shared with the GLS of `process` (the pipeline cuts a group's turning rows
+/// by it as they arrive).
+pub use gyrocompass_pipeline::carousel::{BinOptions, DEFAULT_BIN_DEG, MAX_BINS};
 
 /// What a row of the linear model measures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum RowKind {
-    /// A rotation bin: exact means of cos θ and sin θ over it.
-    Turning { mean_cos: f64, mean_sin: f64 },
+    /// A rotation bin: the mean sensing direction over it ((mean cos θ, mean sin θ, 0), exact,
+    /// for the bound; the mean of its rows' interval directions for a processed group).
+    Turning([f64; 3]),
     /// A static dwell at an axis.
     Static(Axis),
 }
@@ -102,7 +85,7 @@ impl Row {
     /// The sensing direction's components (x, y, z) as the row sees them.
     fn direction(&self) -> [f64; 3] {
         match self.kind {
-            RowKind::Turning { mean_cos, mean_sin } => [mean_cos, mean_sin, 0.0],
+            RowKind::Turning(d) => d,
             RowKind::Static(a) => a.unit_vector(),
         }
     }
@@ -174,8 +157,7 @@ impl CarouselSchedule {
             ));
         }
         let sample_deg = rotation.rate_dps.abs() / f;
-        let by_angle = ((bins.bin_deg / sample_deg).floor() as usize).max(1);
-        let m = by_angle.max(n_rot.div_ceil(bins.max_bins));
+        let m = bins.samples_per_bin(sample_deg, n_rot);
         let mut row = timeline::move_rows(spin_up_s, f);
         let t0 = row as f64 / f;
         let mut dwells = Vec::new();
@@ -188,10 +170,11 @@ impl CarouselSchedule {
             let th2 = rotation.theta_deg_at(s2).to_radians();
             let d = th2 - th1;
             rows.push(Row {
-                kind: RowKind::Turning {
-                    mean_cos: (th2.sin() - th1.sin()) / d,
-                    mean_sin: (th1.cos() - th2.cos()) / d,
-                },
+                kind: RowKind::Turning([
+                    (th2.sin() - th1.sin()) / d,
+                    (th1.cos() - th2.cos()) / d,
+                    0.0,
+                ]),
                 start_s: t0 + s1,
                 end_s: t0 + s2,
             });
@@ -255,14 +238,103 @@ impl CarouselSchedule {
         })
     }
 
+    /// The schedule of a processed carousel group (docs/method.md §6.7): its bins of turning
+    /// rows (each a dwell of equal weights, its mean direction as the pipeline measured it),
+    /// then its static dwells as [`crate::process_gls`] times them, in s after the group's
+    /// first turning row.
+    ///
+    /// # Errors
+    /// [`AccuracyError::Invalid`] for an indexing cyclogram, a group without bins, or a bin
+    /// whose time step is not positive.
+    pub fn of_group(
+        group: &CarouselGroup<'_>,
+        options: &ProcessOptions,
+    ) -> Result<Self, AccuracyError> {
+        let rotation = options
+            .cyclogram
+            .rotation()
+            .ok_or_else(|| {
+                AccuracyError::invalid("cyclogram", "is not a carousel (it has no rotation)")
+            })?
+            .clone();
+        let Some(first) = group.bins.first() else {
+            return Err(AccuracyError::invalid(
+                "carousel group",
+                "has no whole turn of turning rows",
+            ));
+        };
+        let mut dwells = Vec::with_capacity(group.bins.len() + group.dwells.len());
+        let mut rows = Vec::with_capacity(dwells.capacity());
+        let mut turning = 0;
+        for b in group.bins {
+            if !(b.interval_s.is_finite() && b.interval_s > 0.0 && b.samples > 0) {
+                return Err(AccuracyError::invalid(
+                    "carousel group",
+                    &format!(
+                        "the turning rows from {} s have no positive time step",
+                        b.first_s
+                    ),
+                ));
+            }
+            let first_s = b.first_s - group.origin_s;
+            let n = b.samples as f64;
+            rows.push(Row {
+                kind: RowKind::Turning(b.direction),
+                start_s: first_s - 0.5 * b.interval_s,
+                end_s: first_s + (n - 0.5) * b.interval_s,
+            });
+            dwells.push(DwellTiming {
+                position: usize::MAX,
+                axis: Axis::horizontal_deg(b.direction[1].atan2(b.direction[0]).to_degrees()),
+                first_s,
+                interval_s: b.interval_s,
+                weights: vec![1.0 / n; b.samples],
+            });
+            turning += b.samples;
+        }
+        let mut end_s = rows.last().map_or(0.0, |r| r.end_s);
+        let mut measurement_s = end_s - rows[0].start_s;
+        for d in group.dwells {
+            let timing = process_gls::dwell_timing(d, options, group.origin_s);
+            let dt = timing.interval_s;
+            let (start, end) = (
+                timing.first_s - 0.5 * dt,
+                timing.first_s + (timing.weights.len() as f64 - 0.5) * dt,
+            );
+            rows.push(Row {
+                kind: RowKind::Static(timing.axis),
+                start_s: start,
+                end_s: end,
+            });
+            measurement_s += end - start;
+            end_s = end_s.max(end);
+            dwells.push(timing);
+        }
+        Ok(Self {
+            schedule: Schedule {
+                dwells,
+                cycle_s: end_s - rows[0].start_s,
+                measurement_s,
+            },
+            rows,
+            bins: group.bins.len(),
+            samples_per_bin: first.samples,
+            bin_deg: first.samples as f64 * rotation.rate_dps.abs() * first.interval_s,
+            rotation_samples: turning,
+            rotation,
+        })
+    }
+
     /// Whether the static steps measure g_z (a position out of the horizontal plane).
     fn has_z(&self) -> bool {
         self.rows.iter().any(|r| r.direction()[2].abs() > 1e-9)
     }
 
     /// The design matrix of bias polynomial degree `degree` (0, 1, 2), with a separate bias for
-    /// the vertical dwells when `split_hv`; columns: bias terms, g_x, g_y[, g_z].
-    fn design(&self, degree: usize, split_hv: bool) -> (DMatrix<f64>, usize) {
+    /// the vertical dwells when `split_hv`; columns: bias terms, g_x, g_y[, g_z]. The vertical
+    /// dwells' direction is divided by the scale ratio `k_ratio` (κ = k_h/k_v, 1 for the bound),
+    /// as in [`crate::gls::design_matrix`].
+    fn design(&self, degree: usize, split_hv: bool, k_ratio: f64) -> (DMatrix<f64>, usize) {
         let split = split_hv && self.rows.iter().any(Row::vertical);
         let nb = degree + 1 + usize::from(split);
         let nz = usize::from(self.has_z());
@@ -288,7 +360,8 @@ impl CarouselSchedule {
             if j < nb {
                 return f64::from(u8::from(r.vertical()));
             }
-            r.direction()[j - nb]
+            let s = if r.vertical() { 1.0 / k_ratio } else { 1.0 };
+            s * r.direction()[j - nb]
         });
         (h, nb)
     }
@@ -297,16 +370,7 @@ impl CarouselSchedule {
     /// tilt's error when `noise` has an accelerometer noise (docs/accuracy.md §7: each
     /// horizontal row carries (k_h Ω sin φ)² n² 10⁻¹²/(2T), independent between rows).
     pub fn covariance(&self, noise: &NoiseModel, geometry: &Geometry) -> DMatrix<f64> {
-        let mut c = dwell_covariance(noise, &self.schedule);
-        if noise.quantization_deg > 0.0 {
-            let q2 = (3600.0 * noise.quantization_deg).powi(2);
-            for i in 1..self.bins {
-                let (a, b) = (&self.rows[i - 1], &self.rows[i]);
-                let v = -q2 / ((a.end_s - a.start_s) * (b.end_s - b.start_s));
-                c[(i - 1, i)] += v;
-                c[(i, i - 1)] += v;
-            }
-        }
+        let mut c = self.gyro_covariance(noise);
         let n = noise.accel_noise_ug_per_rt_hz;
         if n > 0.0 {
             let vertical_dph = geometry.scale_h
@@ -317,6 +381,23 @@ impl CarouselSchedule {
                     let sigma = vertical_dph * n * 1e-6 / (2.0 * (r.end_s - r.start_s)).sqrt();
                     c[(i, i)] += sigma * sigma;
                 }
+            }
+        }
+        c
+    }
+
+    /// The gyro's part of [`CarouselSchedule::covariance`] (no tilt sensor): every noise term
+    /// of [`dwell_covariance`] over the bins and dwells, and the angle quantization shared by
+    /// contiguous bins.
+    fn gyro_covariance(&self, noise: &NoiseModel) -> DMatrix<f64> {
+        let mut c = dwell_covariance(noise, &self.schedule);
+        if noise.quantization_deg > 0.0 {
+            let q2 = (3600.0 * noise.quantization_deg).powi(2);
+            for i in 1..self.bins {
+                let (a, b) = (&self.rows[i - 1], &self.rows[i]);
+                let v = -q2 / ((a.end_s - a.start_s) * (b.end_s - b.start_s));
+                c[(i - 1, i)] += v;
+                c[(i, i - 1)] += v;
             }
         }
         c
@@ -341,17 +422,75 @@ fn true_g(geometry: &Geometry) -> [f64; 3] {
 
 /// σ_A and σ_φ (radians) from the covariance of the unknowns, the g block starting at `nb`.
 fn angle_sigmas(cov: &DMatrix<f64>, nb: usize, g: &[f64; 3]) -> (f64, Option<f64>) {
-    let m = cov.nrows() - nb;
-    let mut cov_g = [[0.0; 3]; 3];
-    for (a, row) in cov_g.iter_mut().enumerate().take(m) {
-        for (b, c) in row.iter_mut().enumerate().take(m) {
-            *c = cov[(nb + a, nb + b)];
-        }
-    }
-    let va = propagation::quadratic_form(&propagation::azimuth_gradient(g), &cov_g);
-    let vp =
-        (m == 3).then(|| propagation::quadratic_form(&propagation::latitude_gradient(g), &cov_g));
-    (va.max(0.0).sqrt(), vp.map(|v| v.max(0.0).sqrt()))
+    let s = crate::gls::angles_at(cov, nb, cov.nrows() - nb == 3, g);
+    (s.azimuth_sigma_rad, s.latitude_sigma_rad)
+}
+
+/// GLS of a processed carousel group: the solution and what the `carousel` block reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroupSolution {
+    /// Azimuth, latitude and their σ from GLS's covariance (the noise model's, not scaled by
+    /// the residuals).
+    pub angles: AngleSigmas,
+    /// |g_h|, °/h.
+    pub amplitude_dph: f64,
+    /// 1σ of |g_h|, °/h.
+    pub amplitude_sigma_dph: f64,
+    /// The (horizontal) bias, °/h.
+    pub bias_dph: f64,
+    /// 1σ of the bias, °/h.
+    pub bias_sigma_dph: f64,
+}
+
+/// Solves a processed carousel group by GLS under `noise` (docs/method.md §6.7): the rows of
+/// [`CarouselSchedule::of_group`], their covariance as the bound's (every noise term of
+/// [`dwell_covariance`] and the angle quantization of contiguous bins), and the bound's
+/// unknowns (a constant bias, and one for the vertical dwells when there are any; g_x, g_y and
+/// g_z with vertical information), the vertical rows divided by the scale ratio `k_ratio`.
+///
+/// # Errors
+/// As [`CarouselSchedule::of_group`]; [`AccuracyError::Degenerate`] when the covariance is not
+/// positive definite or the rows do not determine the unknowns.
+pub fn solve_group(
+    group: &CarouselGroup<'_>,
+    options: &ProcessOptions,
+    noise: &NoiseModel,
+    k_ratio: f64,
+) -> Result<GroupSolution, AccuracyError> {
+    let model = BoundModel::default();
+    let schedule = CarouselSchedule::of_group(group, options)?;
+    let (h, nb) = schedule.design(model.degree, model.split_hv, k_ratio);
+    let chol = crate::gls::cholesky(
+        &schedule.gyro_covariance(noise),
+        "the covariance of the group's bins and dwells",
+    )?;
+    let bias_model = if nb == 2 {
+        BiasModel::ConstHv
+    } else {
+        BiasModel::Const
+    };
+    let gls = Gls::from_design(&h, &chol, bias_model, nb, h.ncols() - nb == 3)?;
+    let values: Vec<f64> = group
+        .bins
+        .iter()
+        .map(|b| b.rate_dph)
+        .chain(group.dwells.iter().map(|d| d.value_dph))
+        .collect();
+    let x = gls.unknowns(&values);
+    let g = gls.g_of(&x);
+    let c = &gls.covariance;
+    let amplitude_dph = g[0].hypot(g[1]);
+    let var_amplitude = (g[0] * g[0] * c[(nb, nb)]
+        + 2.0 * g[0] * g[1] * c[(nb, nb + 1)]
+        + g[1] * g[1] * c[(nb + 1, nb + 1)])
+        / (amplitude_dph * amplitude_dph);
+    Ok(GroupSolution {
+        angles: gls.angles_at(&g),
+        amplitude_dph,
+        amplitude_sigma_dph: var_amplitude.max(0.0).sqrt(),
+        bias_dph: x[0],
+        bias_sigma_dph: c[(0, 0)].max(0.0).sqrt(),
+    })
 }
 
 /// The bias model of the bound: its polynomial degree and whether the vertical dwells have a
@@ -425,12 +564,7 @@ impl CarouselSetup {
         check_geometry(geometry)?;
         let schedule = CarouselSchedule::new(cyclogram, options, bins)?;
         let covariance = schedule.covariance(noise, geometry);
-        let chol = covariance.clone().cholesky().ok_or_else(|| {
-            AccuracyError::Degenerate(
-                "the covariance of the rotation's samples is not positive definite: give the noise a white term (--arw)"
-                    .into(),
-            )
-        })?;
+        let chol = crate::gls::cholesky(&covariance, "the covariance of the rotation's samples")?;
         Ok(Self {
             schedule,
             covariance,
@@ -447,10 +581,9 @@ impl CarouselSetup {
         model: BoundModel,
         geometry: &Geometry,
     ) -> Result<(f64, Option<f64>), AccuracyError> {
-        let (h, nb) = self.schedule.design(model.degree, model.split_hv);
-        let fisher = h.transpose() * self.chol.solve(&h);
-        let cov = invert(&fisher)?;
-        Ok(angle_sigmas(&cov, nb, &true_g(geometry)))
+        let (h, nb) = self.schedule.design(model.degree, model.split_hv, 1.0);
+        let gls = Gls::from_design(&h, &self.chol, BiasModel::Const, nb, h.ncols() - nb == 3)?;
+        Ok(angle_sigmas(&gls.covariance, nb, &true_g(geometry)))
     }
 
     /// σ (radians) of unweighted per-sample least squares with `model`: every bin and dwell
@@ -463,13 +596,13 @@ impl CarouselSetup {
         model: BoundModel,
         geometry: &Geometry,
     ) -> Result<(f64, Option<f64>), AccuracyError> {
-        let (h, nb) = self.schedule.design(model.degree, model.split_hv);
+        let (h, nb) = self.schedule.design(model.degree, model.split_hv, 1.0);
         let mut wh = h.clone();
         for (i, d) in self.schedule.schedule.dwells.iter().enumerate() {
             let w = d.weights.len() as f64;
             wh.row_mut(i).scale_mut(w);
         }
-        let inv = invert(&(h.transpose() * &wh))?;
+        let inv = crate::gls::invert(h.transpose() * &wh)?;
         let middle = wh.transpose() * &self.covariance * &wh;
         let cov = &inv * middle * &inv;
         Ok(angle_sigmas(&cov, nb, &true_g(geometry)))
@@ -535,20 +668,6 @@ impl CarouselSetup {
             static_dwells: s.schedule.dwells.len() - s.bins,
         }
     }
-}
-
-/// (Fisher)⁻¹, or a degenerate-schedule error.
-fn invert(fisher: &DMatrix<f64>) -> Result<DMatrix<f64>, AccuracyError> {
-    fisher
-        .clone()
-        .cholesky()
-        .map(|c| c.inverse())
-        .filter(|c| c.iter().all(|v| v.is_finite()))
-        .ok_or_else(|| {
-            AccuracyError::Degenerate(
-                "the carousel's rows do not determine the unknowns (bias terms and g)".into(),
-            )
-        })
 }
 
 /// The rotation of a carousel prediction (`carousel` of the JSON).

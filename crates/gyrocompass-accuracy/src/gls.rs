@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::AccuracyError;
 
 /// Number of bias unknowns of a model.
-fn bias_unknowns(model: BiasModel) -> usize {
+pub(crate) fn bias_unknowns(model: BiasModel) -> usize {
     match model {
         BiasModel::Const => 1,
         BiasModel::ConstHv | BiasModel::Linear => 2,
@@ -95,6 +95,8 @@ pub struct Gls {
     gain: DMatrix<f64>,
     /// Covariance of the unknowns, (Hᵀ C⁻¹ H)⁻¹.
     pub covariance: DMatrix<f64>,
+    /// Number of bias unknowns (the first columns).
+    bias_unknowns: usize,
     has_vertical: bool,
     /// What [`Gls::for_axes`] needs to build the estimator again for other axes.
     inputs: Option<Box<GlsInputs>>,
@@ -130,36 +132,52 @@ impl Gls {
                 axes.len()
             )));
         }
-        let chol = cov.clone().cholesky().ok_or_else(|| {
-            AccuracyError::Degenerate(
-                "the dwell covariance is not positive definite: give the noise a white term (--arw)"
-                    .into(),
-            )
+        let chol = cholesky(cov, "the dwell covariance")?;
+        let mut gls = Self::from_design(
+            &h,
+            &chol,
+            bias_model,
+            bias_unknowns(bias_model),
+            has_vertical,
+        )
+        .map_err(|_| {
+            AccuracyError::Degenerate(format!(
+                "the dwells do not determine the unknowns of GLS ({})",
+                bias_model.name()
+            ))
         })?;
-        let cinv_h = chol.solve(&h);
-        let fisher = h.transpose() * &cinv_h;
-        let covariance = fisher
-            .clone()
-            .cholesky()
-            .map(|c| c.inverse())
-            .filter(|c| c.iter().all(|v| v.is_finite()))
-            .ok_or_else(|| {
-                AccuracyError::Degenerate(format!(
-                    "the dwells do not determine the unknowns of GLS ({})",
-                    bias_model.name()
-                ))
-            })?;
+        gls.inputs = Some(Box::new(GlsInputs {
+            times_s: times_s.to_vec(),
+            cov: cov.clone(),
+            k_ratio,
+        }));
+        Ok(gls)
+    }
+
+    /// GLS of the design matrix `h` (its first `bias_unknowns` columns the bias terms of
+    /// `bias_model`, then g_x, g_y and, when `has_vertical`, g_z) and the Cholesky factor of the
+    /// rows' covariance: the carousel's bins and dwells ([`crate::carousel`]) as well as a
+    /// cycle's dwells.
+    ///
+    /// # Errors
+    /// [`AccuracyError::Degenerate`] when the rows do not determine the unknowns.
+    pub fn from_design(
+        h: &DMatrix<f64>,
+        chol: &nalgebra::Cholesky<f64, nalgebra::Dyn>,
+        bias_model: BiasModel,
+        bias_unknowns: usize,
+        has_vertical: bool,
+    ) -> Result<Self, AccuracyError> {
+        let cinv_h = chol.solve(h);
+        let covariance = invert(h.transpose() * &cinv_h)?;
         let gain = &covariance * cinv_h.transpose();
         Ok(Self {
             bias_model,
             gain,
             covariance,
+            bias_unknowns,
             has_vertical,
-            inputs: Some(Box::new(GlsInputs {
-                times_s: times_s.to_vec(),
-                cov: cov.clone(),
-                k_ratio,
-            })),
+            inputs: None,
         })
     }
 
@@ -192,8 +210,8 @@ impl Gls {
     }
 
     /// g = k_h Ω in the table frame from the unknowns.
-    fn g_of(&self, x: &DVector<f64>) -> [f64; 3] {
-        let nb = bias_unknowns(self.bias_model);
+    pub fn g_of(&self, x: &DVector<f64>) -> [f64; 3] {
+        let nb = self.bias_unknowns;
         [
             x[nb],
             x[nb + 1],
@@ -210,24 +228,59 @@ impl Gls {
     /// Azimuth, latitude and their σ with the covariance of the unknowns propagated at `g`
     /// (at the true g this is the Cramér–Rao bound of the model).
     pub fn angles_at(&self, g: &[f64; 3]) -> AngleSigmas {
-        let nb = bias_unknowns(self.bias_model);
-        let m = if self.has_vertical { 3 } else { 2 };
-        let mut cov_g = [[0.0; 3]; 3];
-        for (a, row) in cov_g.iter_mut().enumerate().take(m) {
-            for (b, c) in row.iter_mut().enumerate().take(m) {
-                *c = self.covariance[(nb + a, nb + b)];
-            }
+        angles_at(&self.covariance, self.bias_unknowns, self.has_vertical, g)
+    }
+}
+
+/// (Hᵀ C⁻¹ H)⁻¹ of a Fisher information (or of any normal matrix).
+///
+/// # Errors
+/// [`AccuracyError::Degenerate`] when it is singular: the rows do not determine the unknowns.
+pub(crate) fn invert(fisher: DMatrix<f64>) -> Result<DMatrix<f64>, AccuracyError> {
+    fisher
+        .cholesky()
+        .map(|c| c.inverse())
+        .filter(|c| c.iter().all(|v| v.is_finite()))
+        .ok_or_else(|| {
+            AccuracyError::Degenerate(
+                "the rows do not determine the unknowns (bias terms and g)".into(),
+            )
+        })
+}
+
+/// The Cholesky factor of a rows' covariance (`what`, for the message).
+///
+/// # Errors
+/// [`AccuracyError::Degenerate`] when it is not positive definite.
+pub fn cholesky(
+    cov: &DMatrix<f64>,
+    what: &str,
+) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, AccuracyError> {
+    cov.clone().cholesky().ok_or_else(|| {
+        AccuracyError::Degenerate(format!(
+            "{what} is not positive definite: give the noise a white term (--arw)"
+        ))
+    })
+}
+
+/// Azimuth, latitude and their σ at `g` from a covariance of the unknowns whose g block starts
+/// at column `nb` (g_z an unknown when `has_vertical`).
+pub fn angles_at(cov: &DMatrix<f64>, nb: usize, has_vertical: bool, g: &[f64; 3]) -> AngleSigmas {
+    let m = if has_vertical { 3 } else { 2 };
+    let mut cov_g = [[0.0; 3]; 3];
+    for (a, row) in cov_g.iter_mut().enumerate().take(m) {
+        for (b, c) in row.iter_mut().enumerate().take(m) {
+            *c = cov[(nb + a, nb + b)];
         }
-        let var_a = propagation::quadratic_form(&propagation::azimuth_gradient(g), &cov_g);
-        let var_phi = self
-            .has_vertical
-            .then(|| propagation::quadratic_form(&propagation::latitude_gradient(g), &cov_g));
-        AngleSigmas {
-            azimuth_rad: propagation::azimuth_rad(g),
-            latitude_rad: self.has_vertical.then(|| propagation::latitude_rad(g)),
-            azimuth_sigma_rad: var_a.max(0.0).sqrt(),
-            latitude_sigma_rad: var_phi.map(|v| v.max(0.0).sqrt()),
-        }
+    }
+    let var_a = propagation::quadratic_form(&propagation::azimuth_gradient(g), &cov_g);
+    let var_phi = has_vertical
+        .then(|| propagation::quadratic_form(&propagation::latitude_gradient(g), &cov_g));
+    AngleSigmas {
+        azimuth_rad: propagation::azimuth_rad(g),
+        latitude_rad: has_vertical.then(|| propagation::latitude_rad(g)),
+        azimuth_sigma_rad: var_a.max(0.0).sqrt(),
+        latitude_sigma_rad: var_phi.map(|v| v.max(0.0).sqrt()),
     }
 }
 

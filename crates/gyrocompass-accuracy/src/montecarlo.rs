@@ -19,7 +19,9 @@ use serde::Serialize;
 use crate::estimators::{self, Estimator};
 use crate::gls::Gls;
 use crate::predict::Prediction;
+use crate::process_gls::GlsEstimator;
 use crate::AccuracyError;
+use gyrocompass_pipeline::estimator::CycleEstimator;
 
 /// What to simulate and how to solve it.
 #[derive(Debug, Clone)]
@@ -36,8 +38,11 @@ pub struct Config {
     pub estimators: Vec<Estimator>,
     /// The dwell reduction, as in `process`.
     pub dwell: DwellOptions,
-    /// The GLS estimator of the schedule (needed for `gls`).
+    /// The GLS estimator of the schedule (needed for `gls` on an indexing cyclogram).
     pub gls: Option<Gls>,
+    /// The GLS of a carousel's `gls` (needed for it): its noise model and bins; each run's
+    /// group is solved by it through the session, as `process --estimator gls --noise` does.
+    pub carousel_gls: Option<GlsEstimator>,
     /// With a model that has a tilt sensor: the estimators' tilt correction takes the site's
     /// latitude as known (as `process --latitude` does) instead of the vertical dwells' rate.
     pub known_latitude: bool,
@@ -417,12 +422,17 @@ impl Sink for RowRecorder {
 }
 
 /// The first group's headline azimuth and latitude of `samples` through a session with
-/// `options`, radians (`None` when the group could not be solved).
+/// `options` (and `estimator` as its headline when given), radians (`None` when the group could
+/// not be solved).
 fn carousel_headline(
     samples: &[Sample],
     options: &ProcessOptions,
+    estimator: Option<&dyn CycleEstimator>,
 ) -> Result<Option<(f64, Option<f64>)>, AccuracyError> {
     let mut session = Session::new(options);
+    if let Some(e) = estimator {
+        session = session.with_estimator(e);
+    }
     let mut events = Vec::new();
     let mut layout = LogLayout::labelled();
     layout.has_table_angles = true;
@@ -447,35 +457,43 @@ fn carousel_headline(
 }
 
 /// Monte Carlo of a carousel cyclogram: each run simulates one carousel cycle (spin-up, the
-/// turns, the static steps), records its rows, and solves them once per least-squares
-/// estimator through the same [`Session`] as `process` (docs/method.md §6.7); the errors are
-/// against the model's site, as for indexing. Only the `lsq-*` estimators apply.
+/// turns, the static steps), records its rows, and solves them once per estimator through the
+/// same [`Session`] as `process` (docs/method.md §6.7): the `lsq-*` estimators, and `gls` with
+/// [`Config::carousel_gls`] as `process --estimator gls --noise` does; the errors are against the
+/// model's site, as for indexing. `paper` does not apply.
 ///
 /// # Errors
-/// [`AccuracyError::Invalid`] for a bad number of runs or an estimator that is not least
-/// squares; the first simulation or processing error otherwise.
+/// [`AccuracyError::Invalid`] for a bad number of runs, `paper`, or `gls` without a noise
+/// model; the first simulation or processing error otherwise.
 pub fn run_carousel(
     config: &Config,
     progress: &(dyn Fn() + Sync),
 ) -> Result<McResult, AccuracyError> {
     let model = one_cycle_model(config)?;
-    let options: Vec<ProcessOptions> = config
+    let gls = config.carousel_gls.as_ref();
+    let options: Vec<(ProcessOptions, Option<&dyn CycleEstimator>)> = config
         .estimators
         .iter()
-        .map(|&kind| match kind {
-            Estimator::Lsq(m) => {
-                let mut o = session_options(&config.cyclogram, &config.dwell);
-                o.estimate.estimator = kind;
-                o.estimate.bias_model = m;
-                Ok(o)
+        .map(|&kind| {
+            let mut o = session_options(&config.cyclogram, &config.dwell);
+            o.estimate.estimator = kind;
+            match kind {
+                Estimator::Lsq(m) => {
+                    o.estimate.bias_model = m;
+                    Ok((o, None))
+                }
+                Estimator::Gls => match gls {
+                    Some(g) => Ok((o, Some(g as &dyn CycleEstimator))),
+                    None => Err(AccuracyError::invalid(
+                        "estimators",
+                        "gls of a carousel needs a noise model",
+                    )),
+                },
+                Estimator::Paper => Err(AccuracyError::invalid(
+                    "estimators",
+                    "a carousel is solved by the least-squares estimators (lsq-*) and gls, not paper",
+                )),
             }
-            other => Err(AccuracyError::invalid(
-                "estimators",
-                &format!(
-                    "a carousel is solved by the least-squares estimators (lsq-*) only, not {}",
-                    other.name()
-                ),
-            )),
         })
         .collect::<Result<_, _>>()?;
     let az_true = model.site.azimuth_deg.to_radians();
@@ -497,8 +515,8 @@ pub fn run_carousel(
             progress();
             options
                 .iter()
-                .map(|o| {
-                    Ok(carousel_headline(&recorder.samples, o)?.map(|(a, p)| {
+                .map(|(o, e)| {
+                    Ok(carousel_headline(&recorder.samples, o, *e)?.map(|(a, p)| {
                         (
                             estimators::azimuth_error_rad(a, az_true),
                             p.map(|p| p - lat_true),

@@ -247,6 +247,7 @@ fn cvg43_paper_tilt_error_is_removed() {
                 ..DwellOptions::default()
             },
             gls: Some(setup.gls),
+            carousel_gls: None,
             known_latitude: true,
         };
         (montecarlo::run(&config, &|| ()).unwrap(), predicted)

@@ -73,6 +73,7 @@ fn run(
             ..DwellOptions::default()
         },
         gls: Some(setup.gls),
+        carousel_gls: None,
         known_latitude: false,
     };
     (montecarlo::run(&config, &|| ()).unwrap(), prediction)

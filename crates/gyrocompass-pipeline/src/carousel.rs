@@ -36,7 +36,7 @@ use crate::cycle::{CycleReport, Headline, LsqReport, LsqSigmaSource};
 use crate::cyclogram::{Cyclogram, Rotation};
 use crate::dwell::DwellReport;
 use crate::error::{InputError, InputErrorKind};
-use crate::estimator::Estimator;
+use crate::estimator::{CycleEstimator, Estimator};
 use crate::pipeline::ProcessOptions;
 use crate::plausibility::{self, MeasuredEarthRate};
 use crate::source::Sample;
@@ -57,6 +57,202 @@ fn turn_is_whole(covered_deg: f64, step_deg: f64) -> bool {
     covered_deg >= 360.0 * (1.0 - TURN_TOLERANCE) - 0.5 * step_deg
 }
 
+/// Default largest turn of one bin of a carousel's turning rows, degrees: the bins of GLS
+/// (`process --estimator gls`) and of the bound (`predict --cyclogram`, `--bin-deg`).
+pub const DEFAULT_BIN_DEG: f64 = 5.0;
+
+/// Most bins of one rotation (or group): GLS and the bound solve a dense system of one row per
+/// bin (about 0.1 s at 1000 bins). A rotation with more bins of `bin_deg` gets longer bins.
+pub const MAX_BINS: usize = 1000;
+
+/// How a rotation's samples are cut into bins (docs/accuracy.md §8, docs/method.md §6.7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BinOptions {
+    /// Largest turn of one bin, degrees (a bin holds at least one sample).
+    pub bin_deg: f64,
+    /// Most bins.
+    pub max_bins: usize,
+}
+
+impl Default for BinOptions {
+    fn default() -> Self {
+        Self {
+            bin_deg: DEFAULT_BIN_DEG,
+            max_bins: MAX_BINS,
+        }
+    }
+}
+
+impl BinOptions {
+    /// The one bin rule: samples per bin of a rotation of `rotation_samples` samples turning
+    /// `sample_deg` each: as many whole samples as fit in `bin_deg` (at least one), more when
+    /// that would make more than `max_bins` bins. (A relative 10⁻⁹ keeps a bin of exactly
+    /// `bin_deg` whole against the round-off of `sample_deg`.)
+    pub fn samples_per_bin(&self, sample_deg: f64, rotation_samples: usize) -> usize {
+        let ratio = self.bin_deg / sample_deg * (1.0 + 1e-9);
+        let by_angle = if ratio.is_finite() && ratio >= 1.0 {
+            ratio.floor().min(usize::MAX as f64) as usize
+        } else {
+            1
+        };
+        by_angle.max(rotation_samples.div_ceil(self.max_bins.max(1)))
+    }
+}
+
+/// A bin of a carousel group's turning rows (docs/method.md §6.7): consecutive rows whose mean
+/// rate and mean sensing direction are one row of an estimator weighted by a noise model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CarouselBin {
+    /// Time of its first row, s (the log's time).
+    pub first_s: f64,
+    /// Time step between its rows, s (the block's step for a bin of one row).
+    pub interval_s: f64,
+    /// Its rows.
+    pub samples: usize,
+    /// Mean rate of its rows, °/h.
+    pub rate_dph: f64,
+    /// Mean of its rows' directions, each the mean over its interval (sinc of its step), in
+    /// the table frame: (mean cos θ, mean sin θ) for a level axis.
+    pub direction: [f64; 3],
+}
+
+/// A carousel group as an estimator weighted by a noise model sees it
+/// ([`crate::estimator::CycleEstimator::carousel_headline`]): its bins, in time order, then
+/// its static dwells.
+#[derive(Debug, Clone, Copy)]
+pub struct CarouselGroup<'a> {
+    /// The turning rows' bins (whole revolutions only).
+    pub bins: &'a [CarouselBin],
+    /// The static dwells joined to the group.
+    pub dwells: &'a [DwellReport],
+    /// Time of the group's first turning row, s.
+    pub origin_s: f64,
+}
+
+/// The headline of a carousel group solved by an estimator of its own, with the fit's
+/// horizontal amplitude and bias for the `carousel` block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CarouselHeadline {
+    /// The headline numbers.
+    pub headline: Headline,
+    /// |g_h|, °/h.
+    pub amplitude_dph: f64,
+    /// 1σ of |g_h|, °/h.
+    pub amplitude_sigma_dph: Option<f64>,
+    /// The (horizontal) bias, °/h.
+    pub bias_dph: f64,
+    /// 1σ of the bias, °/h.
+    pub bias_sigma_dph: Option<f64>,
+}
+
+/// A bin being filled: sums of its rows.
+#[derive(Debug, Clone, Copy, Default)]
+struct OpenBin {
+    first_s: f64,
+    last_s: f64,
+    samples: usize,
+    /// Σ (rate − the group's first rate), °/h.
+    sum_rate_dph: f64,
+    sum_direction: [f64; 3],
+}
+
+/// The bins of a group's turning rows, cut by the one bin rule ([`BinOptions::samples_per_bin`])
+/// as the rows arrive: a few dozen bytes per bin, at most `max_bins` bins for a group of the
+/// cyclogram's revolutions.
+#[derive(Debug, Clone)]
+struct Binner {
+    /// The bin rule.
+    options: BinOptions,
+    /// Samples per bin (0 until the group's first row with a step).
+    per_bin: usize,
+    /// The block's time step when `per_bin` was set, s.
+    step_s: f64,
+    offset_dph: f64,
+    bins: Vec<CarouselBin>,
+    open: OpenBin,
+    /// The bins and the open bin at the last whole turn: a partial last turn is left out.
+    whole: (usize, OpenBin),
+}
+
+impl Binner {
+    fn new(options: BinOptions, offset_dph: f64) -> Self {
+        Self {
+            options,
+            per_bin: 0,
+            step_s: 0.0,
+            offset_dph,
+            bins: Vec::new(),
+            open: OpenBin::default(),
+            whole: (0, OpenBin::default()),
+        }
+    }
+
+    /// A row of direction `d` (its interval's mean), with the block's time step and the
+    /// rotation (for the bin rule: `revolutions` whole turns at `rate_dps`).
+    fn push(&mut self, d: [f64; 3], time_s: f64, rate_dph: f64, step_s: f64, rotation: &Rotation) {
+        if self.per_bin == 0 {
+            let sample_deg = rotation.rate_dps.abs() * step_s;
+            let turns = 360.0 * f64::from(rotation.revolutions) / sample_deg;
+            let samples = if turns.is_finite() {
+                turns.round() as usize
+            } else {
+                1
+            };
+            self.per_bin = if step_s > 0.0 {
+                self.options.samples_per_bin(sample_deg, samples)
+            } else {
+                1
+            };
+            self.step_s = step_s;
+        }
+        let o = &mut self.open;
+        if o.samples == 0 {
+            o.first_s = time_s;
+        }
+        o.last_s = time_s;
+        o.samples += 1;
+        o.sum_rate_dph += rate_dph - self.offset_dph;
+        for (s, c) in o.sum_direction.iter_mut().zip(d) {
+            *s += c;
+        }
+        if o.samples >= self.per_bin {
+            self.close();
+        }
+    }
+
+    fn close(&mut self) {
+        let o = std::mem::take(&mut self.open);
+        if o.samples == 0 {
+            return;
+        }
+        let n = o.samples as f64;
+        self.bins.push(CarouselBin {
+            first_s: o.first_s,
+            interval_s: if o.samples > 1 {
+                (o.last_s - o.first_s) / (n - 1.0)
+            } else {
+                self.step_s
+            },
+            samples: o.samples,
+            rate_dph: self.offset_dph + o.sum_rate_dph / n,
+            direction: o.sum_direction.map(|c| c / n),
+        });
+    }
+
+    /// A whole turn ends here.
+    fn turn_done(&mut self) {
+        self.whole = (self.bins.len(), self.open);
+    }
+
+    /// The bins of the whole turns.
+    fn finish(mut self) -> Vec<CarouselBin> {
+        self.bins.truncate(self.whole.0);
+        self.open = self.whole.1;
+        self.close();
+        self.bins
+    }
+}
+
 /// Where the headline σ of a carousel group comes from (`carousel.sigma_source`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -65,6 +261,19 @@ pub enum CarouselSigmaSource {
     BatchMeans,
     /// The least-squares residuals (white noise): `residuals`.
     Residuals,
+    /// The covariance of GLS under the stated noise model (`--estimator gls`): `noise-model`.
+    NoiseModel,
+}
+
+impl CarouselSigmaSource {
+    /// Its name in the JSON and CSV (`batch-means`, `residuals`, `noise-model`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BatchMeans => "batch-means",
+            Self::Residuals => "residuals",
+            Self::NoiseModel => "noise-model",
+        }
+    }
 }
 
 /// The `carousel` block of a group's `cycles[]` entry (absent for an indexing log).
@@ -121,6 +330,10 @@ struct Block {
     last_raw_deg: Option<f64>,
     theta_deg: f64,
     step_deg: f64,
+    /// Time of the last row, s.
+    last_s: f64,
+    /// Time step between the last two rows, s (0 after one row).
+    step_s: f64,
     /// The block's first row (direction, time, rate), held until the second gives the step
     /// its interval turned through.
     held: Option<([f64; 3], f64, f64)>,
@@ -159,6 +372,9 @@ pub(crate) struct Group {
     /// Closed inside its block, by the next group's whole turn: the static steps come after the
     /// block's last group, so none is missing from this one.
     mid_block: bool,
+    /// The turning rows' bins, for an estimator weighted by a noise model (when it asks for
+    /// them).
+    binner: Option<Binner>,
 }
 
 /// Groups the turning rows and the dwells of a carousel log (see the module documentation).
@@ -176,6 +392,8 @@ pub(crate) struct CarouselTracker {
     series: usize,
     warnings: Vec<String>,
     rows: u64,
+    /// The bins of the headline estimator's own solve, if it has one.
+    bins: Option<BinOptions>,
 }
 
 impl CarouselTracker {
@@ -192,7 +410,14 @@ impl CarouselTracker {
             series: 0,
             warnings: Vec::new(),
             rows: 0,
+            bins: None,
         })
+    }
+
+    /// Cut each group's turning rows into bins of `bins` for the headline estimator
+    /// ([`CycleEstimator::carousel_bins`]; `None`: no bins).
+    pub(crate) fn set_bins(&mut self, bins: Option<BinOptions>) {
+        self.bins = bins;
     }
 
     /// A new source: without a `position` column every row is a turning row.
@@ -253,6 +478,8 @@ impl CarouselTracker {
                     last_raw_deg: sample.table_azimuth_deg,
                     theta_deg: theta,
                     step_deg: 0.0,
+                    last_s: sample.time_s,
+                    step_s: 0.0,
                     held: None,
                 });
                 theta
@@ -290,6 +517,8 @@ impl CarouselTracker {
                 };
                 b.step_deg = theta - b.theta_deg;
                 b.theta_deg = theta;
+                b.step_s = sample.time_s - b.last_s;
+                b.last_s = sample.time_s;
                 b.last_raw_deg = sample.table_azimuth_deg;
                 theta
             }
@@ -298,9 +527,10 @@ impl CarouselTracker {
             Some(g) => g,
             None => self
                 .group
-                .insert(Group::new(sample, theta_deg, self.series)),
+                .insert(Group::new(sample, theta_deg, self.series, self.bins)),
         };
         let step_deg = self.block.as_ref().map_or(0.0, |b| b.step_deg.abs());
+        let step_s = self.block.as_ref().map_or(0.0, |b| b.step_s);
         if turn_is_whole((theta_deg - group.rev_start_deg) * sign, step_deg) {
             group.close_turn(sign);
             if group.revs.len() == 1 {
@@ -313,7 +543,7 @@ impl CarouselTracker {
                 // Held until the next group has a whole turn: a block that ends a few rows
                 // later leaves those rows to this group (unused) and its dwells too.
                 self.pending = self.group.take();
-                self.group = Some(Group::new(sample, theta_deg, self.series));
+                self.group = Some(Group::new(sample, theta_deg, self.series, self.bins));
             }
         }
         let Some(group) = self.group.as_mut() else {
@@ -333,18 +563,19 @@ impl CarouselTracker {
         {
             *slot = Some((axis.unit_vector(), sample.time_s, sample.rate_dph));
         } else {
+            let rotation = &self.rotation;
             if let Some((d, t, r)) = self.block.as_mut().and_then(|b| b.held.take()) {
                 group
-                    .current
-                    .push_direction(interval_direction(d, step_deg), t, r)
+                    .push_row(interval_direction(d, step_deg), t, r, step_s, rotation)
                     .map_err(|e| err(format!("turning row: {e}")))?;
             }
             group
-                .current
-                .push_direction(
+                .push_row(
                     interval_direction(axis.unit_vector(), step_deg),
                     sample.time_s,
                     sample.rate_dph,
+                    step_s,
+                    rotation,
                 )
                 .map_err(|e| err(format!("turning row: {e}")))?;
         }
@@ -363,7 +594,7 @@ impl CarouselTracker {
         if let Some(g) = self.group.as_mut() {
             if let Some((d, t, r)) = block.held {
                 // A block of one row: no step to correct by. Finite by the checks of `push`.
-                let _ = g.current.push_direction(d, t, r);
+                let _ = g.push_row(d, t, r, 0.0, &self.rotation);
             }
             let covered = (g.last.1 - g.rev_start_deg) * sign + block.step_deg.abs();
             if g.current.samples() > 0 && turn_is_whole(covered, block.step_deg.abs()) {
@@ -445,7 +676,7 @@ impl CarouselTracker {
 }
 
 impl Group {
-    fn new(sample: &Sample, theta_deg: f64, series: usize) -> Self {
+    fn new(sample: &Sample, theta_deg: f64, series: usize, bins: Option<BinOptions>) -> Self {
         Self {
             origin_s: sample.time_s,
             offset_dph: sample.rate_dph,
@@ -463,7 +694,24 @@ impl Group {
             missing: Vec::new(),
             series,
             mid_block: false,
+            binner: bins.map(|b| Binner::new(b, sample.rate_dph)),
         }
+    }
+
+    /// A turning row into the revolution in progress and the bins.
+    fn push_row(
+        &mut self,
+        d: [f64; 3],
+        time_s: f64,
+        rate_dph: f64,
+        step_s: f64,
+        rotation: &Rotation,
+    ) -> Result<(), gyrocompass_core::CoreError> {
+        self.current.push_direction(d, time_s, rate_dph)?;
+        if let Some(b) = self.binner.as_mut() {
+            b.push(d, time_s, rate_dph, step_s, rotation);
+        }
+        Ok(())
     }
 
     fn close_turn(&mut self, sign: f64) {
@@ -472,6 +720,9 @@ impl Group {
             CarouselAccumulator::new(self.origin_s, self.offset_dph),
         );
         self.revs.push(done);
+        if let Some(b) = self.binner.as_mut() {
+            b.turn_done();
+        }
         self.rev_start_deg += 360.0 * sign;
         self.used_last = Some(self.last);
     }
@@ -505,7 +756,14 @@ fn revolution_model(model: BiasModel) -> BiasModel {
 }
 
 /// Estimates a closed group (with at least one whole turn) as the `index`-th cycle of its series.
-pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOptions) -> CycleReport {
+/// The headline is `estimator`'s when it solves carousels (GLS, from the bins), else the least
+/// squares'.
+pub(crate) fn estimate_group(
+    mut group: Group,
+    index: usize,
+    options: &ProcessOptions,
+    estimator: &dyn CycleEstimator,
+) -> CycleReport {
     let cyclogram = &options.cyclogram;
     let e = &options.estimate;
     let requested = cyclogram.rotation().map_or(0, |r| r.revolutions);
@@ -619,6 +877,29 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
         }
         None => Headline::empty(Estimator::Lsq(head_model).name()),
     };
+    // An estimator of its own (GLS from the bins and the noise model) gives the headline.
+    let weighted = group.binner.take().map(|binner| {
+        let bins = binner.finish();
+        estimator.carousel_headline(
+            &CarouselGroup {
+                bins: &bins,
+                dwells: &group.dwells,
+                origin_s: group.first.0,
+            },
+            options,
+        )
+    });
+    let headline = match &weighted {
+        None => headline,
+        Some(Ok(w)) => w.headline.clone(),
+        Some(Err(message)) => {
+            warnings.push(CycleWarning::Estimator {
+                name: estimator.name(),
+                message: message.clone(),
+            });
+            Headline::empty(estimator.name())
+        }
+    };
     // Weak when the headline σ (batch means when there are enough turns) says so: the
     // residuals' σ of a gyro with a large high-frequency ripple is not the azimuth's.
     let weak = headline
@@ -662,7 +943,7 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
     } else {
         group.rotation_rate_fallback()
     };
-    let carousel = CarouselReport {
+    let mut carousel = CarouselReport {
         revolutions,
         revolutions_requested: requested,
         mean_rate_dps,
@@ -690,6 +971,15 @@ pub(crate) fn estimate_group(group: Group, index: usize, options: &ProcessOption
         sigma_source,
         revolution_azimuths_deg: rev_az,
     };
+    if let Some(w) = &weighted {
+        carousel.sigma_source = CarouselSigmaSource::NoiseModel;
+        carousel.drift_dph_per_h = None;
+        carousel.drift_sigma_dph_per_h = None;
+        carousel.amplitude_dph = w.as_ref().ok().map(|w| w.amplitude_dph);
+        carousel.amplitude_sigma_dph = w.as_ref().ok().and_then(|w| w.amplitude_sigma_dph);
+        carousel.bias_dph = w.as_ref().ok().map(|w| w.bias_dph);
+        carousel.bias_sigma_dph = w.as_ref().ok().and_then(|w| w.bias_sigma_dph);
+    }
     if let Some(h) = &head {
         warnings.extend(
             plausibility::warning(&MeasuredEarthRate {
@@ -823,5 +1113,65 @@ fn lsq_report(s: &CarouselSolution, azimuth_batch_rad: Option<f64>) -> LsqReport
         dof: usize::try_from(s.dof).unwrap_or(usize::MAX),
         sigma_source: source,
         weak_horizontal: s.weak_horizontal,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bin_rule_counts_whole_samples() {
+        let five = BinOptions::default();
+        // 6° a sample: a 5° bin is one sample; 0.006° a sample (6 °/s at 1 kHz): 833.
+        assert_eq!(five.samples_per_bin(6.0, 600), 1);
+        assert_eq!(five.samples_per_bin(0.006, 600_000), 833);
+        // Exactly 5° of two samples stays two (the 10⁻⁹ against round-off).
+        assert_eq!(five.samples_per_bin(5.0 / 2.0, 1000), 2);
+        assert_eq!(five.samples_per_bin(0.1 + 0.2 + 2.2, 1000), 2);
+        // The cap: 10 turns of 0.006° in bins of 0.06° would be 60 000 bins; at most 1000.
+        let fine = BinOptions {
+            bin_deg: 0.06,
+            max_bins: 1000,
+        };
+        assert_eq!(fine.samples_per_bin(0.006, 600_000), 600);
+        assert_eq!(five.samples_per_bin(0.0, 10), 1);
+    }
+
+    #[test]
+    fn bins_keep_whole_turns_only() {
+        // Four rows a turn at 90 °/s and 1 Hz, two rows a bin (bin_deg 180°): one whole turn,
+        // then three rows of a partial one, which are left out, bin by bin.
+        let rotation = Rotation {
+            rate_dps: 90.0,
+            start_deg: 0.0,
+            revolutions: 1,
+            label: "ROT".into(),
+        };
+        let mut b = Binner::new(
+            BinOptions {
+                bin_deg: 180.0,
+                max_bins: 1000,
+            },
+            10.0,
+        );
+        let theta = |k: usize| (90.0 * k as f64).to_radians();
+        for k in 0..4 {
+            let d = [theta(k).cos(), theta(k).sin(), 0.0];
+            b.push(d, k as f64, 10.0 + k as f64, 1.0, &rotation);
+        }
+        b.turn_done();
+        for k in 4..7 {
+            b.push([1.0, 0.0, 0.0], k as f64, 0.0, 1.0, &rotation);
+        }
+        let bins = b.finish();
+        assert_eq!(bins.len(), 2);
+        assert_eq!(bins[0].samples, 2);
+        assert_eq!(bins[1].first_s, 2.0);
+        assert_eq!(bins[1].interval_s, 1.0);
+        // Rates 12 and 13: mean 12.5; directions (−1, 0) and (0, −1): mean (−0.5, −0.5).
+        assert!((bins[1].rate_dph - 12.5).abs() < 1e-12);
+        assert!((bins[1].direction[0] + 0.5).abs() < 1e-12);
+        assert!((bins[1].direction[1] + 0.5).abs() < 1e-12);
     }
 }

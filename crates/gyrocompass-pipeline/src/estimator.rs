@@ -17,6 +17,7 @@
 use gyrocompass_core::estimate::least_squares::{self, BiasModel, LsqOptions};
 use gyrocompass_core::units::rad_to_deg;
 
+use crate::carousel::{BinOptions, CarouselGroup, CarouselHeadline};
 use crate::cycle::{CycleReport, Headline, LsqReport, PaperRoles};
 use crate::pipeline::ProcessOptions;
 
@@ -178,6 +179,27 @@ pub trait CycleEstimator: Send + Sync {
     /// A message for the cycle's warnings (prefixed with the name) when the cycle cannot be
     /// solved; the headline is then empty.
     fn headline(&self, cycle: &CycleReport, options: &ProcessOptions) -> Result<Headline, String>;
+
+    /// The bins it solves a carousel group from ([`CycleEstimator::carousel_headline`]), when
+    /// it solves carousels itself; if not (`None`, the default), a carousel group's headline is
+    /// its least squares (docs/method.md §6.7) and no bins are cut.
+    fn carousel_bins(&self) -> Option<BinOptions> {
+        None
+    }
+
+    /// The headline of a carousel group from its bins and static dwells (called only when
+    /// [`CycleEstimator::carousel_bins`] is given).
+    ///
+    /// # Errors
+    /// A message for the group's warnings (prefixed with the name) when the group cannot be
+    /// solved; the headline is then empty. The default refuses.
+    fn carousel_headline(
+        &self,
+        _group: &CarouselGroup<'_>,
+        _options: &ProcessOptions,
+    ) -> Result<CarouselHeadline, String> {
+        Err("does not solve a carousel".into())
+    }
 }
 
 /// The paper's closed forms: the headline is the cycle's eq. 2, 3 and 12 numbers.

@@ -204,6 +204,9 @@ impl<'a> Session<'a> {
     /// options' estimator (one built from a noise model, GLS, or one of the caller's own).
     pub fn with_estimator(mut self, estimator: &'a dyn CycleEstimator) -> Self {
         self.headline = estimator;
+        if let Some(t) = self.carousel.as_mut() {
+            t.set_bins(estimator.carousel_bins());
+        }
         self
     }
 
@@ -223,7 +226,9 @@ impl<'a> Session<'a> {
     /// The name of the headline estimator.
     pub fn estimator_name(&self) -> &'static str {
         match (&self.carousel, self.options.estimate.estimator) {
-            // A carousel's headline is its least squares (docs/method.md §6.7).
+            // A carousel's headline is its least squares (docs/method.md §6.7), or the
+            // headline estimator's own solve of the group's bins (GLS).
+            (Some(_), _) if self.headline.carousel_bins().is_some() => self.headline.name(),
             (Some(_), Estimator::Lsq(m)) => Estimator::Lsq(m).name(),
             (Some(_), _) => Estimator::Lsq(self.options.estimate.bias_model).name(),
             (None, _) => self.headline.name(),
@@ -604,7 +609,12 @@ impl<'a> Session<'a> {
                 match g.skipped() {
                     Some(message) => skipped.push(message),
                     None => {
-                        reports.push(estimate_group(g, self.group_index, self.options));
+                        reports.push(estimate_group(
+                            g,
+                            self.group_index,
+                            self.options,
+                            self.headline,
+                        ));
                         self.group_index += 1;
                     }
                 }

@@ -313,23 +313,20 @@ fn refusals_and_bad_input_are_one_line_with_the_right_exit_code() {
         "0",
     ]);
     assert_eq!(o.status.code(), Some(2), "{o:?}");
-    let noise = d.join("noise.toml");
-    std::fs::write(&noise, "").unwrap();
+    // --bin-deg is the bins of a carousel's GLS.
     let err = fails(
         &[
             "process",
             s(&log),
             "--cyclogram",
             s(&cyc),
-            "--estimator",
-            "gls",
-            "--noise",
-            s(&noise),
+            "--bin-deg",
+            "10",
         ],
         2,
     );
     assert!(
-        err.contains("--estimator gls does not handle a carousel"),
+        err.contains("--bin-deg sets the bins of a carousel's GLS"),
         "{err}"
     );
     let err = fails(
@@ -423,6 +420,141 @@ fn the_simulated_ideal_carousel_comes_back_exactly() {
     }
 }
 
+/// GLS of the simulator's noise-free carousel (`process --estimator gls --noise`): every group
+/// gives the site to float precision, and its σ_A is `predict --cyclogram`'s bound for the same
+/// noise model (the bins of the group are the bound's, the covariance the bound's: the same
+/// problem), with `carousel.sigma_source` `noise-model`.
+#[test]
+fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
+    let d = dir("gls-ideal");
+    let cyc = EXAMPLE_CAROUSEL;
+    let (out, logs) = simulate_example(
+        &d,
+        "ideal",
+        &["--latitude", "50.429", "--azimuth", "18.887"],
+    );
+    let noise = d.join("noise.toml");
+    std::fs::write(
+        &noise,
+        "arw_deg_per_rt_h = 0.002\nrrw_dph_per_rt_h = 1.0\nbias_instability_dph = 0.01\n",
+    )
+    .unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
+    let mut args = vec!["process"];
+    args.extend(logs.iter().map(|p| s(p)));
+    args.extend([
+        "--cyclogram",
+        cyc,
+        "--estimator",
+        "gls",
+        "--noise",
+        s(&noise),
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+    assert_eq!(v["estimator"], "gls");
+    let predicted: serde_json::Value = serde_json::from_str(&ok(&[
+        "predict",
+        "--latitude",
+        "50.429",
+        "--azimuth",
+        "18.887",
+        "--noise",
+        s(&noise),
+        "--cyclogram",
+        cyc,
+        "--format",
+        "json",
+    ]))
+    .unwrap();
+    let bound = predicted["crlb"]["azimuth_sigma_deg"].as_f64().unwrap();
+    let rotations = truth["rotations"].as_array().unwrap();
+    let cycles = v["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), rotations.len());
+    for (c, t) in cycles.iter().zip(rotations) {
+        let h = &c["headline"];
+        assert_eq!(h["estimator"], "gls");
+        assert_eq!(c["carousel"]["sigma_source"], "noise-model");
+        let a = h["azimuth_deg"].as_f64().unwrap();
+        let phi = h["latitude_deg"].as_f64().unwrap();
+        let a_true = t["effective_azimuth_deg"].as_f64().unwrap();
+        let phi_true = t["latitude_deg"].as_f64().unwrap();
+        assert!((a - a_true).abs() < 1e-9, "A {a} against {a_true}");
+        assert!((phi - phi_true).abs() < 1e-9, "φ {phi} against {phi_true}");
+        let sigma = h["azimuth_sigma_deg"].as_f64().unwrap();
+        assert!(
+            (sigma / bound - 1.0).abs() < 1e-9,
+            "σ_A {sigma} against {bound}"
+        );
+        // The lsq block is still the least squares of --bias-model.
+        assert_eq!(c["lsq"]["bias_model"], "const-hv");
+    }
+}
+
+/// Monte Carlo of a short carousel (two turns at 6 °/s, 60 s up and down) on white noise and a
+/// strong rate random walk (`ideal`, N = 0.002 °/√h, K = 1 °/h/√h), where GLS's bound is 0.74 of
+/// the least squares' σ: gls's scatter is its bound (`predict`'s `gls`, the CRLB) and
+/// lsq-const-hv's its sandwich σ, each within four sampling σ of a standard deviation,
+/// σ/√(2(n − 1)) (6.3 % at 2000 runs); the two differ by 36 %, so the test tells them apart.
+#[test]
+fn montecarlo_gls_of_a_carousel_attains_the_bound() {
+    let d = dir("mc-gls");
+    let cyc = d.join("short.cyclogram.toml");
+    std::fs::write(
+        &cyc,
+        "name = \"carousel-short\"\ndwell_s = 60.0\nmove_s = { min = 5.0, max = 15.0 }\nrotation = { rate_dps = 6.0, start_deg = 0.0, revolutions = 2 }\nsequence = [\"UP\", \"DN\"]\n\n[positions]\nUP = { elevation_deg = 90.0 }\nDN = { elevation_deg = -90.0 }\n",
+    )
+    .unwrap();
+    let runs = 2000.0_f64;
+    let v: serde_json::Value = serde_json::from_str(&ok(&[
+        "montecarlo",
+        "--preset",
+        "ideal",
+        "--arw",
+        "0.002",
+        "--rrw",
+        "1",
+        "--cyclogram",
+        s(&cyc),
+        "--runs",
+        "2000",
+        "--seed",
+        "3",
+        "--estimators",
+        "lsq-const-hv,gls",
+        "--format",
+        "json",
+    ]))
+    .unwrap();
+    let by = |name: &str| {
+        v["estimators"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    let crlb = v["crlb"]["azimuth_sigma_deg"].as_f64().unwrap();
+    let (gls, lsq) = (by("gls"), by("lsq-const-hv"));
+    assert_eq!(gls["predicted_azimuth_sigma_deg"].as_f64().unwrap(), crlb);
+    let tolerance = 4.0 / (2.0 * (runs - 1.0)).sqrt();
+    for e in [&gls, &lsq] {
+        assert_eq!(e["runs_ok"].as_f64().unwrap(), runs);
+        let s = e["azimuth_error_std_deg"].as_f64().unwrap();
+        let p = e["predicted_azimuth_sigma_deg"].as_f64().unwrap();
+        assert!(
+            (s / p - 1.0).abs() < tolerance,
+            "{}: σ_A {s} against {p}",
+            e["name"]
+        );
+    }
+    let lsq_predicted = lsq["predicted_azimuth_sigma_deg"].as_f64().unwrap();
+    assert!(crlb / lsq_predicted < 0.75, "{crlb} {lsq_predicted}");
+}
+
 /// Monte Carlo of the example carousel on white noise (`ideal`, 0.05 °/√h): every least-squares
 /// estimator's scatter matches its prediction (`gyrocompass_accuracy::carousel::predict`) within
 /// four sampling σ of a standard deviation, σ/√(2(n − 1)), and its mean error is within four σ/√n
@@ -454,7 +586,13 @@ fn montecarlo_of_a_carousel_matches_its_prediction() {
         .collect();
     assert_eq!(
         names,
-        ["lsq-const", "lsq-const-hv", "lsq-linear", "lsq-quadratic"]
+        [
+            "lsq-const",
+            "lsq-const-hv",
+            "lsq-linear",
+            "lsq-quadratic",
+            "gls"
+        ]
     );
     for e in estimators {
         assert_eq!(e["runs_ok"].as_f64().unwrap(), runs);
@@ -498,7 +636,7 @@ fn montecarlo_of_a_carousel_matches_its_prediction() {
         2,
     );
     assert!(
-        refused.contains("least-squares estimators (lsq-*) only, not paper"),
+        refused.contains("least-squares estimators (lsq-*) and gls, not paper"),
         "{refused}"
     );
 }

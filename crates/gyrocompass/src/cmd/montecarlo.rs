@@ -37,9 +37,10 @@ use the model's noise (or --noise FILE). The azimuth truth is the model's; table
 misalignment show as a mean error, not as scatter.
 
 A carousel cyclogram (examples/carousel.cyclogram.toml) simulates one carousel cycle per run and
-solves its rows through `process`'s carousel mode with each least-squares estimator (lsq-*: the
-default list keeps those; naming another is a usage error); the prediction is the carousel's
-bound (`predict --cyclogram`).
+solves its rows through `process`'s carousel mode with each least-squares estimator (lsq-*) and
+gls (the GLS of the group's bins under the model's noise or --noise, as `process --estimator gls`
+does); the default list keeps those, naming paper is a usage error; the prediction is the
+carousel's bound (`predict --cyclogram`).
 
 JSON: runs, seed, threads, elapsed_s, cycles_per_s, preset, cyclogram, latitude_deg,
 azimuth_deg, estimators[] {name, runs_ok, azimuth_error_mean_deg, azimuth_error_std_deg,
@@ -95,6 +96,10 @@ pub struct MonteCarloArgs {
     /// The reduction.
     #[command(flatten)]
     pub reduction: ReductionArgs,
+    /// Largest turn of one bin of a carousel's rotation, degrees: the bins of its gls and of
+    /// its prediction (as `predict --bin-deg` and `process --bin-deg`).
+    #[arg(long, default_value_t = gyrocompass_accuracy::carousel::DEFAULT_BIN_DEG, value_name = "DEG", value_parser = super::numbers::positive)]
+    pub bin_deg: f64,
     /// With --tilt-sensor: the estimators' tilt correction takes the site's latitude as known
     /// (as `process --latitude`) instead of the vertical dwells' rate with κ = 1.
     #[arg(long)]
@@ -162,8 +167,8 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
     args.reduction.check()?;
     let cyclogram = super::simulate::cyclogram(args.cyclogram.as_ref())?;
     if cyclogram.is_carousel() {
-        // A carousel is solved by the least squares only (docs/method.md §6.7): the default list
-        // becomes its lsq-* entries; a list that names another estimator is refused.
+        // A carousel is solved by the least squares and GLS (docs/method.md §6.7): the default
+        // list leaves paper out; a list that names it is refused.
         let default = super::estimator_arg::ALL_NAMES
             .split(',')
             .collect::<Vec<_>>();
@@ -173,12 +178,11 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             .map(|s| s.trim())
             .eq(default.iter().copied())
         {
-            kinds.retain(|k| matches!(k, Estimator::Lsq(_)));
-        } else if let Some(k) = kinds.iter().find(|k| !matches!(k, Estimator::Lsq(_))) {
-            return Err(usage(format!(
-                "--estimators: a carousel cyclogram is solved by the least-squares estimators (lsq-*) only, not {}",
-                k.name()
-            )));
+            kinds.retain(|k| *k != Estimator::Paper);
+        } else if kinds.contains(&Estimator::Paper) {
+            return Err(usage(
+                "--estimators: a carousel cyclogram is solved by the least-squares estimators (lsq-*) and gls, not paper",
+            ));
         }
     }
     let noise = match &args.noise.noise {
@@ -197,7 +201,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         scale_h: model.sensor.scale_h,
         scale_v: model.sensor.scale_v,
     };
-    // A carousel has no indexing schedule to set up (and no gls: refused above).
+    // A carousel has no indexing schedule to set up (its gls is solved per run from the noise).
     let setup = (!cyclogram.is_carousel()).then(|| {
         Setup::new(&cyclogram, &noise, &options).and_then(|s| s.with_tilt_noise(&noise, &geometry))
     });
@@ -211,13 +215,34 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         }
         (Some(Err(_)), false) => None,
     };
+    let bins = gyrocompass_accuracy::carousel::BinOptions {
+        bin_deg: args.bin_deg,
+        ..Default::default()
+    };
     let prediction = if cyclogram.is_carousel() {
-        gyrocompass_accuracy::carousel::predict(&cyclogram, &noise, &geometry, &options)
-            .ok()
-            .map(|p| p.prediction)
+        match (
+            gyrocompass_accuracy::carousel::predict_binned(
+                &cyclogram, &noise, &geometry, &options, &bins,
+            ),
+            kinds.contains(&Estimator::Gls),
+        ) {
+            (Ok(p), _) => Some(p.prediction),
+            (Err(e), true) => {
+                return Err(usage(format!(
+                    "--estimators gls needs a noise model with a white term (--arw): {e}"
+                )))
+            }
+            (Err(_), false) => None,
+        }
     } else {
         setup.as_ref().map(|s| s.prediction(&geometry))
     };
+    let carousel_gls = (cyclogram.is_carousel() && kinds.contains(&Estimator::Gls)).then(|| {
+        gyrocompass_accuracy::process_gls::GlsEstimator {
+            noise: noise.clone(),
+            bins,
+        }
+    });
     let config = Config {
         model: model.clone(),
         cyclogram: cyclogram.clone(),
@@ -232,6 +257,7 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
             max_gap_s: None,
         },
         gls: setup.map(|s| s.gls),
+        carousel_gls,
         known_latitude: args.known_latitude,
     };
     let threads = match args.threads {

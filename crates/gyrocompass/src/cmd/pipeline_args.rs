@@ -216,6 +216,10 @@ pub struct PipelineArgs {
     /// Whole turns per carousel group (`process --revolutions N`; set by the command).
     #[arg(skip)]
     pub revolutions: Option<u32>,
+    /// Largest turn of one bin of a carousel group's turning rows for `--estimator gls`
+    /// (`process --bin-deg`; set by the command; `None`: the default).
+    #[arg(skip)]
+    pub bin_deg: Option<f64>,
     /// Process the rate column as the second gyro of a pair (`process --rate-column X,Y`: the
     /// cyclogram's [`Cyclogram::second_axis`]; set by the command).
     #[arg(skip)]
@@ -315,6 +319,11 @@ impl PipelineArgs {
             BiasModelArg::Quadratic => BiasModel::Quadratic,
         };
         let estimator = self.estimator;
+        if self.bin_deg.is_some() && !(cyclogram.is_carousel() && estimator.info().needs_noise) {
+            return Err(usage(
+                "--bin-deg sets the bins of a carousel's GLS: it needs a carousel cyclogram and --estimator gls",
+            ));
+        }
         // The built-in value of `gls` only warns; `run` gives the session the GLS of the noise model.
         match (estimator.info().needs_noise, self.noise.is_some()) {
             (true, false) => return Err(usage("--estimator gls needs --noise FILE")),
@@ -400,15 +409,10 @@ impl PipelineArgs {
     /// Runs the pipeline on the logs (`-` is standard input), each read once; with `reread`
     /// the logs that can be read only once are first copied to scratch files, so that the
     /// returned [`Inputs`] can be opened again (plots, provenance).
-    /// The options a carousel log cannot take: its headline is the carousel least squares
-    /// (`--bias-model`, or the model of `--estimator lsq-*`), and its rows are labelled.
+    /// The options a carousel log cannot take: its rows are labelled. (Its headline is the
+    /// carousel least squares, `--bias-model` or the model of `--estimator lsq-*`, or GLS of its
+    /// bins with `--estimator gls --noise FILE`.)
     fn check_carousel(&self) -> anyhow::Result<()> {
-        if self.estimator.info().needs_noise {
-            return Err(usage(format!(
-                "--estimator {} does not handle a carousel (continuous rotation) yet: its headline is the carousel least squares with --bias-model (or --estimator lsq-*)",
-                self.estimator.name()
-            )));
-        }
         if matches!(
             self.segmentation,
             SegmentationArg::Table | SegmentationArg::Inferred
@@ -431,7 +435,15 @@ impl PipelineArgs {
             .as_ref()
             .map(|p| gyrocompass_accuracy::noise::NoiseModel::from_path(p))
             .transpose()?
-            .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
+            .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator {
+                noise,
+                bins: gyrocompass_pipeline::carousel::BinOptions {
+                    bin_deg: self
+                        .bin_deg
+                        .unwrap_or(gyrocompass_pipeline::carousel::DEFAULT_BIN_DEG),
+                    ..Default::default()
+                },
+            });
         let mut session = Session::new(&options);
         if let Some(gls) = &gls {
             session = session.with_estimator(gls);

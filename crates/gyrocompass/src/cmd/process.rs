@@ -30,6 +30,7 @@ pub enum ProcessFormat {
   gyrocompass process log.csv --estimator lsq-linear --settle 10 --format csv
   gyrocompass process examples/paper-campaign.csv --latitude 50.429 --plot plots/
   gyrocompass process carousel.csv --cyclogram examples/carousel.cyclogram.toml --revolutions 5
+  gyrocompass process carousel.csv --cyclogram examples/carousel.cyclogram.toml --estimator gls --noise noise.toml
 
 PLOTS (--plot DIR): campaign-azimuth, campaign-latitude, campaign-bias, campaign-scale (per cycle
 with 1σ, series means and bands), and for --plot-cycles cycles cycle-sS-cC (time series, dwells
@@ -69,6 +70,11 @@ pub struct ProcessArgs {
     /// cyclogram's `rotation.revolutions`.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub revolutions: Option<u32>,
+    /// Largest turn of one bin of a carousel group's turning rows for --estimator gls, degrees
+    /// (default 5; a bin holds at least one sample, at most 1000 bins; as `predict --bin-deg`,
+    /// docs/method.md §6.7).
+    #[arg(long, value_name = "DEG", value_parser = super::numbers::positive)]
+    pub bin_deg: Option<f64>,
 }
 
 /// Runs `process`.
@@ -79,6 +85,7 @@ pub fn run(mut args: ProcessArgs) -> anyhow::Result<()> {
     args.scale_ratio.apply_to(&mut args.pipeline);
     args.pipeline.allow_carousel = true;
     args.pipeline.revolutions = args.revolutions;
+    args.pipeline.bin_deg = args.bin_deg;
     let columns = match args.pipeline.rate_column.as_deref() {
         Some(c) if c.contains(',') => Some(two_columns(c)?),
         _ => None,

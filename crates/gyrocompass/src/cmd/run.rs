@@ -270,7 +270,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .as_ref()
         .map(|p| gyrocompass_accuracy::noise::NoiseModel::from_path(p))
         .transpose()?
-        .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
+        .map(gyrocompass_accuracy::process_gls::GlsEstimator::new);
 
     let cyclogram = options.cyclogram.clone();
     let (mut journal, resume) = Journal::open(&args.out, args.resume, cyclogram.steps().len())

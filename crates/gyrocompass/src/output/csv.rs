@@ -98,17 +98,7 @@ pub fn write_cycles(report: &ProcessReport, out: &mut dyn Write) -> anyhow::Resu
                 cell(k.and_then(|k| k.amplitude_dph)),
                 cell(k.and_then(|k| k.iq_azimuth_deg)),
                 cell(k.and_then(|k| k.residual_sigma_dph)),
-                k.map_or(String::new(), |k| {
-                    match k.sigma_source {
-                        gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => {
-                            "batch-means"
-                        }
-                        gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => {
-                            "residuals"
-                        }
-                    }
-                    .to_string()
-                }),
+                k.map_or(String::new(), |k| k.sigma_source.name().to_string()),
             ]);
         }
         w.write_record(&row)?;

@@ -112,6 +112,7 @@ fn write_carousel_cycles(r: &ProcessReport, out: &mut dyn Write) -> std::io::Res
                 match k.sigma_source {
                     gyrocompass_pipeline::carousel::CarouselSigmaSource::BatchMeans => "batch",
                     gyrocompass_pipeline::carousel::CarouselSigmaSource::Residuals => "resid",
+                    gyrocompass_pipeline::carousel::CarouselSigmaSource::NoiseModel => "noise",
                 },
                 &opt(h.latitude_corrected_deg.or(h.latitude_deg), 3),
                 &opt(h.latitude_sigma_deg, 3),
