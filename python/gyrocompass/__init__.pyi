@@ -76,6 +76,8 @@ def process(
     rate_column: Optional[str] = None,
     rate_unit: Optional[str] = None,
     rate_scale: float = 1.0,
+    revolutions: Optional[int] = None,
+    bin_deg: Optional[float] = None,
 ) -> ProcessResult:
     """The document of ``gyrocompass process --format json``.
 

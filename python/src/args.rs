@@ -64,13 +64,6 @@ pub fn non_negative(value: f64, what: &str) -> Result<f64> {
     }
 }
 
-/// The cyclogram of a path argument, or the paper's; a carousel (`rotation`) is refused.
-pub fn cyclogram(value: Option<&Bound<'_, PyAny>>) -> Result<Cyclogram> {
-    let c = any_cyclogram(value)?;
-    c.require_indexing("this function").map_err(Error::data)?;
-    Ok(c)
-}
-
 /// The cyclogram of a path argument, or the paper's, indexing or carousel.
 pub fn any_cyclogram(value: Option<&Bound<'_, PyAny>>) -> Result<Cyclogram> {
     match value {

@@ -12,6 +12,7 @@ use gyrocompass_io::arrays::{ArraySource, Columns};
 use gyrocompass_io::calibration::Calibration;
 use gyrocompass_io::log::{LogOptions, LogReader, TimeUnit};
 use gyrocompass_io::{InputError, InputErrorKind};
+use gyrocompass_pipeline::carousel::{BinOptions, DEFAULT_BIN_DEG};
 use gyrocompass_pipeline::cycle::{EstimateOptions, Estimator, PaperRoles};
 use gyrocompass_pipeline::dwell::DwellOptions;
 use gyrocompass_pipeline::pipeline::{ProcessOptions, SegmentOptions, SegmentationChoice};
@@ -278,6 +279,8 @@ struct Args<'a, 'py> {
     rate_column: Option<String>,
     rate_unit: Option<&'a str>,
     rate_scale: f64,
+    revolutions: Option<u32>,
+    bin_deg: Option<f64>,
 }
 
 /// A noise model from a path, or from the dict of `allan_fit` (or of `allan --fit` JSON).
@@ -355,7 +358,19 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
         (None, None) => (None, None),
     };
     // A carousel cyclogram is processed as `process` processes it (docs/method.md §6.7).
-    let cyclogram = crate::args::any_cyclogram(a.cyclogram)?;
+    let mut cyclogram = crate::args::any_cyclogram(a.cyclogram)?;
+    if let Some(n) = a.revolutions {
+        if !cyclogram.is_carousel() {
+            return Err(Error::usage(format!(
+                "revolutions groups the turns of a carousel: the cyclogram {:?} declares no rotation",
+                cyclogram.name()
+            )));
+        }
+        if n == 0 {
+            return Err(Error::usage("revolutions: must be at least 1"));
+        }
+        cyclogram = cyclogram.with_revolutions(n).map_err(Error::data)?;
+    }
     let bias_model = choice(
         a.bias_model,
         "bias_model",
@@ -374,19 +389,26 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
             names.join(", ")
         ))
     })?;
+    if let Some(d) = a.bin_deg {
+        if !(cyclogram.is_carousel() && estimator.info().needs_noise) {
+            return Err(Error::usage(
+                "bin_deg sets the bins of a carousel's GLS: it needs a carousel cyclogram and estimator=\"gls\"",
+            ));
+        }
+        positive(d, "bin_deg")?;
+    }
     let gls = match (estimator.info().needs_noise, a.noise) {
         (true, None) => return Err(Error::usage("estimator=\"gls\" needs noise")),
         (false, Some(_)) => return Err(Error::usage("noise is used only with estimator=\"gls\"")),
         (true, Some(n)) => Some(GlsEstimator {
             noise: noise_model(py, n)?,
+            bins: BinOptions {
+                bin_deg: a.bin_deg.unwrap_or(DEFAULT_BIN_DEG),
+                ..BinOptions::default()
+            },
         }),
         (false, None) => None,
     };
-    if cyclogram.is_carousel() && estimator.info().needs_noise {
-        return Err(Error::usage(
-            "estimator=\"gls\" does not handle a carousel (continuous rotation): its headline is the carousel least squares with bias_model",
-        ));
-    }
     if estimator == Estimator::Paper
         && !cyclogram.is_carousel()
         && !PaperRoles::of(&cyclogram).has_horizontal()
@@ -527,7 +549,7 @@ fn options(py: Python<'_>, a: &Args<'_, '_>) -> Result<(ProcessOptions, Option<G
     min_dwell_s=30.0, max_gap_s=None, bias_model="const-hv", noise=None, series_gap_h=None,
     dwell_sigma_dph=None, segmentation="auto", table_tolerance_deg=None, segment_margin_s=None,
     latitude_form="physical", lenient=false, delimiter=",", time_column="time_s", time_unit="s",
-    rate_column=None, rate_unit=None, rate_scale=1.0
+    rate_column=None, rate_unit=None, rate_scale=1.0, revolutions=None, bin_deg=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn process<'py>(
@@ -559,6 +581,8 @@ pub fn process<'py>(
     rate_column: Option<String>,
     rate_unit: Option<&str>,
     rate_scale: f64,
+    revolutions: Option<u32>,
+    bin_deg: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let args = Args {
         cyclogram,
@@ -588,6 +612,8 @@ pub fn process<'py>(
         rate_column,
         rate_unit,
         rate_scale,
+        revolutions,
+        bin_deg,
     };
     let (options, gls) = options(py, &args)?;
     let inputs = inputs(source)?;

@@ -153,7 +153,9 @@ fn model(
 ///     cycles: cycles per power-on; power_ons: number of power-ons (series).
 ///     rate_hz: output rate, Hz (up to 1000).
 ///     model: a TOML model file whose fields override the preset (``--model``).
-///     cyclogram: a cyclogram TOML file (default: the paper's).
+///     cyclogram: a cyclogram TOML file (default: the paper's); a carousel cyclogram (with
+///         ``rotation``) simulates continuous rotation, its turning rows labelled with the
+///         rotation's label (``ROT``), as ``simulate --cyclogram`` does.
 ///
 /// Returns:
 ///     dict: NumPy arrays (the numbers of the CLI's logs, to the last digit) ``time_s``,
@@ -189,12 +191,14 @@ pub fn simulate<'py>(
         power_ons,
         rate_hz,
     )?;
-    let cyclogram = crate::args::cyclogram(cyclogram)?;
-    let labels = cyclogram.labels().to_vec();
+    // Indexing or carousel: the labels of the log (a carousel's rotation label, ROT, too) and
+    // the precision of its numbers, as the CLI's writer has them.
+    let cyclogram = crate::args::any_cyclogram(cyclogram)?;
+    let labels = cyclogram.log_labels();
     let result = crate::interrupt::run(py, |stop| {
         let mut sink = Columns {
             rows: Rows::default(),
-            precision: LogPrecision::of(&model),
+            precision: LogPrecision::of_campaign(&model, &cyclogram),
             labels: &labels,
             stop,
         };

@@ -198,5 +198,21 @@ def test_a_carousel_log_gives_the_cli_document(cli, tmp_path, monkeypatch):
     got = g.process(logs, cyclogram=carousel)
     assert got == expected
     assert all(c["carousel"]["revolutions"] == 10 for c in got["cycles"])
-    with pytest.raises(TypeError, match="carousel"):
-        g.process(logs, cyclogram=carousel, estimator="gls", noise=ROOT / "examples" / "cvg43-paper.noise.toml")
+    # GLS of the groups' bins (noise=, bin_deg=) and revolutions= are the CLI's
+    # --estimator gls --noise, --bin-deg and --revolutions.
+    noise = ROOT / "examples" / "cvg43-paper.noise.toml"
+    expected = cli.json(
+        "process", *logs, "--cyclogram", carousel, "--estimator", "gls", "--noise", noise,
+        "--revolutions", "5", "--bin-deg", "12", cwd=tmp_path,
+    )
+    got = g.process(
+        logs, cyclogram=carousel, estimator="gls", noise=noise, revolutions=5, bin_deg=12,
+    )
+    assert got == expected
+    assert got["estimator"] == "gls"
+    assert all(c["carousel"]["revolutions"] == 5 for c in got["cycles"])
+    assert all(c["carousel"]["sigma_source"] == "noise-model" for c in got["cycles"])
+    with pytest.raises(TypeError, match="revolutions groups the turns of a carousel"):
+        g.process(str(EXAMPLE), revolutions=2)
+    with pytest.raises(TypeError, match="bin_deg sets the bins"):
+        g.process(logs, cyclogram=carousel, bin_deg=12)
