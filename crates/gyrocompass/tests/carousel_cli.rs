@@ -423,7 +423,8 @@ fn the_simulated_ideal_carousel_comes_back_exactly() {
 /// GLS of the simulator's noise-free carousel (`process --estimator gls --noise`): every group
 /// gives the site to float precision, and its σ_A is `predict --cyclogram`'s bound for the same
 /// noise model (the bins of the group are the bound's, the covariance the bound's: the same
-/// problem), with `carousel.sigma_source` `noise-model`.
+/// problem), with `carousel.sigma_source` `noise-model`. With the bound's reduction (the mean)
+/// σ_φ is the bound's to 10⁻⁵ (measured 3·10⁻⁶: the static dwells are the simulated ones).
 #[test]
 fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
     let d = dir("gls-ideal");
@@ -450,6 +451,8 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
         "gls",
         "--noise",
         s(&noise),
+        "--reduction",
+        "mean",
         "--format",
         "json",
     ]);
@@ -470,6 +473,7 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
     ]))
     .unwrap();
     let bound = predicted["crlb"]["azimuth_sigma_deg"].as_f64().unwrap();
+    let bound_phi = predicted["crlb"]["latitude_sigma_deg"].as_f64().unwrap();
     let rotations = truth["rotations"].as_array().unwrap();
     let cycles = v["cycles"].as_array().unwrap();
     assert_eq!(cycles.len(), rotations.len());
@@ -487,6 +491,11 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
         assert!(
             (sigma / bound - 1.0).abs() < 1e-9,
             "σ_A {sigma} against {bound}"
+        );
+        let sigma_phi = h["latitude_sigma_deg"].as_f64().unwrap();
+        assert!(
+            (sigma_phi / bound_phi - 1.0).abs() < 1e-5,
+            "σ_φ {sigma_phi} against {bound_phi}"
         );
         // The lsq block is still the least squares of --bias-model.
         assert_eq!(c["lsq"]["bias_model"], "const-hv");
