@@ -458,6 +458,12 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
     ]);
     let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
     assert_eq!(v["estimator"], "gls");
+    args.truncate(args.len() - 2);
+    let table = ok(&args);
+    assert!(
+        table.contains("headline estimator: gls; GLS of bins of the turns and the dwells, σ from the noise model"),
+        "{table}"
+    );
     let predicted: serde_json::Value = serde_json::from_str(&ok(&[
         "predict",
         "--latitude",

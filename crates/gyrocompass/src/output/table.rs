@@ -63,13 +63,23 @@ fn is_carousel(r: &ProcessReport) -> bool {
     r.cycles.iter().any(|c| c.carousel.is_some())
 }
 
-/// The per-group table of a carousel log: the headline least squares, its σ and where it comes
-/// from, the turns, the table rate, |g_h|, the bias and the I/Q azimuth beside it.
+/// The per-group table of a carousel log: the headline least squares (or GLS), its σ and where
+/// it comes from, the turns, the table rate, |g_h|, the bias and the I/Q azimuth beside it.
 fn write_carousel_cycles(r: &ProcessReport, out: &mut dyn Write) -> std::io::Result<()> {
+    let weighted = r.cycles.iter().any(|c| {
+        c.carousel.as_ref().is_some_and(|k| {
+            k.sigma_source == gyrocompass_pipeline::carousel::CarouselSigmaSource::NoiseModel
+        })
+    });
     writeln!(
         out,
-        "Carousel groups (headline estimator: {}; σ from batch means over the turns when there are ≥ 3, else from the residuals)",
-        r.estimator
+        "Carousel groups (headline estimator: {}; {})",
+        r.estimator,
+        if weighted {
+            "GLS of bins of the turns and the dwells, σ from the noise model"
+        } else {
+            "σ from batch means over the turns when there are ≥ 3, else from the residuals"
+        }
     )?;
     let row = |out: &mut dyn Write, cells: [&str; 13]| {
         let [a, b, c, d, e, f, g, h, i, j, k, l, m] = cells;
