@@ -321,6 +321,11 @@ pub struct CarouselReport {
     pub sigma_source: CarouselSigmaSource,
     /// The azimuth of each revolution alone, degrees.
     pub revolution_azimuths_deg: Vec<f64>,
+    /// Bins of the turning rows the headline solved (GLS, `sigma_source` `noise-model`; null
+    /// for the least squares).
+    pub bins: Option<usize>,
+    /// Rows in each bin but perhaps the last (null for the least squares).
+    pub samples_per_bin: Option<usize>,
 }
 
 /// The consecutive turning rows being read.
@@ -878,8 +883,10 @@ pub(crate) fn estimate_group(
         None => Headline::empty(Estimator::Lsq(head_model).name()),
     };
     // An estimator of its own (GLS from the bins and the noise model) gives the headline.
+    let mut binned = None;
     let weighted = group.binner.take().map(|binner| {
         let bins = binner.finish();
+        binned = Some((bins.len(), bins.first().map_or(0, |b| b.samples)));
         estimator.carousel_headline(
             &CarouselGroup {
                 bins: &bins,
@@ -970,6 +977,8 @@ pub(crate) fn estimate_group(
         azimuth_sigma_batch_deg: az_batch.map(rad_to_deg),
         sigma_source,
         revolution_azimuths_deg: rev_az,
+        bins: binned.map(|b| b.0),
+        samples_per_bin: binned.map(|b| b.1),
     };
     if let Some(w) = &weighted {
         carousel.sigma_source = CarouselSigmaSource::NoiseModel;

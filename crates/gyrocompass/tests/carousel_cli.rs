@@ -487,6 +487,12 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
         let h = &c["headline"];
         assert_eq!(h["estimator"], "gls");
         assert_eq!(c["carousel"]["sigma_source"], "noise-model");
+        // The bins are the bound's: one 6° row each, 600 of them.
+        assert_eq!(c["carousel"]["bins"], predicted["carousel"]["bins"]);
+        assert_eq!(
+            c["carousel"]["samples_per_bin"],
+            predicted["carousel"]["samples_per_bin"]
+        );
         let a = h["azimuth_deg"].as_f64().unwrap();
         let phi = h["latitude_deg"].as_f64().unwrap();
         let a_true = t["effective_azimuth_deg"].as_f64().unwrap();
