@@ -1,7 +1,22 @@
 //! The runner: drives a [`Table`] through a cyclogram's steps (move, in position, settle,
 //! dwell), consumes the gyro's samples, labels them (the step's label in a dwell, none while
 //! moving or settling), journals every one, and hands each to a [`SampleSink`] (the measurement
-//! session implements it). Faults:
+//! session implements it).
+//!
+//! A carousel cyclogram's cycle is its rotation, then its static steps ([`plan`]: step 0 is the
+//! rotation). The rotation step: a move to the rotation's start angle (elevation 0), a move back
+//! by the table's spin-up distance ([`Table::ramp_deg`], plus a lead for a table whose angle is
+//! tracked from its readings), then one turn ([`Table::turn_to`]) through the revolutions and a
+//! margin; the rows are unlabelled while it spins up, labelled with the rotation's label for
+//! exactly `round(duration·rate_hz)` samples from the first one whose interval starts at or past
+//! the start angle (at the rate, its angle known), and unlabelled again until the table stands
+//! still. A turning row's `table_azimuth_deg` is the angle at the sample's time (the middle of its
+//! interval), wrapped into [0, 360): exact for the simulated table ([`Table::azimuth_at`]),
+//! extrapolated from the last two readings otherwise ([`AzimuthTrack`]). The turning rows are
+//! journalled as a dwell (`dwell_started`/`dwell_ended` with the rotation's label), so an
+//! abandoned rotation is unlabelled and repeated, and a resume repeats it, as any dwell.
+//!
+//! Faults:
 //! - gyro lost (EOF, I/O error, stall): the dwell in progress is abandoned, its rows unlabelled,
 //!   the source reopens with back-off, and the step is repeated;
 //! - table error or timeout: the table is stopped, the error journalled, [`RunError::Table`];
@@ -11,12 +26,58 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use gyrocompass_core::math::wrap_360_deg;
+use gyrocompass_pipeline::cyclogram::{Rotation, Step};
 use gyrocompass_pipeline::Cyclogram;
 
 use crate::clock::Clock;
-use crate::gyro::source::{GyroSource, SourceEvent};
+use crate::gyro::source::{GyroSource, Sample, SourceEvent};
 use crate::journal::{Event, Journal, JournalError, ResumePoint, Row};
-use crate::table::{Error as _, ErrorKind, Pose, Table};
+use crate::table::{AzimuthTrack, Error as _, ErrorKind, Pose, Table};
+
+/// One step of a cycle as the runner drives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlanStep<'c> {
+    /// A carousel's rotation (the first step of its cycle).
+    Turn(&'c Rotation),
+    /// A static step: move, settle, dwell.
+    Dwell(&'c Step),
+}
+
+impl PlanStep<'_> {
+    /// The step's label (the rotation's for a turn).
+    pub fn label(&self) -> &str {
+        match self {
+            PlanStep::Turn(r) => &r.label,
+            PlanStep::Dwell(s) => &s.label,
+        }
+    }
+
+    /// Time spent labelled, s: the dwell, or the rotation's revolutions at its rate.
+    pub fn labelled_s(&self) -> f64 {
+        match self {
+            PlanStep::Turn(r) => r.duration_s(),
+            PlanStep::Dwell(s) => s.dwell_s,
+        }
+    }
+}
+
+/// The steps of one cycle: a carousel's rotation first, then the static steps (numbered from 0
+/// in this order in the journal's events and the [`ResumePoint`]).
+pub fn plan(cyclogram: &Cyclogram) -> Vec<PlanStep<'_>> {
+    cyclogram
+        .rotation()
+        .map(PlanStep::Turn)
+        .into_iter()
+        .chain(cyclogram.steps().iter().map(PlanStep::Dwell))
+        .collect()
+}
+
+/// A tracked table starts its turn at least this far, degrees, before the rotation's start
+/// beyond its spin-up, and turns this far beyond the revolutions: room for two readings at the
+/// rate before the first turning row (more when its readings are further apart: three reading
+/// periods at the rate).
+pub const TRACK_LEAD_DEG: f64 = 30.0;
 
 /// A sample as the runner hands it on.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,6 +200,49 @@ enum Phase {
     Done,
 }
 
+/// The phases of a rotation step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum TurnPhase {
+    /// Moving to the start angle, then to the turn's first angle (`back` true).
+    Approach { back: bool, since_s: f64 },
+    /// Turning, not yet labelled.
+    SpinUp { since_s: f64 },
+    /// Turning, labelled: samples so far.
+    Turning { samples: u64, since_s: f64 },
+    /// Turning or stopping after the labelled rows (or an abandoned rotation, `repeat`).
+    Stopping { since_s: f64, repeat: bool },
+}
+
+/// How a step ended.
+enum StepEnd {
+    Next,
+    Repeat,
+    Stopped,
+}
+
+/// Journal time: the gyro's clock time shifted so the first row is at `base`.
+struct TimeBase {
+    offset: Option<f64>,
+    base: f64,
+}
+
+impl TimeBase {
+    fn journal_s(&mut self, clock_s: f64) -> f64 {
+        clock_s + *self.offset.get_or_insert(self.base - clock_s)
+    }
+}
+
+/// The state a run carries from step to step.
+struct RunState {
+    summary: RunSummary,
+    time: TimeBase,
+    pose: Option<Pose>,
+    last_table_poll: f64,
+    /// Longest clock time seen between two fresh readings of the table while it moved.
+    reading_period_s: f64,
+    last_fresh_s: Option<f64>,
+}
+
 /// The runner's state and collaborators.
 pub struct Runner<'a, T: Table, G: GyroSource, K: SampleSink> {
     /// The table.
@@ -182,6 +286,162 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         }
     }
 
+    /// Unlabels the dwell (or rotation) of (`cycle`, `step`) that started at `dwell_offset`.
+    fn abandon(
+        &mut self,
+        cycle: u32,
+        step: usize,
+        label: &str,
+        dwell_offset: u64,
+        reason: String,
+    ) -> Result<(), RunError> {
+        self.journal.unlabel_from(dwell_offset)?;
+        self.journal.event(&Event::DwellAbandoned {
+            time_s: self.clock.now_s(),
+            cycle,
+            step,
+            label: label.to_string(),
+            reason,
+        })?;
+        self.sink.dwell_abandoned(cycle, step);
+        Ok(())
+    }
+
+    /// The stop request: the table stopped, a labelled run in progress (`open`: its label and
+    /// offset) abandoned, `stopped` journalled.
+    fn stop_now(
+        &mut self,
+        st: &mut RunState,
+        cycle: u32,
+        step: usize,
+        open: Option<(&str, u64)>,
+    ) -> Result<(), RunError> {
+        let _ = self.table.stop();
+        if let Some((label, offset)) = open {
+            self.abandon(cycle, step, label, offset, "stop request".into())?;
+        }
+        self.journal_sink_events()?;
+        self.journal.event(&Event::Stopped {
+            time_s: self.clock.now_s(),
+        })?;
+        self.journal.sync()?;
+        st.summary.stopped = true;
+        Ok(())
+    }
+
+    /// Journals one sample's row and hands it to the sink.
+    #[allow(clippy::too_many_arguments)]
+    fn row(
+        &mut self,
+        st: &mut RunState,
+        time_s: f64,
+        smp: &Sample,
+        label: Option<&str>,
+        pose: Option<Pose>,
+        cycle: u32,
+        step: usize,
+        run: &str,
+    ) -> Result<(), RunError> {
+        self.journal.row(&Row {
+            time_s,
+            rate_dph: smp.rate_dph,
+            position: label,
+            table_azimuth_deg: pose.map(|p| p.azimuth_deg),
+            table_elevation_deg: pose.map(|p| p.elevation_deg),
+            run,
+            temperature_c: smp.temperature_c,
+        })?;
+        st.summary.samples += 1;
+        self.sink.sample(&LabelledSample {
+            time_s,
+            rate_dph: smp.rate_dph,
+            label,
+            cycle,
+            step,
+            pose,
+            run,
+            temperature_c: smp.temperature_c,
+        });
+        Ok(())
+    }
+
+    /// Journals a source event other than a valid sample; returns the reason of a loss.
+    fn source_event(
+        &mut self,
+        st: &mut RunState,
+        ev: SourceEvent,
+    ) -> Result<Option<(Sample, Option<String>)>, RunError> {
+        match ev {
+            SourceEvent::Sample(smp) if smp.valid => return Ok(Some((smp, None))),
+            SourceEvent::Sample(smp) => {
+                st.summary.dropped += 1;
+                self.journal.event(&Event::Dropped {
+                    time_s: smp.time_s,
+                    reason: "invalid".into(),
+                    count: 1,
+                })?;
+            }
+            SourceEvent::Dropped { reason, count } => {
+                st.summary.dropped += u64::from(count);
+                self.journal.event(&Event::Dropped {
+                    time_s: self.clock.now_s(),
+                    reason: reason.into(),
+                    count,
+                })?;
+            }
+            SourceEvent::Lost { reason } => {
+                self.journal.event(&Event::GyroLost {
+                    time_s: self.clock.now_s(),
+                    reason: reason.clone(),
+                })?;
+                return Ok(Some((
+                    Sample {
+                        time_s: f64::NAN,
+                        rate_dph: f64::NAN,
+                        valid: false,
+                        temperature_c: None,
+                    },
+                    Some(reason),
+                )));
+            }
+            SourceEvent::Reconnected { attempts } => {
+                st.summary.reconnections += 1;
+                self.journal.event(&Event::GyroReconnected {
+                    time_s: self.clock.now_s(),
+                    attempts,
+                })?;
+            }
+        }
+        Ok(None)
+    }
+
+    /// Polls the table (at most every 0.05 s of clock time); records the reading period.
+    fn poll_table(
+        &mut self,
+        st: &mut RunState,
+        now: f64,
+    ) -> Result<Option<crate::table::Status>, RunError> {
+        if now - st.last_table_poll < 0.05 {
+            return Ok(None);
+        }
+        st.last_table_poll = now;
+        match self.table.poll() {
+            Ok(status) => {
+                if status.fresh && !status.in_position {
+                    if let Some(last) = st.last_fresh_s {
+                        st.reading_period_s = st.reading_period_s.max(now - last);
+                    }
+                    st.last_fresh_s = Some(now);
+                } else if status.in_position {
+                    st.last_fresh_s = None;
+                }
+                st.pose = status.pose.or(st.pose);
+                Ok(Some(status))
+            }
+            Err(e) => Err(self.table_error(&e, now)),
+        }
+    }
+
     /// Runs the cyclogram.
     ///
     /// # Errors
@@ -191,216 +451,35 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         cyclogram: &Cyclogram,
         options: &RunOptions,
     ) -> Result<RunSummary, RunError> {
-        let mut summary = RunSummary::default();
         let interval = self.gyro.interval_s();
         let (mut cycle, mut step) = options.resume.map_or((1, 0), |r| (r.cycle, r.step));
         // Journal time: continue after the last row of a resumed journal, else start at 0.5 Δ.
-        let mut offset: Option<f64> = None;
         let base = options
             .resume
             .and_then(|r| r.last_time_s)
             .map_or(0.5 * interval, |t| t + interval);
-        let mut pose: Option<Pose> = None;
-        let mut events = Vec::new();
-        let mut last_table_poll = f64::NEG_INFINITY;
-        let mut dwell_offset = 0u64;
+        let mut st = RunState {
+            summary: RunSummary::default(),
+            time: TimeBase { offset: None, base },
+            pose: None,
+            last_table_poll: f64::NEG_INFINITY,
+            reading_period_s: 0.0,
+            last_fresh_s: None,
+        };
+        let steps = plan(cyclogram);
         'cycles: while options.cycles.is_none_or(|n| cycle <= n) {
-            while step < cyclogram.steps().len() {
-                let s = &cyclogram.steps()[step];
-                let target = cyclogram.positions()[s.position].clone();
-                let label = s.label.clone();
-                let dwell_n = ((s.dwell_s / interval).round() as u64).max(1);
-                let now = self.clock.now_s();
-                if let Err(e) = self.table.move_to(target.theta_deg, target.elevation_deg) {
-                    return Err(self.table_error(&e, now));
-                }
-                self.journal.event(&Event::MoveStarted {
-                    time_s: now,
-                    cycle,
-                    step,
-                    label: label.clone(),
-                    azimuth_deg: target.theta_deg,
-                    elevation_deg: target.elevation_deg,
-                })?;
-                let mut phase = Phase::Moving { since_s: now };
-                let mut outside_rows = 0u64;
-                let mut repeat = false;
-                loop {
-                    if self.stop.load(Ordering::Relaxed) {
-                        let _ = self.table.stop();
-                        if let Phase::Dwell { .. } = phase {
-                            self.journal.unlabel_from(dwell_offset)?;
-                            self.journal.event(&Event::DwellAbandoned {
-                                time_s: self.clock.now_s(),
-                                cycle,
-                                step,
-                                label: label.clone(),
-                                reason: "stop request".into(),
-                            })?;
-                            self.sink.dwell_abandoned(cycle, step);
-                        }
-                        self.journal_sink_events()?;
-                        self.journal.event(&Event::Stopped {
-                            time_s: self.clock.now_s(),
-                        })?;
-                        self.journal.sync()?;
-                        summary.stopped = true;
-                        return Ok(summary);
+            while step < steps.len() {
+                let end = match steps[step] {
+                    PlanStep::Dwell(s) => {
+                        self.dwell_step(&mut st, cyclogram, s, cycle, step, options)?
                     }
-                    let now = self.clock.now_s();
-                    // Table: poll while moving (GRBL limits its own query rate).
-                    if let Phase::Moving { since_s } = phase {
-                        if now - last_table_poll >= 0.05 {
-                            last_table_poll = now;
-                            match self.table.poll() {
-                                Ok(st) => {
-                                    pose = st.pose.or(pose);
-                                    if st.in_position {
-                                        self.journal.event(&Event::InPosition {
-                                            time_s: now,
-                                            cycle,
-                                            step,
-                                        })?;
-                                        pose = st.pose.or(Some(Pose::new(
-                                            target.theta_deg,
-                                            target.elevation_deg,
-                                        )));
-                                        phase = Phase::Settling {
-                                            until_s: now + options.settle_s,
-                                        };
-                                    } else if now - since_s > options.move_timeout_s {
-                                        let e = self.table.timeout_error(now - since_s);
-                                        return Err(self.table_error(&e, now));
-                                    }
-                                }
-                                Err(e) => return Err(self.table_error(&e, now)),
-                            }
-                        }
-                    }
-                    if let Phase::Settling { until_s } = phase {
-                        // At least one row outside the dwell first: the log contract has no
-                        // other boundary between two dwells at the same position (U1″ of one
-                        // cycle and U1 of the next, a move of zero size).
-                        if now >= until_s && outside_rows > 0 {
-                            dwell_offset = self.journal.raw_offset();
-                            phase = Phase::Dwell { samples: 0 };
-                        }
-                    }
-                    events.clear();
-                    self.gyro.poll(0.5 * interval.min(0.1), &mut events);
-                    for ev in events.drain(..) {
-                        match ev {
-                            SourceEvent::Sample(smp) => {
-                                if !smp.valid {
-                                    summary.dropped += 1;
-                                    self.journal.event(&Event::Dropped {
-                                        time_s: smp.time_s,
-                                        reason: "invalid".into(),
-                                        count: 1,
-                                    })?;
-                                    continue;
-                                }
-                                let off = *offset.get_or_insert(base - smp.time_s);
-                                let time_s = smp.time_s + off;
-                                let in_dwell = matches!(phase, Phase::Dwell { .. });
-                                if let Phase::Dwell { samples: 0 } = phase {
-                                    self.journal.event(&Event::DwellStarted {
-                                        time_s,
-                                        cycle,
-                                        step,
-                                        label: label.clone(),
-                                        raw_offset: dwell_offset,
-                                    })?;
-                                }
-                                let lab = in_dwell.then_some(label.as_str());
-                                if !in_dwell {
-                                    outside_rows += 1;
-                                }
-                                self.journal.row(&Row {
-                                    time_s,
-                                    rate_dph: smp.rate_dph,
-                                    position: lab,
-                                    table_azimuth_deg: pose.map(|p| p.azimuth_deg),
-                                    table_elevation_deg: pose.map(|p| p.elevation_deg),
-                                    run: &options.run,
-                                    temperature_c: smp.temperature_c,
-                                })?;
-                                summary.samples += 1;
-                                self.sink.sample(&LabelledSample {
-                                    time_s,
-                                    rate_dph: smp.rate_dph,
-                                    label: lab,
-                                    cycle,
-                                    step,
-                                    pose,
-                                    run: &options.run,
-                                    temperature_c: smp.temperature_c,
-                                });
-                                let ended = match &mut phase {
-                                    Phase::Dwell { samples } => {
-                                        *samples += 1;
-                                        (*samples >= dwell_n).then_some(*samples)
-                                    }
-                                    _ => None,
-                                };
-                                if let Some(samples) = ended {
-                                    self.journal.event(&Event::DwellEnded {
-                                        time_s,
-                                        cycle,
-                                        step,
-                                        label: label.clone(),
-                                        samples,
-                                    })?;
-                                    phase = Phase::Done;
-                                    self.sink.dwell_completed(cycle, step);
-                                }
-                            }
-                            SourceEvent::Dropped { reason, count } => {
-                                summary.dropped += u64::from(count);
-                                self.journal.event(&Event::Dropped {
-                                    time_s: self.clock.now_s(),
-                                    reason: reason.into(),
-                                    count,
-                                })?;
-                            }
-                            SourceEvent::Lost { reason } => {
-                                let now = self.clock.now_s();
-                                self.journal.event(&Event::GyroLost {
-                                    time_s: now,
-                                    reason: reason.clone(),
-                                })?;
-                                if let Phase::Dwell { .. } = phase {
-                                    self.journal.unlabel_from(dwell_offset)?;
-                                    self.journal.event(&Event::DwellAbandoned {
-                                        time_s: now,
-                                        cycle,
-                                        step,
-                                        label: label.clone(),
-                                        reason,
-                                    })?;
-                                    self.sink.dwell_abandoned(cycle, step);
-                                    summary.dwells_abandoned += 1;
-                                    repeat = true;
-                                }
-                            }
-                            SourceEvent::Reconnected { attempts } => {
-                                summary.reconnections += 1;
-                                self.journal.event(&Event::GyroReconnected {
-                                    time_s: self.clock.now_s(),
-                                    attempts,
-                                })?;
-                            }
-                        }
-                    }
-                    self.journal_sink_events()?;
-                    if matches!(phase, Phase::Done) || repeat {
-                        break;
-                    }
-                    self.journal.tick()?;
-                }
-                // After an abandoned dwell the same step is measured again (move, settle, dwell).
-                if !repeat {
-                    step += 1;
+                    PlanStep::Turn(r) => self.turn_step(&mut st, r, cycle, step, options)?,
+                };
+                match end {
+                    StepEnd::Next => step += 1,
+                    // After an abandoned dwell the same step is measured again.
+                    StepEnd::Repeat => {}
+                    StepEnd::Stopped => return Ok(st.summary),
                 }
             }
             self.journal.event(&Event::CycleEnded {
@@ -409,7 +488,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
             })?;
             self.sink.cycle_complete(cycle);
             self.journal_sink_events()?;
-            summary.cycles_completed += 1;
+            st.summary.cycles_completed += 1;
             cycle += 1;
             step = 0;
             if self.stop.load(Ordering::Relaxed) {
@@ -420,6 +499,391 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
             time_s: self.clock.now_s(),
         })?;
         self.journal.sync()?;
-        Ok(summary)
+        Ok(st.summary)
+    }
+
+    /// A static step: move, in position, settle, dwell.
+    fn dwell_step(
+        &mut self,
+        st: &mut RunState,
+        cyclogram: &Cyclogram,
+        s: &Step,
+        cycle: u32,
+        step: usize,
+        options: &RunOptions,
+    ) -> Result<StepEnd, RunError> {
+        let interval = self.gyro.interval_s();
+        let target = cyclogram.positions()[s.position].clone();
+        let label = s.label.clone();
+        let dwell_n = ((s.dwell_s / interval).round() as u64).max(1);
+        let now = self.clock.now_s();
+        if let Err(e) = self.table.move_to(target.theta_deg, target.elevation_deg) {
+            return Err(self.table_error(&e, now));
+        }
+        self.journal.event(&Event::MoveStarted {
+            time_s: now,
+            cycle,
+            step,
+            label: label.clone(),
+            azimuth_deg: target.theta_deg,
+            elevation_deg: target.elevation_deg,
+        })?;
+        let mut phase = Phase::Moving { since_s: now };
+        let mut outside_rows = 0u64;
+        let mut dwell_offset = 0u64;
+        let mut events = Vec::new();
+        loop {
+            if self.stop.load(Ordering::Relaxed) {
+                let open = matches!(phase, Phase::Dwell { .. }).then_some((label.as_str(), dwell_offset));
+                self.stop_now(st, cycle, step, open)?;
+                return Ok(StepEnd::Stopped);
+            }
+            let now = self.clock.now_s();
+            // Table: poll while moving (GRBL limits its own query rate).
+            if let Phase::Moving { since_s } = phase {
+                if let Some(status) = self.poll_table(st, now)? {
+                    if status.in_position {
+                        self.journal.event(&Event::InPosition {
+                            time_s: now,
+                            cycle,
+                            step,
+                        })?;
+                        st.pose = status
+                            .pose
+                            .or(Some(Pose::new(target.theta_deg, target.elevation_deg)));
+                        phase = Phase::Settling {
+                            until_s: now + options.settle_s,
+                        };
+                    } else if now - since_s > options.move_timeout_s {
+                        let e = self.table.timeout_error(now - since_s);
+                        return Err(self.table_error(&e, now));
+                    }
+                }
+            }
+            if let Phase::Settling { until_s } = phase {
+                // At least one row outside the dwell first: the log contract has no
+                // other boundary between two dwells at the same position (U1″ of one
+                // cycle and U1 of the next, a move of zero size).
+                if now >= until_s && outside_rows > 0 {
+                    dwell_offset = self.journal.raw_offset();
+                    phase = Phase::Dwell { samples: 0 };
+                }
+            }
+            events.clear();
+            self.gyro.poll(0.5 * interval.min(0.1), &mut events);
+            let mut repeat = false;
+            for ev in events.drain(..) {
+                let Some((smp, lost)) = self.source_event(st, ev)? else {
+                    continue;
+                };
+                if let Some(reason) = lost {
+                    if let Phase::Dwell { .. } = phase {
+                        self.abandon(cycle, step, &label, dwell_offset, reason)?;
+                        st.summary.dwells_abandoned += 1;
+                        repeat = true;
+                    }
+                    continue;
+                }
+                let time_s = st.time.journal_s(smp.time_s);
+                let in_dwell = matches!(phase, Phase::Dwell { .. });
+                if let Phase::Dwell { samples: 0 } = phase {
+                    self.journal.event(&Event::DwellStarted {
+                        time_s,
+                        cycle,
+                        step,
+                        label: label.clone(),
+                        raw_offset: dwell_offset,
+                    })?;
+                }
+                let lab = in_dwell.then_some(label.as_str());
+                if !in_dwell {
+                    outside_rows += 1;
+                }
+                let pose = st.pose;
+                self.row(st, time_s, &smp, lab, pose, cycle, step, &options.run)?;
+                let ended = match &mut phase {
+                    Phase::Dwell { samples } => {
+                        *samples += 1;
+                        (*samples >= dwell_n).then_some(*samples)
+                    }
+                    _ => None,
+                };
+                if let Some(samples) = ended {
+                    self.journal.event(&Event::DwellEnded {
+                        time_s,
+                        cycle,
+                        step,
+                        label: label.clone(),
+                        samples,
+                    })?;
+                    phase = Phase::Done;
+                    self.sink.dwell_completed(cycle, step);
+                }
+            }
+            self.journal_sink_events()?;
+            if repeat {
+                return Ok(StepEnd::Repeat);
+            }
+            if matches!(phase, Phase::Done) {
+                return Ok(StepEnd::Next);
+            }
+            self.journal.tick()?;
+        }
+    }
+
+    /// A carousel's rotation step (module documentation).
+    fn turn_step(
+        &mut self,
+        st: &mut RunState,
+        rotation: &Rotation,
+        cycle: u32,
+        step: usize,
+        options: &RunOptions,
+    ) -> Result<StepEnd, RunError> {
+        let interval = self.gyro.interval_s();
+        let label = rotation.label.clone();
+        let rate = rotation.rate_dps;
+        let dir = rate.signum();
+        let n = ((rotation.duration_s() / interval).round() as u64).max(1);
+        let now = self.clock.now_s();
+        let ramp = match self.table.ramp_deg(rate) {
+            Ok(r) => r,
+            Err(e) => return Err(self.table_error(&e, now)),
+        };
+        let exact = self.table.azimuth_at(now).is_some();
+        let start = rotation.start_deg;
+        if let Err(e) = self.table.move_to(start, 0.0) {
+            return Err(self.table_error(&e, now));
+        }
+        self.journal.event(&Event::MoveStarted {
+            time_s: now,
+            cycle,
+            step,
+            label: label.clone(),
+            azimuth_deg: start,
+            elevation_deg: 0.0,
+        })?;
+        let mut phase = TurnPhase::Approach {
+            back: false,
+            since_s: now,
+        };
+        // The turn's first angle and the angle past which readings are at the rate.
+        let mut first_deg = start;
+        let mut at_rate_deg = start;
+        let mut track = AzimuthTrack::default();
+        let mut outside_rows = 0u64;
+        let mut dwell_offset = 0u64;
+        let mut turn_timeout_s = f64::INFINITY;
+        let past = |a: f64, b: f64| dir * (a - b) >= 0.0;
+        let mut events = Vec::new();
+        loop {
+            if self.stop.load(Ordering::Relaxed) {
+                let open = matches!(phase, TurnPhase::Turning { .. })
+                    .then_some((label.as_str(), dwell_offset));
+                self.stop_now(st, cycle, step, open)?;
+                return Ok(StepEnd::Stopped);
+            }
+            let now = self.clock.now_s();
+            let t0 = self.clock.now_s();
+            if let Some(status) = self.poll_table(st, now)? {
+                let t1 = self.clock.now_s();
+                let turning = matches!(
+                    phase,
+                    TurnPhase::SpinUp { .. } | TurnPhase::Turning { .. } | TurnPhase::Stopping { .. }
+                );
+                if turning && status.fresh {
+                    if let Some(p) = status.pose {
+                        track.push(0.5 * (t0 + t1), p.azimuth_deg);
+                    }
+                }
+                match phase {
+                    TurnPhase::Approach { back, since_s } if status.in_position => {
+                        self.journal.event(&Event::InPosition {
+                            time_s: now,
+                            cycle,
+                            step,
+                        })?;
+                        if back {
+                            // The turn: through the revolutions and a margin of two samples
+                            // (where the first labelled sample falls), and for a tracked
+                            // table the lead again, to the table's stop beyond.
+                            let margin = 2.0 * rate.abs() * interval
+                                + if exact { 0.0 } else { self.lead_deg(st, rate) };
+                            let to = start + dir * (360.0 * f64::from(rotation.revolutions) + margin + ramp);
+                            if let Err(e) = self.table.turn_to(to, rate) {
+                                return Err(self.table_error(&e, now));
+                            }
+                            turn_timeout_s = 2.0 * (to - first_deg).abs() / rate.abs()
+                                + options.move_timeout_s;
+                            track.clear();
+                            phase = TurnPhase::SpinUp { since_s: now };
+                        } else {
+                            let lead = if exact { 0.0 } else { self.lead_deg(st, rate) };
+                            first_deg = start - dir * (ramp + lead);
+                            at_rate_deg = first_deg + dir * ramp;
+                            if let Err(e) = self.table.move_to(first_deg, 0.0) {
+                                return Err(self.table_error(&e, now));
+                            }
+                            self.journal.event(&Event::MoveStarted {
+                                time_s: now,
+                                cycle,
+                                step,
+                                label: label.clone(),
+                                azimuth_deg: first_deg,
+                                elevation_deg: 0.0,
+                            })?;
+                            phase = TurnPhase::Approach {
+                                back: true,
+                                since_s: now,
+                            };
+                        }
+                        let _ = since_s;
+                    }
+                    TurnPhase::Approach { since_s, .. } => {
+                        if now - since_s > options.move_timeout_s {
+                            let e = self.table.timeout_error(now - since_s);
+                            return Err(self.table_error(&e, now));
+                        }
+                    }
+                    TurnPhase::Stopping { repeat, .. } if status.in_position => {
+                        self.journal.event(&Event::InPosition {
+                            time_s: now,
+                            cycle,
+                            step,
+                        })?;
+                        return Ok(if repeat { StepEnd::Repeat } else { StepEnd::Next });
+                    }
+                    TurnPhase::Turning { .. } if status.in_position => {
+                        // The table stopped before the revolutions were labelled.
+                        let e = self.table.timeout_error(now - self.turn_since(phase));
+                        self.abandon(
+                            cycle,
+                            step,
+                            &label,
+                            dwell_offset,
+                            "the table stopped before the end of the rotation".into(),
+                        )?;
+                        return Err(self.table_error(&e, now));
+                    }
+                    TurnPhase::SpinUp { since_s }
+                    | TurnPhase::Turning { since_s, .. }
+                    | TurnPhase::Stopping { since_s, .. } => {
+                        if now - since_s > turn_timeout_s {
+                            let e = self.table.timeout_error(now - since_s);
+                            return Err(self.table_error(&e, now));
+                        }
+                    }
+                }
+            }
+            events.clear();
+            self.gyro.poll(0.5 * interval.min(0.1), &mut events);
+            let mut lost_now = None;
+            for ev in events.drain(..) {
+                let Some((smp, lost)) = self.source_event(st, ev)? else {
+                    continue;
+                };
+                if let Some(reason) = lost {
+                    lost_now = Some(reason);
+                    continue;
+                }
+                let time_s = st.time.journal_s(smp.time_s);
+                // The angle at the sample's time, and at the start of its interval.
+                let angle = |t: f64| {
+                    self.table
+                        .azimuth_at(t)
+                        .or_else(|| track.at(t))
+                };
+                let turning = !matches!(phase, TurnPhase::Approach { .. });
+                let mut pose = st.pose;
+                if turning {
+                    if let Some(a) = angle(smp.time_s) {
+                        pose = Some(Pose::new(
+                            wrap_360_deg(a),
+                            st.pose.map_or(0.0, |p| p.elevation_deg),
+                        ));
+                    }
+                }
+                if let TurnPhase::SpinUp { since_s } = phase {
+                    let track_ready = exact
+                        || track
+                            .readings()
+                            .is_some_and(|((_, a0), _)| past(a0, at_rate_deg) && a0 != at_rate_deg);
+                    let starts = angle(smp.time_s - 0.5 * interval).is_some_and(|a| past(a, start));
+                    if track_ready && starts && outside_rows > 0 && lost_now.is_none() {
+                        dwell_offset = self.journal.raw_offset();
+                        self.journal.event(&Event::DwellStarted {
+                            time_s,
+                            cycle,
+                            step,
+                            label: label.clone(),
+                            raw_offset: dwell_offset,
+                        })?;
+                        phase = TurnPhase::Turning {
+                            samples: 0,
+                            since_s,
+                        };
+                    }
+                }
+                let lab = matches!(phase, TurnPhase::Turning { .. }).then_some(label.as_str());
+                if lab.is_none() {
+                    outside_rows += 1;
+                }
+                self.row(st, time_s, &smp, lab, pose, cycle, step, &options.run)?;
+                if let TurnPhase::Turning { samples, since_s } = &mut phase {
+                    *samples += 1;
+                    if *samples >= n {
+                        self.journal.event(&Event::DwellEnded {
+                            time_s,
+                            cycle,
+                            step,
+                            label: label.clone(),
+                            samples: *samples,
+                        })?;
+                        self.sink.dwell_completed(cycle, step);
+                        phase = TurnPhase::Stopping {
+                            since_s: *since_s,
+                            repeat: false,
+                        };
+                    }
+                }
+            }
+            if let Some(reason) = lost_now {
+                match phase {
+                    TurnPhase::Turning { since_s, .. } => {
+                        self.abandon(cycle, step, &label, dwell_offset, reason)?;
+                        st.summary.dwells_abandoned += 1;
+                        // Let the turn end, then measure the rotation again.
+                        phase = TurnPhase::Stopping {
+                            since_s,
+                            repeat: true,
+                        };
+                    }
+                    TurnPhase::SpinUp { since_s } => {
+                        phase = TurnPhase::Stopping {
+                            since_s,
+                            repeat: true,
+                        };
+                    }
+                    _ => {}
+                }
+            }
+            self.journal_sink_events()?;
+            self.journal.tick()?;
+        }
+    }
+
+    /// The lead of a tracked table's turn, degrees: [`TRACK_LEAD_DEG`], or three reading
+    /// periods at the rate when the readings come further apart.
+    fn lead_deg(&self, st: &RunState, rate_dps: f64) -> f64 {
+        TRACK_LEAD_DEG.max(3.0 * rate_dps.abs() * st.reading_period_s)
+    }
+
+    fn turn_since(&self, phase: TurnPhase) -> f64 {
+        match phase {
+            TurnPhase::Approach { since_s, .. }
+            | TurnPhase::SpinUp { since_s }
+            | TurnPhase::Turning { since_s, .. }
+            | TurnPhase::Stopping { since_s, .. } => since_s,
+        }
     }
 }

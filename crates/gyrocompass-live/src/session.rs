@@ -3,7 +3,8 @@
 //! gives the live results to the last digit.
 //!
 //! The session is given exactly the rows of `raw.csv`, in order and with the same numbers:
-//! - a dwell's samples are held until the dwell completes, then pushed labelled; an abandoned
+//! - a dwell's samples (a carousel's turning rows alike: the session's carousel tracker takes
+//!   them, as `process` does) are held until the dwell completes, then pushed labelled; an abandoned
 //!   dwell's samples (gyro lost, stop request) are pushed unlabelled, as the journal rewrote
 //!   its rows;
 //! - a sample carries the `f64` values that its row parses back to (the journal writes floats
@@ -98,7 +99,8 @@ impl<'a, O: Observer> SessionSink<'a, O> {
         observer: O,
     ) -> Result<Self, SinkError> {
         let options = session.options();
-        let mut reader = LogReader::open(raw_path, options.cyclogram.labels(), &options.log)?;
+        let labels = options.cyclogram.log_labels();
+        let mut reader = LogReader::open(raw_path, &labels, &options.log)?;
         let mut events = Vec::new();
         // The positions are the journal's line numbers, so a message names `raw.csv:line`.
         session.begin_source(
@@ -110,7 +112,7 @@ impl<'a, O: Observer> SessionSink<'a, O> {
             &mut events,
         )?;
         let mut sink = Self {
-            labels: options.cyclogram.labels().to_vec(),
+            labels,
             run: 0,
             next_line: 2,
             dwell: Vec::new(),

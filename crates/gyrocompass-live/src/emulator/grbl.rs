@@ -1,8 +1,11 @@
 //! A GRBL 1.1 controller on a pty, driving the emulated table's [`SharedMotion`]: the banner
 //! on start, `ok` to `G90`, `G0 X.. Y..` (a coordinated move taking the cyclogram's move time
-//! for its size), `$X`, and the real-time commands `?` (status report
-//! `<Idle|MPos:x,y,0.000|FS:0,0>`, `Run`, `Hold:0` or `Alarm`), `!` (feed hold) and `~`
-//! (resume). Faults: `error:N` in reply to the n-th move, `ALARM:N` half-way through the n-th
+//! for its size), `G1 X.. Y.. F..` (a carousel's turn: the azimuth axis spins up at
+//! [`ACCEL_DPS2`], turns at the feed rate F °/min and stops at X, the shared motion's
+//! [`Motion::turn`](crate::table::motion::Motion::turn)), `$X`, `$$` (the settings `$110`/`$111`
+//! max rate [`MAX_RATE_DPM`] and `$120`/`$121` acceleration), and the real-time commands `?`
+//! (status report `<Idle|MPos:x,y,0.000|FS:f,0>` with the position at the time of the query and
+//! the current feed f, `Run`, `Hold:0` or `Alarm`), `!` (feed hold) and `~` (resume). Faults: `error:N` in reply to the n-th move, `ALARM:N` half-way through the n-th
 //! move, or starting locked (`[MSG:'$H'|'$X' to unlock]`, state `Alarm` until `$X`).
 
 use std::path::{Path, PathBuf};
@@ -16,6 +19,12 @@ use super::Pty;
 use crate::clock::Clock;
 use crate::table::motion::SharedMotion;
 use crate::table::Pose;
+
+/// The emulated axes' acceleration, °/s² (`$120`, `$121`; GRBL's default is 10 mm/s²).
+pub const ACCEL_DPS2: f64 = 10.0;
+
+/// The emulated axes' maximum rate, °/min (`$110`, `$111`).
+pub const MAX_RATE_DPM: f64 = 7200.0;
 
 /// What the emulator does wrong, and when.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -114,9 +123,21 @@ impl GrblEmulator {
                                 (_, false, true) => "Idle",
                                 (_, false, false) => "Run",
                             };
+                            // The current feed, °/min, from the motion's rate now.
+                            let dt = 1e-3;
+                            let feed = if s == "Run" {
+                                let q = m.pose_at(now + dt);
+                                (q.azimuth_deg - p.azimuth_deg)
+                                    .abs()
+                                    .max((q.elevation_deg - p.elevation_deg).abs())
+                                    / dt
+                                    * 60.0
+                            } else {
+                                0.0
+                            };
                             pty.send(
                                 format!(
-                                    "<{s}|MPos:{:.3},{:.3},0.000|FS:0,0>\r\n",
+                                    "<{s}|MPos:{:.3},{:.3},0.000|FS:{feed:.0},0>\r\n",
                                     p.azimuth_deg, p.elevation_deg
                                 )
                                 .as_bytes(),
@@ -140,6 +161,10 @@ impl GrblEmulator {
                             let reply = if text == "$X" {
                                 state = State::Idle;
                                 "[MSG:Caution: Unlocked]\r\nok\r\n".to_string()
+                            } else if text == "$$" {
+                                format!(
+                                    "$100=100.000\r\n$101=100.000\r\n$110={MAX_RATE_DPM:.3}\r\n$111={MAX_RATE_DPM:.3}\r\n$120={ACCEL_DPS2:.3}\r\n$121={ACCEL_DPS2:.3}\r\nok\r\n"
+                                )
                             } else if state == State::Alarm {
                                 "error:9\r\n".to_string()
                             } else if text == "G90" {
@@ -169,6 +194,17 @@ impl GrblEmulator {
                                         }
                                         "ok\r\n".to_string()
                                     }
+                                }
+                            } else if let Some((x, y, feed_dpm)) = parse_g1(&text) {
+                                let now = clock.now_s();
+                                if motion.pose_at(now).elevation_deg != y {
+                                    // A turn of the azimuth axis alone.
+                                    "error:20\r\n".to_string()
+                                } else {
+                                    let rate = feed_dpm / 60.0;
+                                    motion.start_turn(now, x, rate, rate / ACCEL_DPS2);
+                                    held = false;
+                                    "ok\r\n".to_string()
                                 }
                             } else if text.starts_with('$') {
                                 "error:3\r\n".to_string()
@@ -218,6 +254,26 @@ fn parse_g0(text: &str) -> Option<Pose> {
         }
     }
     Some(pose)
+}
+
+/// Parses `G1 X<θ> Y<el> F<feed>` (X and F required; Y defaults to 0): (θ, el, feed °/min).
+fn parse_g1(text: &str) -> Option<(f64, f64, f64)> {
+    let mut words = text.split_ascii_whitespace();
+    if words.next()? != "G1" {
+        return None;
+    }
+    let (mut x, mut y, mut f) = (None, 0.0, None);
+    for w in words {
+        let (axis, value) = w.split_at(1);
+        let v: f64 = value.parse().ok()?;
+        match axis {
+            "X" => x = Some(v),
+            "Y" => y = v,
+            "F" if v > 0.0 => f = Some(v),
+            _ => return None,
+        }
+    }
+    Some((x?, y, f?))
 }
 
 impl Drop for GrblEmulator {

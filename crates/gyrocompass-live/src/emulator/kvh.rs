@@ -1,5 +1,6 @@
 //! A KVH DSP-1750 on a pty: 36-byte frames at the configured rate, the gyro z axis (the
-//! sensitive axis) in rad/s carrying the [`Signal`] at the emulated table's current pose,
+//! sensitive axis) in rad/s carrying the [`Signal`]: the mean over the interval each frame ends of
+//! the emulated table's pose (turning or not),
 //! x and y carrying zero, the accelerometers 1 g on z, status 0x77, sequence 0–127, 25 °C.
 
 use std::path::{Path, PathBuf};
@@ -98,8 +99,8 @@ impl KvhEmulator {
                     clock.sleep_s(t_next - now);
                     continue;
                 }
-                let pose = motion.pose_at(t_next);
-                let rate_dph = signal.next_dph(pose, dt);
+                // The frame sent at t_next is the mean rate over the interval it ends.
+                let rate_dph = signal.next_mean_dph(&motion.get(), t_next - dt, t_next);
                 let frame = Frame {
                     gyro: [0.0, 0.0, dph_to_rad_per_s(rate_dph) as f32],
                     accel: [0.0, 0.0, 1.0],

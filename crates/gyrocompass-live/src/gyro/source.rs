@@ -178,10 +178,12 @@ impl GyroSource for DeviceSource {
                 for d in std::mem::take(&mut self.decoded) {
                     match d {
                         Decoded::Reading(r) => {
+                            // A reading is sent at the end of the interval it integrates: its
+                            // time is that interval's middle (what the table angle is read at).
                             let time_s = match r.device_time_s {
                                 Some(t) => self.stamper.stamp_device(arrival, t),
                                 None => self.stamper.stamp(arrival, r.frames_advanced),
-                            };
+                            } - 0.5 * self.interval_s;
                             self.last_sample_s = arrival;
                             out.push(SourceEvent::Sample(Sample {
                                 time_s,
@@ -233,7 +235,9 @@ impl GyroSource for DeviceSource {
 }
 
 /// The simulated gyro in process (`--gyro sim`): the emulators' [`Signal`] at the simulated
-/// table's pose, one sample per interval of clock time, stamped on the exact grid.
+/// table's pose, one sample per interval of clock time, stamped on the exact grid at the middle
+/// of its interval, whose mean rate it is (the table's motion over the interval is known when the
+/// sample is made: a turn is commanded before it starts).
 #[derive(Debug)]
 pub struct SimSource {
     clock: Arc<dyn Clock>,
@@ -267,8 +271,12 @@ impl GyroSource for SimSource {
         }
         let now = self.clock.now_s();
         while self.next_s <= now {
-            let pose = self.motion.pose_at(self.next_s);
-            let rate_dph = self.signal.next_dph(pose, self.interval_s);
+            // The sample stamped `next_s` is the mean over the interval around it.
+            let half = 0.5 * self.interval_s;
+            let motion = self.motion.get();
+            let rate_dph =
+                self.signal
+                    .next_mean_dph(&motion, self.next_s - half, self.next_s + half);
             out.push(SourceEvent::Sample(Sample {
                 time_s: self.next_s,
                 rate_dph,

@@ -10,6 +10,16 @@
 //! `ALARM:N`, `error:N` or an `Alarm` state is an error carrying GRBL 1.1's explanation of the
 //! code; [`Table::stop`] sends the feed hold `!`.
 //!
+//! # A carousel's turn
+//! A turn is one `G1 X<θ> Y<el> F<rate·60>` feed move of the azimuth axis (degrees are the
+//! machine unit, so the feed in units/min is the rate in °/min; this assumes `$100` is set to
+//! steps per degree). GRBL plans the move with its acceleration `$120` (°/s²): it spins up over
+//! rate²/(2·`$120`) degrees, turns at the feed rate, and stops over the same distance at the
+//! target. [`Table::ramp_deg`] reads `$110` and `$120` once with `$$`, refuses a rate above
+//! `$110`, and returns that distance, so the runner starts the turn far enough before the
+//! rotation's start that the ramps lie outside the rows labelled as turning. The angle while
+//! turning is each status report's `MPos` X (polled at [`STATUS_PERIOD`]).
+//!
 //! # References
 //! GRBL 1.1 documentation, "Interface" (line protocol, `ok`/`error:`, real-time commands,
 //! status reports, messages) and the error/alarm code tables.
@@ -86,6 +96,16 @@ pub enum GrblError {
         /// What happened.
         reason: String,
     },
+    /// A setting makes the carousel's turn impossible, or could not be read.
+    #[error("GRBL setting ${setting} ({what}): {reason}")]
+    Setting {
+        /// The setting's number.
+        setting: u32,
+        /// What it is.
+        what: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// An unexpected line (for example a new banner: the controller reset).
     #[error("GRBL: {reason}: {line:?}")]
     Protocol {
@@ -99,7 +119,7 @@ pub enum GrblError {
 impl super::Error for GrblError {
     fn kind(&self) -> ErrorKind {
         match self {
-            GrblError::Rejected { .. } => ErrorKind::Rejected,
+            GrblError::Rejected { .. } | GrblError::Setting { .. } => ErrorKind::Rejected,
             GrblError::Alarm { .. } | GrblError::AlarmState { .. } => ErrorKind::Alarm,
             GrblError::Timeout { .. } => ErrorKind::Timeout,
             GrblError::Link { .. } => ErrorKind::Link,
@@ -183,6 +203,8 @@ pub struct GrblTable {
     last_pose: Option<Pose>,
     in_position: bool,
     last_message: String,
+    fresh: bool,
+    settings: Option<Vec<(u32, f64)>>,
     /// The banner read at connection.
     pub banner: Option<String>,
 }
@@ -214,6 +236,8 @@ impl GrblTable {
             last_pose: None,
             in_position: true,
             last_message: String::new(),
+            fresh: false,
+            settings: None,
             banner: None,
         };
         // Many boards reset when the port opens and print the banner; some do not. A soft
@@ -326,6 +350,7 @@ impl GrblTable {
     fn status(&mut self, state: &str, position: Option<(f64, f64)>) -> Result<(), GrblError> {
         if let Some((x, y)) = position {
             self.last_pose = Some(Pose::new(x, y));
+            self.fresh = true;
         }
         if state.starts_with("Alarm") {
             return Err(GrblError::AlarmState {
@@ -341,8 +366,53 @@ impl GrblTable {
         Ok(())
     }
 
+    /// The controller's settings (`$$`: lines `$N=value`, then `ok`), read once.
+    fn settings(&mut self) -> Result<&[(u32, f64)], GrblError> {
+        if self.settings.is_none() {
+            let mut out = Vec::new();
+            self.command_with("$$", |line| {
+                let parsed = line.strip_prefix('$').and_then(|l| l.split_once('=')).and_then(
+                    |(n, v)| Some((n.trim().parse().ok()?, v.trim().parse().ok()?)),
+                );
+                if let Some(setting) = parsed {
+                    out.push(setting);
+                }
+            })?;
+            self.settings = Some(out);
+        }
+        Ok(self.settings.as_deref().unwrap_or_default())
+    }
+
+    /// The value of setting `n`, which must be positive.
+    fn positive_setting(&mut self, n: u32, what: &'static str) -> Result<f64, GrblError> {
+        let value = self.settings()?.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+        match value {
+            Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+            Some(v) => Err(GrblError::Setting {
+                setting: n,
+                what,
+                reason: format!("{v} is not a positive number"),
+            }),
+            None => Err(GrblError::Setting {
+                setting: n,
+                what,
+                reason: "not in the reply to $$".to_string(),
+            }),
+        }
+    }
+
     /// Sends one line and waits for its `ok`.
     fn command(&mut self, command: &str) -> Result<(), GrblError> {
+        self.command_with(command, |_| {})
+    }
+
+    /// Sends one line and waits for its `ok`, handing every other unclassified line of the
+    /// reply to `other`.
+    fn command_with(
+        &mut self,
+        command: &str,
+        mut other: impl FnMut(&str),
+    ) -> Result<(), GrblError> {
         self.send_raw(format!("{command}\n").as_bytes())?;
         let start = Instant::now();
         loop {
@@ -361,7 +431,8 @@ impl GrblTable {
                         code,
                     })
                 }
-                other => self.side_line(other, &raw)?,
+                GrblLine::Other(line) => other(&line),
+                line => self.side_line(line, &raw)?,
             }
         }
     }
@@ -379,6 +450,7 @@ impl Table for GrblTable {
     }
 
     fn poll(&mut self) -> Result<Status, GrblError> {
+        self.fresh = false;
         let due = self
             .last_status
             .is_none_or(|t| t.elapsed() >= STATUS_PERIOD);
@@ -415,6 +487,7 @@ impl Table for GrblTable {
         Ok(Status {
             pose: self.last_pose,
             in_position: self.in_position,
+            fresh: self.fresh,
         })
     }
 
@@ -433,6 +506,38 @@ impl Table for GrblTable {
             what: "in-position status",
             waited_s,
         }
+    }
+
+    fn ramp_deg(&mut self, rate_dps: f64) -> Result<f64, GrblError> {
+        let max_dpm = self.positive_setting(110, "X max rate, °/min")?;
+        let accel = self.positive_setting(120, "X acceleration, °/s²")?;
+        let rate = rate_dps.abs();
+        if rate * 60.0 > max_dpm {
+            return Err(GrblError::Setting {
+                setting: 110,
+                what: "X max rate, °/min",
+                reason: format!(
+                    "{max_dpm} is below the carousel's {} °/min ({rate} °/s)",
+                    rate * 60.0
+                ),
+            });
+        }
+        Ok(rate * rate / (2.0 * accel))
+    }
+
+    fn turn_to(&mut self, to_azimuth_deg: f64, rate_dps: f64) -> Result<(), GrblError> {
+        let elevation = self
+            .target
+            .or(self.last_pose)
+            .map_or(0.0, |p| p.elevation_deg);
+        self.target = Some(Pose::new(to_azimuth_deg, elevation));
+        self.in_position = false;
+        let feed = rate_dps.abs() * 60.0;
+        self.command(&format!(
+            "G1 X{to_azimuth_deg:.4} Y{elevation:.4} F{feed:.4}"
+        ))?;
+        self.last_status = None;
+        Ok(())
     }
 }
 

@@ -1,7 +1,9 @@
 //! An indexing table turned by hand. A move writes the prompt
 //! `turn to U2 (θ = 90°) and press Enter` to the given writer (the terminal) and the table is in
 //! position when a line arrives on the given reader. The runner's `--settle` then runs before
-//! the dwell starts. Lines are read on a thread of their own, so polling never blocks.
+//! the dwell starts. Lines are read on a thread of their own, so polling never blocks. A hand
+//! cannot turn a carousel at a constant rate: [`Table::ramp_deg`] and [`Table::turn_to`] refuse
+//! (`gyrocompass run` refuses a carousel cyclogram with `--table manual` before it starts).
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
@@ -28,6 +30,9 @@ pub enum ManualTableError {
         /// Time waited, s.
         waited_s: f64,
     },
+    /// Asked to turn continuously (a carousel).
+    #[error("manual table: a table turned by hand cannot turn continuously at a constant rate (a carousel needs --table sim or grbl:PATH)")]
+    CannotTurn,
 }
 
 impl super::Error for ManualTableError {
@@ -36,6 +41,7 @@ impl super::Error for ManualTableError {
             ManualTableError::InputClosed => ErrorKind::Aborted,
             ManualTableError::Prompt { .. } => ErrorKind::Link,
             ManualTableError::Timeout { .. } => ErrorKind::Timeout,
+            ManualTableError::CannotTurn => ErrorKind::Rejected,
         }
     }
 }
@@ -158,6 +164,7 @@ impl Table for ManualTable {
         Ok(Status {
             pose: if self.in_position { self.target } else { None },
             in_position: self.in_position,
+            fresh: self.in_position,
         })
     }
 
@@ -171,6 +178,14 @@ impl Table for ManualTable {
 
     fn timeout_error(&self, waited_s: f64) -> ManualTableError {
         ManualTableError::Timeout { waited_s }
+    }
+
+    fn ramp_deg(&mut self, _rate_dps: f64) -> Result<f64, ManualTableError> {
+        Err(ManualTableError::CannotTurn)
+    }
+
+    fn turn_to(&mut self, _to_azimuth_deg: f64, _rate_dps: f64) -> Result<(), ManualTableError> {
+        Err(ManualTableError::CannotTurn)
     }
 }
 
@@ -239,5 +254,7 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(5));
         }
         assert_eq!(err, Some(ManualTableError::InputClosed));
+        assert_eq!(t.turn_to(360.0, 6.0), Err(ManualTableError::CannotTurn));
+        assert_eq!(t.ramp_deg(6.0), Err(ManualTableError::CannotTurn));
     }
 }

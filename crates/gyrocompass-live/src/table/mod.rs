@@ -8,6 +8,13 @@
 //! reports the reading and whether the table is in position (non-blocking, so the runner keeps
 //! reading the gyro while the table moves); [`wait_in_position`] polls until then;
 //! [`Table::stop`] halts it.
+//!
+//! A carousel (continuous rotation): [`Table::ramp_deg`] says how far the table turns while it
+//! spins up to a rate (and while it stops from it); [`Table::turn_to`] starts a turn of the
+//! azimuth axis to an angle (not wrapped) at a rate, its ramps inside the travel; [`Table::poll`]
+//! reports the angle while it turns and `in_position` once it stands at the end. The angle of a
+//! sample is [`Table::azimuth_at`] when the driver knows the table's motion exactly (the
+//! simulated table), else an [`AzimuthTrack`] of the polled readings (GRBL's status reports).
 
 pub mod grbl;
 pub mod grbl_codes;
@@ -70,6 +77,9 @@ pub struct Status {
     pub pose: Option<Pose>,
     /// True once the last commanded move is complete and the table is within tolerance.
     pub in_position: bool,
+    /// True when this poll read the table anew (a GRBL status report arrived), false when
+    /// `pose` is an earlier reading.
+    pub fresh: bool,
 }
 
 /// An indexing table.
@@ -100,6 +110,74 @@ pub trait Table {
 
     /// A timeout error for this driver, used by [`wait_in_position`].
     fn timeout_error(&self, waited_s: f64) -> Self::Error;
+
+    /// How far the azimuth axis turns while it spins up from rest to `rate_dps` (and while it
+    /// stops from that rate), degrees.
+    ///
+    /// # Errors
+    /// The table cannot turn continuously (manual), the rate is beyond the controller's limit,
+    /// or its settings could not be read.
+    fn ramp_deg(&mut self, rate_dps: f64) -> Result<f64, Self::Error>;
+
+    /// Starts a continuous turn of the azimuth axis from where it stands to `to_azimuth_deg`
+    /// (not wrapped: the sign of the change is the direction) at `rate_dps`, spinning up and
+    /// stopping inside the travel ([`Table::ramp_deg`] each), and returns; [`Table::poll`] then
+    /// reports the angle (not wrapped) and `in_position` at the end.
+    ///
+    /// # Errors
+    /// The controller refused the turn, or the table cannot turn (manual).
+    fn turn_to(&mut self, to_azimuth_deg: f64, rate_dps: f64) -> Result<(), Self::Error>;
+
+    /// The azimuth at clock time `t_s`, degrees (not wrapped), when the driver knows the motion
+    /// exactly (the simulated table); `None` (the default): the runner tracks the polled
+    /// readings ([`AzimuthTrack`]).
+    fn azimuth_at(&self, _t_s: f64) -> Option<f64> {
+        None
+    }
+}
+
+/// The azimuth of a turning table between its readings: each fresh reading is stamped with the
+/// clock time half-way between the poll's start and end (the report is made somewhere in that
+/// exchange), and the angle at a later time is extrapolated along the line through the last two
+/// readings (a sample's row is written as it arrives, before the next reading). At a constant
+/// rate the extrapolation is exact but for the readings' own errors: the stamp's error (half the
+/// exchange, a few ms over USB serial) times the rate, and the controller's rounding of the
+/// position (GRBL: 0.001°), each carried forward by at most the ratio of the extrapolation span
+/// to the readings' spacing (≤ 1 when a reading is due every period).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AzimuthTrack {
+    last: Option<(f64, f64)>,
+    before: Option<(f64, f64)>,
+}
+
+impl AzimuthTrack {
+    /// Forgets the readings (a new turn).
+    pub fn clear(&mut self) {
+        *self = Self::default();
+    }
+
+    /// A reading `azimuth_deg` at clock time `t_s` (readings in time order; one at the same time
+    /// as the last replaces it).
+    pub fn push(&mut self, t_s: f64, azimuth_deg: f64) {
+        match self.last {
+            Some((t, _)) if t_s <= t => self.last = Some((t_s.max(t), azimuth_deg)),
+            _ => {
+                self.before = self.last;
+                self.last = Some((t_s, azimuth_deg));
+            }
+        }
+    }
+
+    /// The two readings the angle is extrapolated from, oldest first.
+    pub fn readings(&self) -> Option<((f64, f64), (f64, f64))> {
+        Some((self.before?, self.last?))
+    }
+
+    /// The azimuth at `t_s` along the line through the last two readings (`None` before two).
+    pub fn at(&self, t_s: f64) -> Option<f64> {
+        let ((t0, a0), (t1, a1)) = self.readings()?;
+        Some(a1 + (a1 - a0) / (t1 - t0) * (t_s - t1))
+    }
 }
 
 /// Polls `table` every `period_s` of clock time until it is in position, for at most
@@ -124,5 +202,27 @@ pub fn wait_in_position<T: Table + ?Sized>(
             return Err(table.timeout_error(waited));
         }
         clock.sleep_s(period_s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_track_extrapolates_along_the_last_two_readings() {
+        let mut t = AzimuthTrack::default();
+        assert_eq!(t.at(1.0), None);
+        t.push(10.0, 100.0);
+        assert_eq!(t.at(11.0), None);
+        t.push(10.2, 101.2);
+        // 6 °/s: 0.3 s after the last reading, 1.8° further.
+        assert!((t.at(10.5).unwrap() - 103.0).abs() < 1e-12);
+        // Between the two it interpolates.
+        assert!((t.at(10.1).unwrap() - 100.6).abs() < 1e-12);
+        t.push(10.2, 101.3);
+        assert_eq!(t.readings(), Some(((10.0, 100.0), (10.2, 101.3))));
+        t.clear();
+        assert_eq!(t.at(10.5), None);
     }
 }

@@ -1,7 +1,10 @@
 //! The simulator's table: a move takes the cyclogram's move time for its size (the
 //! simulator's rule: `min + (max − min)·size/180°`, size the larger of the azimuth and
 //! elevation changes), then the model's `settle_s` of mechanical settling; it is in position
-//! after both. Time is read from a [`Clock`], so a test at 1000× runs a cycle in a second.
+//! after both. A carousel's turn spins up and stops at a constant acceleration in the cyclogram's
+//! shortest move time `move_s.min` each (the simulator's stop), at the rate in between; the
+//! angle at any time is exact ([`Table::azimuth_at`]). Time is read from a [`Clock`], so a test
+//! at 1000× runs a cycle in a second.
 
 use std::sync::Arc;
 
@@ -96,6 +99,7 @@ impl Table for SimTable {
         Ok(Status {
             pose: Some(self.motion.pose_at(now)),
             in_position: now >= self.in_position_at_s,
+            fresh: true,
         })
     }
 
@@ -111,6 +115,29 @@ impl Table for SimTable {
 
     fn timeout_error(&self, waited_s: f64) -> SimTableError {
         SimTableError::Timeout { waited_s }
+    }
+
+    fn ramp_deg(&mut self, rate_dps: f64) -> Result<f64, SimTableError> {
+        Ok(0.5 * rate_dps.abs() * self.ramp_s())
+    }
+
+    fn turn_to(&mut self, to_azimuth_deg: f64, rate_dps: f64) -> Result<(), SimTableError> {
+        let now = self.clock.now_s();
+        self.motion
+            .start_turn(now, to_azimuth_deg, rate_dps, self.ramp_s());
+        self.in_position_at_s = now + self.motion.get().duration_s;
+        Ok(())
+    }
+
+    fn azimuth_at(&self, t_s: f64) -> Option<f64> {
+        Some(self.motion.pose_at(t_s).azimuth_deg)
+    }
+}
+
+impl SimTable {
+    /// The spin-up (and stop) time of a turn, s: the cyclogram's shortest move.
+    fn ramp_s(&self) -> f64 {
+        self.move_s.min.max(0.0)
     }
 }
 
@@ -149,5 +176,28 @@ mod tests {
         assert_eq!(pose, Some(Pose::new(90.0, 0.0)));
         // 10 s move + 3 s settling; the polling period adds at most 0.2 s (plus host jitter).
         assert!((13.0..14.5).contains(&took), "took {took} s");
+    }
+
+    #[test]
+    fn a_turn_is_at_rate_between_its_ramps() {
+        let clock = ScaledClock::with_speed(1000.0).shared();
+        let motion = SharedMotion::new(Pose::new(0.0, 0.0));
+        let range = MoveTime {
+            min: 5.0,
+            max: 15.0,
+        };
+        let mut t = SimTable::new(clock.clone(), motion, range, 3.0);
+        // 6 °/s reached in 5 s: 15° of spin-up.
+        assert_eq!(t.ramp_deg(-6.0).unwrap(), 15.0);
+        t.turn_to(390.0, 6.0).unwrap();
+        let start = t.motion.get().start_s;
+        // 15° of spin-up, 360° at 6 °/s (60 s), 15° of stop: 70 s.
+        let at = |u: f64| t.azimuth_at(start + u).unwrap();
+        assert!((at(5.0) - 15.0).abs() < 1e-9, "{}", at(5.0));
+        assert!((at(35.0) - 195.0).abs() < 1e-9);
+        assert!((at(70.0) - 390.0).abs() < 1e-9);
+        let pose = wait_in_position(&mut t, clock.as_ref(), 0.2, 120.0).unwrap();
+        assert_eq!(pose, Some(Pose::new(390.0, 0.0)));
+        assert!(clock.now_s() - start >= 70.0);
     }
 }

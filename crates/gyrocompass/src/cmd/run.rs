@@ -159,6 +159,7 @@ impl RunArgs {
             .map_err(|e| usage(e.to_string()))?
             .pipeline;
         p.cyclogram = self.cyclogram.clone();
+        p.allow_carousel = true;
         p.latitude = self.latitude;
         p.k_ratio = self.scale_ratio.k_ratio;
         p.calibration = self.scale_ratio.calibration.clone();
@@ -273,7 +274,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .map(|noise| gyrocompass_accuracy::process_gls::GlsEstimator { noise });
 
     let cyclogram = options.cyclogram.clone();
-    let (mut journal, resume) = Journal::open(&args.out, args.resume, cyclogram.steps().len())
+    if cyclogram.is_carousel() && table_uri == TableUri::Manual {
+        return Err(usage(format!(
+            "--table manual cannot turn the carousel of the cyclogram {:?} (continuous rotation at a constant rate): use --table sim or grbl:PATH",
+            cyclogram.name()
+        )));
+    }
+    let plan_len = gyrocompass_live::runner::plan(&cyclogram).len();
+    let (mut journal, resume) = Journal::open(&args.out, args.resume, plan_len)
         .map_err(|e| match e {
             JournalError::NotEmpty { .. } | JournalError::NothingToResume { .. } => {
                 usage(e.to_string())
@@ -445,9 +453,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The nominal duration of a cycle, s: the dwells and the longest move per step.
+/// The nominal duration of a cycle, s: the dwells (a carousel's rotation) and the longest move
+/// per step.
 fn nominal_cycle_s(c: &Cyclogram) -> f64 {
-    c.steps().iter().map(|s| s.dwell_s + c.move_s().max).sum()
+    gyrocompass_live::runner::plan(c)
+        .iter()
+        .map(|s| s.labelled_s() + c.move_s().max)
+        .sum()
 }
 
 /// The runner's collaborators except the table, whose type the `--table` URI chooses.
@@ -572,6 +584,16 @@ impl<T: Table> Table for WatchedTable<T> {
     }
     fn timeout_error(&self, waited_s: f64) -> T::Error {
         self.inner.timeout_error(waited_s)
+    }
+    fn ramp_deg(&mut self, rate_dps: f64) -> Result<f64, T::Error> {
+        self.inner.ramp_deg(rate_dps)
+    }
+    fn turn_to(&mut self, to_azimuth_deg: f64, rate_dps: f64) -> Result<(), T::Error> {
+        self.set(format!("turning to θ {to_azimuth_deg}° at {rate_dps} °/s"));
+        self.inner.turn_to(to_azimuth_deg, rate_dps)
+    }
+    fn azimuth_at(&self, t_s: f64) -> Option<f64> {
+        self.inner.azimuth_at(t_s)
     }
 }
 
@@ -703,10 +725,9 @@ impl View {
     ) -> Self {
         Self {
             mode,
-            steps: cyclogram
-                .steps()
+            steps: gyrocompass_live::runner::plan(cyclogram)
                 .iter()
-                .map(|s| (s.label.clone(), s.dwell_s))
+                .map(|s| (s.label().to_string(), s.labelled_s()))
                 .collect(),
             cycles,
             counters,
