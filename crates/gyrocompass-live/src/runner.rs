@@ -7,12 +7,14 @@
 //! rotation). The rotation step: a move to the rotation's start angle (elevation 0), a move back
 //! by the table's spin-up distance ([`Table::ramp_deg`], plus a lead for a table whose angle is
 //! tracked from its readings), then one turn ([`Table::turn_to`]) through the revolutions and a
-//! margin; the rows are unlabelled while it spins up, labelled with the rotation's label for
-//! exactly `round(duration·rate_hz)` samples from the first one whose interval starts at or past
-//! the start angle (at the rate, its angle known), and unlabelled again until the table stands
-//! still. A turning row's `table_azimuth_deg` is the angle at the sample's time (the middle of its
+//! margin; the rows are unlabelled while it spins up, labelled with the rotation's label from
+//! the first sample whose interval starts at or past the start angle (at the rate, its angle
+//! known) for the revolutions (`round(duration·rate_hz)` samples on the simulated table), and
+//! unlabelled again until the table stands still. A turning row's `table_azimuth_deg` is the angle at the sample's time (the middle of its
 //! interval), wrapped into [0, 360): exact for the simulated table ([`Table::azimuth_at`]),
-//! extrapolated from the last two readings otherwise ([`AzimuthTrack`]). The turning rows are
+//! otherwise on the least-squares line through the turn's readings at the rate so far
+//! ([`AzimuthTrack`]), and the labelled rows end when their written angles make the revolutions
+//! whole as the session counts them ([`TurnCount`]). The turning rows are
 //! journalled as a dwell (`dwell_started`/`dwell_ended` with the rotation's label), so an
 //! abandoned rotation is unlabelled and repeated, and a resume repeats it, as any dwell.
 //!
@@ -26,7 +28,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use gyrocompass_core::math::wrap_360_deg;
+use gyrocompass_core::math::{wrap_180_deg, wrap_360_deg};
 use gyrocompass_pipeline::cyclogram::{Rotation, Step};
 use gyrocompass_pipeline::Cyclogram;
 
@@ -207,10 +209,55 @@ enum TurnPhase {
     Approach { back: bool, since_s: f64 },
     /// Turning, not yet labelled.
     SpinUp { since_s: f64 },
-    /// Turning, labelled: samples so far.
-    Turning { samples: u64, since_s: f64 },
+    /// Turning, labelled: samples so far, and their turns.
+    Turning {
+        samples: u64,
+        since_s: f64,
+        turns: Option<TurnCount>,
+    },
     /// Turning or stopping after the labelled rows (or an abandoned rotation, `repeat`).
     Stopping { since_s: f64, repeat: bool },
+}
+
+/// The whole turns of a block of turning rows as the pipeline's carousel tracker counts them from
+/// their written (wrapped) angles: unwrapped by the shortest step, a turn closed at the row that
+/// reaches 360° less half a step from the turn's start (that row begins the next turn), the last
+/// turn whole at the block's end when its rows cover 360° with the last step, less half a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnCount {
+    sign: f64,
+    first_deg: f64,
+    last_deg: f64,
+    last_wrapped_deg: f64,
+    step_deg: f64,
+}
+
+impl TurnCount {
+    /// The block's first row at `wrapped_deg`, turning in the direction of `sign`.
+    pub fn new(wrapped_deg: f64, sign: f64) -> Self {
+        Self {
+            sign,
+            first_deg: wrapped_deg,
+            last_deg: wrapped_deg,
+            last_wrapped_deg: wrapped_deg,
+            step_deg: 0.0,
+        }
+    }
+
+    /// The next row.
+    pub fn push(&mut self, wrapped_deg: f64) {
+        let step = wrap_180_deg(wrapped_deg - self.last_wrapped_deg);
+        self.last_deg += step;
+        self.last_wrapped_deg = wrapped_deg;
+        self.step_deg = step.abs();
+    }
+
+    /// True when the block, ending at the last row, is `revolutions` whole turns.
+    pub fn whole(&self, revolutions: u32) -> bool {
+        let last_turn = (self.last_deg - self.first_deg) * self.sign
+            - 360.0 * f64::from(revolutions.max(1) - 1);
+        self.step_deg > 0.0 && last_turn + 1.5 * self.step_deg >= 360.0 * (1.0 - 1e-9)
+    }
 }
 
 /// How a step ended.
@@ -534,7 +581,8 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         let mut events = Vec::new();
         loop {
             if self.stop.load(Ordering::Relaxed) {
-                let open = matches!(phase, Phase::Dwell { .. }).then_some((label.as_str(), dwell_offset));
+                let open =
+                    matches!(phase, Phase::Dwell { .. }).then_some((label.as_str(), dwell_offset));
                 self.stop_now(st, cycle, step, open)?;
                 return Ok(StepEnd::Stopped);
             }
@@ -689,11 +737,19 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                 let t1 = self.clock.now_s();
                 let turning = matches!(
                     phase,
-                    TurnPhase::SpinUp { .. } | TurnPhase::Turning { .. } | TurnPhase::Stopping { .. }
+                    TurnPhase::SpinUp { .. }
+                        | TurnPhase::Turning { .. }
+                        | TurnPhase::Stopping { .. }
                 );
-                if turning && status.fresh {
+                // Readings at the rate only (past the spin-up, before the stop).
+                if turning && status.fresh && !status.in_position {
                     if let Some(p) = status.pose {
-                        track.push(0.5 * (t0 + t1), p.azimuth_deg);
+                        if past(p.azimuth_deg, at_rate_deg)
+                            && p.azimuth_deg != at_rate_deg
+                            && !matches!(phase, TurnPhase::Stopping { .. })
+                        {
+                            track.push(0.5 * (t0 + t1), p.azimuth_deg);
+                        }
                     }
                 }
                 match phase {
@@ -709,12 +765,13 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                             // table the lead again, to the table's stop beyond.
                             let margin = 2.0 * rate.abs() * interval
                                 + if exact { 0.0 } else { self.lead_deg(st, rate) };
-                            let to = start + dir * (360.0 * f64::from(rotation.revolutions) + margin + ramp);
+                            let to = start
+                                + dir * (360.0 * f64::from(rotation.revolutions) + margin + ramp);
                             if let Err(e) = self.table.turn_to(to, rate) {
                                 return Err(self.table_error(&e, now));
                             }
-                            turn_timeout_s = 2.0 * (to - first_deg).abs() / rate.abs()
-                                + options.move_timeout_s;
+                            turn_timeout_s =
+                                2.0 * (to - first_deg).abs() / rate.abs() + options.move_timeout_s;
                             track.clear();
                             phase = TurnPhase::SpinUp { since_s: now };
                         } else {
@@ -751,7 +808,11 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                             cycle,
                             step,
                         })?;
-                        return Ok(if repeat { StepEnd::Repeat } else { StepEnd::Next });
+                        return Ok(if repeat {
+                            StepEnd::Repeat
+                        } else {
+                            StepEnd::Next
+                        });
                     }
                     TurnPhase::Turning { .. } if status.in_position => {
                         // The table stopped before the revolutions were labelled.
@@ -788,11 +849,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                 }
                 let time_s = st.time.journal_s(smp.time_s);
                 // The angle at the sample's time, and at the start of its interval.
-                let angle = |t: f64| {
-                    self.table
-                        .azimuth_at(t)
-                        .or_else(|| track.at(t))
-                };
+                let angle = |t: f64| self.table.azimuth_at(t).or_else(|| track.at(t));
                 let turning = !matches!(phase, TurnPhase::Approach { .. });
                 let mut pose = st.pose;
                 if turning {
@@ -804,10 +861,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     }
                 }
                 if let TurnPhase::SpinUp { since_s } = phase {
-                    let track_ready = exact
-                        || track
-                            .readings()
-                            .is_some_and(|((_, a0), _)| past(a0, at_rate_deg) && a0 != at_rate_deg);
+                    let track_ready = exact || track.readings() >= 2;
                     let starts = angle(smp.time_s - 0.5 * interval).is_some_and(|a| past(a, start));
                     if track_ready && starts && outside_rows > 0 && lost_now.is_none() {
                         dwell_offset = self.journal.raw_offset();
@@ -821,6 +875,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                         phase = TurnPhase::Turning {
                             samples: 0,
                             since_s,
+                            turns: None,
                         };
                     }
                 }
@@ -829,9 +884,27 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     outside_rows += 1;
                 }
                 self.row(st, time_s, &smp, lab, pose, cycle, step, &options.run)?;
-                if let TurnPhase::Turning { samples, since_s } = &mut phase {
+                if let TurnPhase::Turning {
+                    samples,
+                    since_s,
+                    turns,
+                } = &mut phase
+                {
                     *samples += 1;
-                    if *samples >= n {
+                    // The revolutions as the session will count them from the written angles
+                    // (a tracked angle's steps are not all equal); by count without an angle.
+                    let done = match (pose, turns.as_mut()) {
+                        (Some(p), Some(t)) => {
+                            t.push(p.azimuth_deg);
+                            t.whole(rotation.revolutions)
+                        }
+                        (Some(p), None) => {
+                            *turns = Some(TurnCount::new(p.azimuth_deg, dir));
+                            false
+                        }
+                        (None, _) => *samples >= n,
+                    };
+                    if done {
                         self.journal.event(&Event::DwellEnded {
                             time_s,
                             cycle,
@@ -885,5 +958,33 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
             | TurnPhase::Turning { since_s, .. }
             | TurnPhase::Stopping { since_s, .. } => since_s,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turns_are_counted_as_the_carousel_tracker_counts_them() {
+        // 6° a row from 3°: 60 rows are one turn (the 60th at 357°, 354° from the first plus
+        // one step: 360° with the last step), 120 rows two.
+        let mut t = TurnCount::new(3.0, 1.0);
+        let mut rows = 1;
+        while !t.whole(2) {
+            t.push(wrap_360_deg(3.0 + 6.0 * f64::from(rows)));
+            rows += 1;
+            assert!(rows < 200);
+        }
+        assert_eq!(rows, 120);
+        // Backwards by 5.99° a row: the k-th row is whole when 5.99 (k − 1) + 1.5·5.99 ≥ 360,
+        // k = 60 (at −353.41°, 359.4° with the last step; short of 357° where a turn closes).
+        let mut t = TurnCount::new(0.0, -1.0);
+        let mut rows = 1;
+        while !t.whole(1) {
+            t.push(wrap_360_deg(-5.99 * f64::from(rows)));
+            rows += 1;
+        }
+        assert_eq!(rows, 60);
     }
 }

@@ -372,3 +372,54 @@ fn a_locked_grbl_is_not_unlocked_unless_asked() {
     GrblTable::connect(Box::new(SerialPort::open(&path, 115_200).unwrap()), opts).unwrap();
     assert_eq!(emu.lines(), vec!["$X".to_string(), "G90".to_string()]);
 }
+
+#[test]
+fn grbl_turns_at_the_feed_rate_and_reports_its_angle_while_turning() {
+    use gyrocompass_live::table::grbl::GrblError;
+    use gyrocompass_live::table::{Error as _, Table};
+    let mut b = bench(10.0, GrblFaults::default());
+    // The emulator's $120 = 10 °/s²: 6 °/s is reached over 6²/(2·10) = 1.8°.
+    let ramp = b.table.ramp_deg(6.0).unwrap();
+    assert!((ramp - 1.8).abs() < 1e-12, "{ramp}");
+    // Above $110 = 7200 °/min the turn is refused, naming the setting.
+    let e = b.table.ramp_deg(200.0).unwrap_err();
+    assert!(matches!(e, GrblError::Setting { setting: 110, .. }), "{e}");
+    assert_eq!(e.kind(), ErrorKind::Rejected);
+    b.table.turn_to(90.0, 6.0).unwrap();
+    assert!(
+        b.grbl
+            .lines()
+            .iter()
+            .any(|l| l == "G1 X90.0000 Y0.0000 F360.0000"),
+        "{:?}",
+        b.grbl.lines()
+    );
+    // 1.8° of spin-up in 0.6 s, 86.4° at 6 °/s in 14.4 s, 1.8° of stop: 15.6 s.
+    let start = b.clock.now_s();
+    let mut readings = Vec::new();
+    loop {
+        let s = b.table.poll().unwrap();
+        if s.fresh && !s.in_position {
+            readings.push((b.clock.now_s(), s.pose.unwrap().azimuth_deg));
+        }
+        if s.in_position {
+            break;
+        }
+        assert!(b.clock.now_s() - start < 60.0, "the turn did not end");
+        b.clock.sleep_s(0.05);
+    }
+    let took = b.clock.now_s() - start;
+    assert!((15.6..20.0).contains(&took), "took {took} s");
+    assert_eq!(b.table.poll().unwrap().pose, Some(Pose::new(90.0, 0.0)));
+    // The readings at the rate (between the ramps) advance at 6 °/s: over their span, the
+    // stamps' error (one exchange of a few ms of host time, ×10 on this clock) is a few
+    // hundredths of a second of a span of seconds.
+    let at_rate: Vec<&(f64, f64)> = readings
+        .iter()
+        .filter(|(_, a)| (2.0..88.0).contains(a))
+        .collect();
+    assert!(at_rate.len() >= 3, "{readings:?}");
+    let (first, last) = (at_rate[0], at_rate[at_rate.len() - 1]);
+    let rate = (last.1 - first.1) / (last.0 - first.0);
+    assert!((rate - 6.0).abs() < 0.3, "{rate} °/s from {readings:?}");
+}

@@ -682,3 +682,221 @@ for line in sys.stdin.read().split("\r\n"):
         eprintln!("SKIPPED the pynmea2 check: no /tmp/venv-nmea/bin/python with pynmea2");
     }
 }
+
+/// The runs of labelled rows of a journal: (label, rows, first and last line's θ).
+fn labelled_runs(dir: &Path) -> Vec<(String, usize, Vec<f64>)> {
+    let raw = std::fs::read_to_string(dir.join("raw.csv")).unwrap();
+    let mut runs: Vec<(String, usize, Vec<f64>)> = Vec::new();
+    let mut previous = String::new();
+    for l in raw.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let (label, theta) = (f[2].to_string(), f[3].parse::<f64>().unwrap_or(f64::NAN));
+        if label.is_empty() {
+            previous.clear();
+            continue;
+        }
+        match runs.last_mut() {
+            Some((last, k, thetas)) if *last == label && previous == label => {
+                *k += 1;
+                thetas.push(theta);
+            }
+            _ => runs.push((label.clone(), 1, vec![theta])),
+        }
+        previous = label;
+    }
+    runs
+}
+
+/// A carousel cycle's journal: one block of `n` turning rows (`ROT`), each θ in [0, 360) one
+/// step of `step_deg` (± `tol_deg`) after the last (wrapped), then the static dwells of
+/// `dwell_n` rows, `cycles` times.
+fn assert_carousel_rows(
+    dir: &Path,
+    cycles: usize,
+    n: std::ops::RangeInclusive<usize>,
+    step_deg: f64,
+    tol_deg: f64,
+    dwell_n: usize,
+) {
+    let runs = labelled_runs(dir);
+    let shape: Vec<(&str, usize)> = runs.iter().map(|(l, k, _)| (l.as_str(), *k)).collect();
+    assert_eq!(shape.len(), 3 * cycles, "{shape:?}");
+    for c in shape.chunks(3) {
+        assert!(c[0].0 == "ROT" && n.contains(&c[0].1), "{shape:?}");
+        assert_eq!(&c[1..], &[("UP", dwell_n), ("DN", dwell_n)], "{shape:?}");
+    }
+    for (_, _, thetas) in runs.iter().filter(|(l, _, _)| l == "ROT") {
+        assert!(
+            thetas.iter().all(|t| (0.0..360.0).contains(t)),
+            "{thetas:?}"
+        );
+        for w in thetas.windows(2) {
+            let step = (w[1] - w[0]).rem_euclid(360.0);
+            assert!((step - step_deg).abs() <= tol_deg, "step {step}° in {w:?}");
+        }
+    }
+}
+
+#[test]
+fn simulated_carousel_equals_process_on_its_journal_and_finds_the_truth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("carousel");
+    let d = dir.to_str().unwrap();
+    let flags = [
+        "--cyclogram",
+        "examples/carousel.cyclogram.toml",
+        "--latitude",
+        "50.429",
+        "--k-ratio",
+        CVG43_K_RATIO,
+    ];
+    let mut args = vec![
+        "run", "--gyro", "sim", "--table", "sim", "--speed", "200", "-o", d, "--cycles", "2",
+    ];
+    args.extend_from_slice(&flags);
+    let out = run(&args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("cycle 1 step 1/3 ROT"), "{stdout}");
+    assert!(stdout.contains("cycle 2: A = "), "{stdout}");
+    let live = assert_process_agrees(&dir, &flags);
+    let cycles = live["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), 2);
+    for c in cycles {
+        // Ten whole turns of 60 rows at 1 Hz, none left over, and the two static dwells.
+        let k = &c["carousel"];
+        assert_eq!(k["revolutions"], 10, "{k}");
+        assert_eq!(k["samples"], 600, "{k}");
+        assert_eq!(k["samples_unused"], 0, "{k}");
+        assert_eq!(k["dwells"], 2, "{k}");
+        assert!(
+            (k["mean_rate_dps"].as_f64().unwrap() - 6.0).abs() < 1e-9,
+            "{k}"
+        );
+        // The azimuth within its σ's bound; the latitude of the UP/DN dwells is not checked
+        // here (its σ does not hold the model's Gauss–Markov drift over two 120 s dwells:
+        // `simulate`'s own carousel logs give the same scatter).
+        assert_truth_within_sigmas(c, false);
+    }
+    // The simulated table's angle is exact: each turning row 6° after the last.
+    assert_carousel_rows(&dir, 2, 600..=600, 6.0, 1e-9, 120);
+    // The rotation is journalled as step 0 of each cycle, a dwell with the rotation's label.
+    let ev = events(&dir);
+    let rot: Vec<&Value> = ev
+        .iter()
+        .filter(|e| e["event"] == "dwell_ended" && e["label"] == "ROT")
+        .collect();
+    assert_eq!(rot.len(), 2);
+    assert!(rot.iter().all(|e| e["step"] == 0 && e["samples"] == 600));
+}
+
+#[test]
+fn a_manual_table_refuses_a_carousel_with_a_usage_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "run",
+        "--gyro",
+        "ascii:/dev/null",
+        "--table",
+        "manual",
+        "--cyclogram",
+        "examples/carousel.cyclogram.toml",
+        "-o",
+        tmp.path().join("c").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("gyrocompass: ")
+            && err.contains("--table manual")
+            && err.lines().count() == 1,
+        "{err}"
+    );
+    assert!(!tmp.path().join("c").exists(), "nothing is written");
+}
+
+/// A short carousel for the emulated bench: 3 turns at 12 °/s (30 s a turn), 40 s dwells.
+const SHORT_CAROUSEL: &str = r#"name = "short-carousel"
+dwell_s = 40.0
+move_s = { min = 2.0, max = 5.0 }
+rotation = { rate_dps = 12.0, start_deg = 30.0, revolutions = 3 }
+sequence = ["UP", "DN"]
+
+[positions]
+UP = { elevation_deg = 90.0 }
+DN = { elevation_deg = -90.0 }
+"#;
+
+#[test]
+fn kvh_and_grbl_emulators_run_a_carousel() {
+    let tmp = tempfile::tempdir().unwrap();
+    let speed = 20.0;
+    let clock = ScaledClock::with_speed(speed).shared();
+    let model = gyrocompass_sim::preset::tactical_cvg();
+    let motion = SharedMotion::new(Pose::new(0.0, 0.0));
+    let (gyro, table) = (tmp.path().join("gyro"), tmp.path().join("table"));
+    let cyclogram = tmp.path().join("carousel.toml");
+    std::fs::write(&cyclogram, SHORT_CAROUSEL).unwrap();
+    let c = Cyclogram::from_path(&cyclogram).unwrap();
+    let _kvh = KvhEmulator::spawn(
+        &gyro,
+        clock.clone(),
+        motion.clone(),
+        Signal::new(&model, 10.0, 7),
+        10.0,
+    )
+    .unwrap();
+    let grbl =
+        GrblEmulator::spawn(&table, clock, motion, c.move_s(), GrblFaults::default()).unwrap();
+    let dir = tmp.path().join("campaign");
+    let flags = ["--cyclogram", cyclogram.to_str().unwrap()];
+    let mut child = bin()
+        .args([
+            "run",
+            "--gyro",
+            &format!("kvh1750:{}?rate_hz=10", gyro.display()),
+            "--table",
+            &format!("grbl:{}", table.display()),
+            "--speed",
+            &speed.to_string(),
+            "-o",
+            dir.to_str().unwrap(),
+        ])
+        .args(flags)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = wait_with_timeout(&mut child);
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    // The turn is one G1 feed move at 12 °/s = 720 °/min, after the settings were read.
+    let lines = grbl.lines();
+    assert!(lines.iter().any(|l| l == "$$"), "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("G1 X") && l.ends_with(" Y0.0000 F720.0000")),
+        "{lines:?}"
+    );
+    let live = assert_process_agrees(&dir, &flags);
+    let cycle = &live["cycles"][0];
+    assert_eq!(cycle["carousel"]["revolutions"], 3, "{cycle}");
+    assert_eq!(cycle["carousel"]["samples_unused"], 0, "{cycle}");
+    // 3 turns of 300 rows at 10 Hz, each θ extrapolated from GRBL's status reports: 1.2° a
+    // row but for the reports' errors (their stamps' host-time jitter, ×20 on this clock), so
+    // the rows that make 3 whole turns by their angles are a few more or less than 900.
+    assert_carousel_rows(&dir, 1, 890..=910, 1.2, 0.6, 400);
+    let a = cycle["headline"]["azimuth_deg"].as_f64().unwrap();
+    let d = (a - TRUTH_AZIMUTH_DEG + 180.0).rem_euclid(360.0) - 180.0;
+    eprintln!(
+        "emulated carousel: A = {a}, {d:+} from the truth, σ {}",
+        cycle["headline"]["azimuth_sigma_deg"]
+    );
+    assert!(d.abs() < 2.0, "A = {a}, truth {TRUTH_AZIMUTH_DEG}");
+}

@@ -98,7 +98,11 @@ impl Signal {
         let h = span / f64::from(m);
         // Nodes and weights of the three-point rule on [0, 1].
         let x = 0.5 * (0.6f64).sqrt();
-        let rule = [(0.5 - x, 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + x, 5.0 / 18.0)];
+        let rule = [
+            (0.5 - x, 5.0 / 18.0),
+            (0.5, 8.0 / 18.0),
+            (0.5 + x, 5.0 / 18.0),
+        ];
         let mut sum = 0.0;
         for j in 0..m {
             let a = t0_s + f64::from(j) * h;

@@ -371,9 +371,10 @@ impl GrblTable {
         if self.settings.is_none() {
             let mut out = Vec::new();
             self.command_with("$$", |line| {
-                let parsed = line.strip_prefix('$').and_then(|l| l.split_once('=')).and_then(
-                    |(n, v)| Some((n.trim().parse().ok()?, v.trim().parse().ok()?)),
-                );
+                let parsed = line
+                    .strip_prefix('$')
+                    .and_then(|l| l.split_once('='))
+                    .and_then(|(n, v)| Some((n.trim().parse().ok()?, v.trim().parse().ok()?)));
                 if let Some(setting) = parsed {
                     out.push(setting);
                 }
@@ -385,7 +386,11 @@ impl GrblTable {
 
     /// The value of setting `n`, which must be positive.
     fn positive_setting(&mut self, n: u32, what: &'static str) -> Result<f64, GrblError> {
-        let value = self.settings()?.iter().find(|(k, _)| *k == n).map(|(_, v)| *v);
+        let value = self
+            .settings()?
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map(|(_, v)| *v);
         match value {
             Some(v) if v.is_finite() && v > 0.0 => Ok(v),
             Some(v) => Err(GrblError::Setting {

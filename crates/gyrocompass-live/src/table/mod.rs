@@ -136,18 +136,23 @@ pub trait Table {
     }
 }
 
-/// The azimuth of a turning table between its readings: each fresh reading is stamped with the
-/// clock time half-way between the poll's start and end (the report is made somewhere in that
-/// exchange), and the angle at a later time is extrapolated along the line through the last two
-/// readings (a sample's row is written as it arrives, before the next reading). At a constant
-/// rate the extrapolation is exact but for the readings' own errors: the stamp's error (half the
-/// exchange, a few ms over USB serial) times the rate, and the controller's rounding of the
-/// position (GRBL: 0.001°), each carried forward by at most the ratio of the extrapolation span
-/// to the readings' spacing (≤ 1 when a reading is due every period).
+/// The azimuth of a turning table between its readings: each fresh reading at the rate is
+/// stamped with the clock time half-way between the poll's start and end (the report is made
+/// somewhere in that exchange), and the angle at any time is read off the least-squares line
+/// through the turn's readings so far (a sample's row is written as it arrives, before the next
+/// reading: the line is extrapolated by at most one reading period). At a constant rate the line
+/// is exact but for the readings' own errors, the stamp's (half the exchange, a few ms over USB
+/// serial, times the rate) and the controller's rounding (GRBL: 0.001°); over k readings its
+/// offset carries 1/√k of one reading's error and its slope less, so the rows' angles settle as
+/// the turn goes on.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AzimuthTrack {
-    last: Option<(f64, f64)>,
-    before: Option<(f64, f64)>,
+    origin: Option<(f64, f64)>,
+    n: f64,
+    sum_u: f64,
+    sum_v: f64,
+    sum_uu: f64,
+    sum_uv: f64,
 }
 
 impl AzimuthTrack {
@@ -156,27 +161,34 @@ impl AzimuthTrack {
         *self = Self::default();
     }
 
-    /// A reading `azimuth_deg` at clock time `t_s` (readings in time order; one at the same time
-    /// as the last replaces it).
+    /// A reading `azimuth_deg` (not wrapped) at clock time `t_s`.
     pub fn push(&mut self, t_s: f64, azimuth_deg: f64) {
-        match self.last {
-            Some((t, _)) if t_s <= t => self.last = Some((t_s.max(t), azimuth_deg)),
-            _ => {
-                self.before = self.last;
-                self.last = Some((t_s, azimuth_deg));
-            }
-        }
+        let (t0, a0) = *self.origin.get_or_insert((t_s, azimuth_deg));
+        let (u, v) = (t_s - t0, azimuth_deg - a0);
+        self.n += 1.0;
+        self.sum_u += u;
+        self.sum_v += v;
+        self.sum_uu += u * u;
+        self.sum_uv += u * v;
     }
 
-    /// The two readings the angle is extrapolated from, oldest first.
-    pub fn readings(&self) -> Option<((f64, f64), (f64, f64))> {
-        Some((self.before?, self.last?))
+    /// Readings so far.
+    pub fn readings(&self) -> usize {
+        self.n as usize
     }
 
-    /// The azimuth at `t_s` along the line through the last two readings (`None` before two).
+    /// The line's rate, °/s (`None` before two readings at different times).
+    pub fn rate_dps(&self) -> Option<f64> {
+        let d = self.n * self.sum_uu - self.sum_u * self.sum_u;
+        (self.n >= 2.0 && d > 0.0).then(|| (self.n * self.sum_uv - self.sum_u * self.sum_v) / d)
+    }
+
+    /// The azimuth at `t_s` on the line (`None` before two readings at different times).
     pub fn at(&self, t_s: f64) -> Option<f64> {
-        let ((t0, a0), (t1, a1)) = self.readings()?;
-        Some(a1 + (a1 - a0) / (t1 - t0) * (t_s - t1))
+        let rate = self.rate_dps()?;
+        let (t0, a0) = self.origin?;
+        let (mean_u, mean_v) = (self.sum_u / self.n, self.sum_v / self.n);
+        Some(a0 + mean_v + rate * (t_s - t0 - mean_u))
     }
 }
 
@@ -210,18 +222,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_track_extrapolates_along_the_last_two_readings() {
+    fn the_track_is_the_least_squares_line_of_its_readings() {
         let mut t = AzimuthTrack::default();
         assert_eq!(t.at(1.0), None);
         t.push(10.0, 100.0);
         assert_eq!(t.at(11.0), None);
         t.push(10.2, 101.2);
-        // 6 °/s: 0.3 s after the last reading, 1.8° further.
+        // Two readings: the line through them, 6 °/s; 0.3 s after the last, 1.8° further.
         assert!((t.at(10.5).unwrap() - 103.0).abs() < 1e-12);
-        // Between the two it interpolates.
         assert!((t.at(10.1).unwrap() - 100.6).abs() < 1e-12);
-        t.push(10.2, 101.3);
-        assert_eq!(t.readings(), Some(((10.0, 100.0), (10.2, 101.3))));
+        // A third reading 0.3° off the line at 10.4 (103.0 + 0.3 = 102.7 + 0.6): by hand, the
+        // fit of (0, 0), (0.2, 1.2), (0.4, 2.7) has slope Σ(u − ū)(v − v̄)/Σ(u − ū)² =
+        // (−0.2·−1.3 + 0.2·1.4)/0.08 = 6.75 and mean (0.2, 1.3).
+        t.push(10.4, 102.7);
+        assert_eq!(t.readings(), 3);
+        assert!((t.rate_dps().unwrap() - 6.75).abs() < 1e-9);
+        assert!((t.at(10.6).unwrap() - (101.3 + 6.75 * 0.4)).abs() < 1e-9);
         t.clear();
         assert_eq!(t.at(10.5), None);
     }

@@ -281,8 +281,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         )));
     }
     let plan_len = gyrocompass_live::runner::plan(&cyclogram).len();
-    let (mut journal, resume) = Journal::open(&args.out, args.resume, plan_len)
-        .map_err(|e| match e {
+    let (mut journal, resume) =
+        Journal::open(&args.out, args.resume, plan_len).map_err(|e| match e {
             JournalError::NotEmpty { .. } | JournalError::NothingToResume { .. } => {
                 usage(e.to_string())
             }
