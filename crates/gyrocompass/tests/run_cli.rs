@@ -900,3 +900,85 @@ fn kvh_and_grbl_emulators_run_a_carousel() {
     );
     assert!(d.abs() < 2.0, "A = {a}, truth {TRUTH_AZIMUTH_DEG}");
 }
+
+/// A short carousel for the simulated bench: 2 turns at 6 °/s (120 rows at 1 Hz), 40 s dwells.
+const SHORT_SIM_CAROUSEL: &str = r#"name = "short-sim-carousel"
+dwell_s = 40.0
+move_s = { min = 1.0, max = 2.0 }
+rotation = { rate_dps = 6.0, start_deg = 0.0, revolutions = 2 }
+sequence = ["UP", "DN"]
+
+[positions]
+UP = { elevation_deg = 90.0 }
+DN = { elevation_deg = -90.0 }
+"#;
+
+#[test]
+fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cyclogram = tmp.path().join("carousel.toml");
+    std::fs::write(&cyclogram, SHORT_SIM_CAROUSEL).unwrap();
+    let dir = tmp.path().join("campaign");
+    let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
+    let args = [
+        "run",
+        "--gyro",
+        "sim",
+        "--table",
+        "sim",
+        "--speed",
+        "100",
+        "--cyclogram",
+        c,
+        "--cycles",
+        "2",
+        "-o",
+        d,
+        "--jsonl",
+    ];
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // 30 turning rows into cycle 1's rotation (step 0), kill -9.
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    while stdout.read_line(&mut line).unwrap() > 0 {
+        let v: Value = serde_json::from_str(line.trim()).unwrap();
+        line.clear();
+        if v["event"] == "progress" && v["step"] == 0 && v["n"].as_u64() >= Some(30) {
+            assert_eq!(v["label"], "ROT");
+            child.kill().unwrap();
+            break;
+        }
+    }
+    child.wait().unwrap();
+    let mut resumed = args.to_vec();
+    resumed.pop();
+    resumed.push("--resume");
+    let out = run(&resumed);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ev = events(&dir);
+    // The interrupted rotation was turned again from its start: step 0 of cycle 1 twice.
+    assert_eq!(
+        ev.iter()
+            .filter(|e| e["event"] == "dwell_started" && e["cycle"] == 1 && e["step"] == 0)
+            .count(),
+        2
+    );
+    // Its rows were unlabelled: two whole rotations of 120 rows and their dwells remain.
+    assert_carousel_rows(&dir, 2, 120..=120, 6.0, 1e-9, 40);
+    let live = assert_process_agrees(&dir, &["--cyclogram", c]);
+    let cycles = live["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), 2);
+    for cy in cycles {
+        assert_eq!(cy["carousel"]["revolutions"], 2, "{cy}");
+        assert_eq!(cy["carousel"]["samples_unused"], 0, "{cy}");
+    }
+}
