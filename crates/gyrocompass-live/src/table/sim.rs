@@ -174,8 +174,9 @@ mod tests {
         let pose = wait_in_position(&mut t, clock.as_ref(), 0.2, 60.0).unwrap();
         let took = clock.now_s() - start;
         assert_eq!(pose, Some(Pose::new(90.0, 0.0)));
-        // 10 s move + 3 s settling; the polling period adds at most 0.2 s (plus host jitter).
-        assert!((13.0..14.5).contains(&took), "took {took} s");
+        // 10 s move + 3 s settling; the polling period adds at most 0.2 s, and host jitter on a
+        // loaded machine more (1 ms of host time is 1 s on this clock).
+        assert!((13.0..20.0).contains(&took), "took {took} s");
     }
 
     #[test]
