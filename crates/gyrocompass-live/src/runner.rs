@@ -333,6 +333,31 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         }
     }
 
+    /// Starts a move of the table to (`azimuth_deg`, `elevation_deg`) for step `step` and
+    /// journals it.
+    fn start_move(
+        &mut self,
+        cycle: u32,
+        step: usize,
+        label: &str,
+        azimuth_deg: f64,
+        elevation_deg: f64,
+    ) -> Result<(), RunError> {
+        let now = self.clock.now_s();
+        if let Err(e) = self.table.move_to(azimuth_deg, elevation_deg) {
+            return Err(self.table_error(&e, now));
+        }
+        self.journal.event(&Event::MoveStarted {
+            time_s: now,
+            cycle,
+            step,
+            label: label.to_string(),
+            azimuth_deg,
+            elevation_deg,
+        })?;
+        Ok(())
+    }
+
     /// Unlabels the dwell (or rotation) of (`cycle`, `step`) that started at `dwell_offset`.
     fn abandon(
         &mut self,
@@ -412,14 +437,33 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         Ok(())
     }
 
-    /// Journals a source event other than a valid sample; returns the reason of a loss.
+    /// Polls the gyro: its valid samples (`Ok`) and losses (`Err`, the reason), in order; the
+    /// other events are journalled and counted.
+    fn poll_gyro(
+        &mut self,
+        st: &mut RunState,
+        events: &mut Vec<SourceEvent>,
+    ) -> Result<Vec<Result<Sample, String>>, RunError> {
+        events.clear();
+        self.gyro
+            .poll(0.5 * self.gyro.interval_s().min(0.1), events);
+        let mut out = Vec::with_capacity(events.len());
+        for ev in events.drain(..) {
+            if let Some(item) = self.source_event(st, ev)? {
+                out.push(item);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Journals a source event other than a valid sample.
     fn source_event(
         &mut self,
         st: &mut RunState,
         ev: SourceEvent,
-    ) -> Result<Option<(Sample, Option<String>)>, RunError> {
+    ) -> Result<Option<Result<Sample, String>>, RunError> {
         match ev {
-            SourceEvent::Sample(smp) if smp.valid => return Ok(Some((smp, None))),
+            SourceEvent::Sample(smp) if smp.valid => return Ok(Some(Ok(smp))),
             SourceEvent::Sample(smp) => {
                 st.summary.dropped += 1;
                 self.journal.event(&Event::Dropped {
@@ -441,15 +485,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     time_s: self.clock.now_s(),
                     reason: reason.clone(),
                 })?;
-                return Ok(Some((
-                    Sample {
-                        time_s: f64::NAN,
-                        rate_dph: f64::NAN,
-                        valid: false,
-                        temperature_c: None,
-                    },
-                    Some(reason),
-                )));
+                return Ok(Some(Err(reason)));
             }
             SourceEvent::Reconnected { attempts } => {
                 st.summary.reconnections += 1;
@@ -564,17 +600,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         let label = s.label.clone();
         let dwell_n = ((s.dwell_s / interval).round() as u64).max(1);
         let now = self.clock.now_s();
-        if let Err(e) = self.table.move_to(target.theta_deg, target.elevation_deg) {
-            return Err(self.table_error(&e, now));
-        }
-        self.journal.event(&Event::MoveStarted {
-            time_s: now,
-            cycle,
-            step,
-            label: label.clone(),
-            azimuth_deg: target.theta_deg,
-            elevation_deg: target.elevation_deg,
-        })?;
+        self.start_move(cycle, step, &label, target.theta_deg, target.elevation_deg)?;
         let mut phase = Phase::Moving { since_s: now };
         let mut outside_rows = 0u64;
         let mut dwell_offset = 0u64;
@@ -617,21 +643,19 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     phase = Phase::Dwell { samples: 0 };
                 }
             }
-            events.clear();
-            self.gyro.poll(0.5 * interval.min(0.1), &mut events);
             let mut repeat = false;
-            for ev in events.drain(..) {
-                let Some((smp, lost)) = self.source_event(st, ev)? else {
-                    continue;
-                };
-                if let Some(reason) = lost {
-                    if let Phase::Dwell { .. } = phase {
-                        self.abandon(cycle, step, &label, dwell_offset, reason)?;
-                        st.summary.dwells_abandoned += 1;
-                        repeat = true;
+            for item in self.poll_gyro(st, &mut events)? {
+                let smp = match item {
+                    Ok(smp) => smp,
+                    Err(reason) => {
+                        if let Phase::Dwell { .. } = phase {
+                            self.abandon(cycle, step, &label, dwell_offset, reason)?;
+                            st.summary.dwells_abandoned += 1;
+                            repeat = true;
+                        }
+                        continue;
                     }
-                    continue;
-                }
+                };
                 let time_s = st.time.journal_s(smp.time_s);
                 let in_dwell = matches!(phase, Phase::Dwell { .. });
                 if let Phase::Dwell { samples: 0 } = phase {
@@ -700,17 +724,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
         };
         let exact = self.table.azimuth_at(now).is_some();
         let start = rotation.start_deg;
-        if let Err(e) = self.table.move_to(start, 0.0) {
-            return Err(self.table_error(&e, now));
-        }
-        self.journal.event(&Event::MoveStarted {
-            time_s: now,
-            cycle,
-            step,
-            label: label.clone(),
-            azimuth_deg: start,
-            elevation_deg: 0.0,
-        })?;
+        self.start_move(cycle, step, &label, start, 0.0)?;
         let mut phase = TurnPhase::Approach {
             back: false,
             since_s: now,
@@ -778,17 +792,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                             let lead = if exact { 0.0 } else { self.lead_deg(st, rate) };
                             first_deg = start - dir * (ramp + lead);
                             at_rate_deg = first_deg + dir * ramp;
-                            if let Err(e) = self.table.move_to(first_deg, 0.0) {
-                                return Err(self.table_error(&e, now));
-                            }
-                            self.journal.event(&Event::MoveStarted {
-                                time_s: now,
-                                cycle,
-                                step,
-                                label: label.clone(),
-                                azimuth_deg: first_deg,
-                                elevation_deg: 0.0,
-                            })?;
+                            self.start_move(cycle, step, &label, first_deg, 0.0)?;
                             phase = TurnPhase::Approach {
                                 back: true,
                                 since_s: now,
@@ -836,17 +840,15 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     }
                 }
             }
-            events.clear();
-            self.gyro.poll(0.5 * interval.min(0.1), &mut events);
             let mut lost_now = None;
-            for ev in events.drain(..) {
-                let Some((smp, lost)) = self.source_event(st, ev)? else {
-                    continue;
+            for item in self.poll_gyro(st, &mut events)? {
+                let smp = match item {
+                    Ok(smp) => smp,
+                    Err(reason) => {
+                        lost_now = Some(reason);
+                        continue;
+                    }
                 };
-                if let Some(reason) = lost {
-                    lost_now = Some(reason);
-                    continue;
-                }
                 let time_s = st.time.journal_s(smp.time_s);
                 // The angle at the sample's time, and at the start of its interval.
                 let angle = |t: f64| self.table.azimuth_at(t).or_else(|| track.at(t));

@@ -431,60 +431,13 @@ U6 = { elevation_deg = -90.0 }
 
 #[test]
 fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cyclogram = tmp.path().join("short.cyclogram.toml");
-    std::fs::write(&cyclogram, SHORT_CYCLOGRAM).unwrap();
-    let dir = tmp.path().join("campaign");
+    let (_tmp, cyclogram, dir) = campaign_with(SHORT_CYCLOGRAM);
     let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
-    let args = [
-        "run",
-        "--gyro",
-        "sim",
-        "--table",
-        "sim",
-        "--speed",
-        "100",
-        "--cyclogram",
-        c,
-        "--cycles",
-        "2",
-        "-o",
-        d,
-        "--jsonl",
-    ];
-    let mut child = bin()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args = sim_jsonl_args(c, d);
     // Read the progress lines (one per sample at 1 Hz) until U3's dwell (step 2) is 10
     // samples in, then kill -9.
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    let mut last_progress_s = None;
-    let mut line = String::new();
-    while stdout.read_line(&mut line).unwrap() > 0 {
-        let v: Value = serde_json::from_str(line.trim()).unwrap();
-        line.clear();
-        if v["event"] == "progress" {
-            last_progress_s = v["time_s"].as_f64();
-            if v["step"] == 2 && v["n"].as_u64() >= Some(10) {
-                child.kill().unwrap();
-                break;
-            }
-        }
-    }
-    child.wait().unwrap();
-    // What the child printed before it died (still in the pipe) is the last sample it had.
-    while stdout.read_line(&mut line).unwrap() > 0 {
-        if let Ok(v) = serde_json::from_str::<Value>(line.trim()) {
-            if v["event"] == "progress" {
-                last_progress_s = v["time_s"].as_f64();
-            }
-        }
-        line.clear();
-    }
-    let last_progress_s = last_progress_s.expect("progress lines");
+    let last_progress_s = kill_9_when(&args, |v| v["step"] == 2 && v["n"].as_u64() >= Some(10))
+        .expect("progress lines");
     let raw = std::fs::read_to_string(dir.join("raw.csv")).unwrap();
     let last_row_s: f64 = raw
         .lines()
@@ -539,6 +492,71 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
     assert!(times.windows(2).all(|w| w[1] > w[0]));
+}
+
+/// A temporary directory with the cyclogram `text` and the campaign directory's path in it.
+fn campaign_with(text: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let cyclogram = tmp.path().join("cyclogram.toml");
+    std::fs::write(&cyclogram, text).unwrap();
+    let dir = tmp.path().join("campaign");
+    (tmp, cyclogram, dir)
+}
+
+/// Two cycles of the cyclogram `c` on the simulated bench at 100× into `d`, events on stdout.
+fn sim_jsonl_args<'a>(c: &'a str, d: &'a str) -> [&'a str; 14] {
+    [
+        "run",
+        "--gyro",
+        "sim",
+        "--table",
+        "sim",
+        "--speed",
+        "100",
+        "--cyclogram",
+        c,
+        "--cycles",
+        "2",
+        "-o",
+        d,
+        "--jsonl",
+    ]
+}
+
+/// Runs `gyrocompass args` (with `--jsonl`) and kills it with SIGKILL at the first `progress` line
+/// that satisfies `pred`; returns the time of the last progress line it printed (some may still
+/// be in the pipe after the one that matched: the last sample it had).
+fn kill_9_when(args: &[&str], pred: impl Fn(&Value) -> bool) -> Option<f64> {
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut last_progress_s = None;
+    let mut line = String::new();
+    while stdout.read_line(&mut line).unwrap() > 0 {
+        let v: Value = serde_json::from_str(line.trim()).unwrap();
+        line.clear();
+        if v["event"] == "progress" {
+            last_progress_s = v["time_s"].as_f64();
+            if pred(&v) {
+                child.kill().unwrap();
+                break;
+            }
+        }
+    }
+    child.wait().unwrap();
+    while stdout.read_line(&mut line).unwrap() > 0 {
+        if let Ok(v) = serde_json::from_str::<Value>(line.trim()) {
+            if v["event"] == "progress" {
+                last_progress_s = v["time_s"].as_f64();
+            }
+        }
+        line.clear();
+    }
+    last_progress_s
 }
 
 /// `run` on the simulated bench at 1000× into `dir`, with `extra` flags.
@@ -915,46 +933,14 @@ DN = { elevation_deg = -90.0 }
 
 #[test]
 fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cyclogram = tmp.path().join("carousel.toml");
-    std::fs::write(&cyclogram, SHORT_SIM_CAROUSEL).unwrap();
-    let dir = tmp.path().join("campaign");
+    let (_tmp, cyclogram, dir) = campaign_with(SHORT_SIM_CAROUSEL);
     let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
-    let args = [
-        "run",
-        "--gyro",
-        "sim",
-        "--table",
-        "sim",
-        "--speed",
-        "100",
-        "--cyclogram",
-        c,
-        "--cycles",
-        "2",
-        "-o",
-        d,
-        "--jsonl",
-    ];
-    let mut child = bin()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args = sim_jsonl_args(c, d);
     // 30 turning rows into cycle 1's rotation (step 0), kill -9.
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    while stdout.read_line(&mut line).unwrap() > 0 {
-        let v: Value = serde_json::from_str(line.trim()).unwrap();
-        line.clear();
-        if v["event"] == "progress" && v["step"] == 0 && v["n"].as_u64() >= Some(30) {
-            assert_eq!(v["label"], "ROT");
-            child.kill().unwrap();
-            break;
-        }
-    }
-    child.wait().unwrap();
+    kill_9_when(&args, |v| {
+        v["step"] == 0 && v["label"] == "ROT" && v["n"].as_u64() >= Some(30)
+    })
+    .expect("progress lines");
     let mut resumed = args.to_vec();
     resumed.pop();
     resumed.push("--resume");
