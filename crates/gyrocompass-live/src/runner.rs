@@ -767,7 +767,7 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     }
                 }
                 match phase {
-                    TurnPhase::Approach { back, since_s } if status.in_position => {
+                    TurnPhase::Approach { back, .. } if status.in_position => {
                         self.journal.event(&Event::InPosition {
                             time_s: now,
                             cycle,
@@ -798,7 +798,6 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                                 since_s: now,
                             };
                         }
-                        let _ = since_s;
                     }
                     TurnPhase::Approach { since_s, .. } => {
                         if now - since_s > options.move_timeout_s {

@@ -968,3 +968,37 @@ fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
         assert_eq!(cy["carousel"]["samples_unused"], 0, "{cy}");
     }
 }
+
+#[test]
+fn a_noise_free_simulated_carousel_gives_the_truth_to_rounding() {
+    // `sim:ideal` has no noise and equal scale factors: the turning rows are the exact
+    // interval means of the Earth rate at exact angles, so the carousel least squares returns
+    // the site (a wrong interval mean, angle or time would show as a bias far above 1e-9°).
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ideal");
+    let flags = ["--cyclogram", "examples/carousel.cyclogram.toml"];
+    let mut args = vec![
+        "run",
+        "--gyro",
+        "sim:ideal",
+        "--table",
+        "sim",
+        "--speed",
+        "400",
+        "-o",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(&flags);
+    let out = run(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let live = assert_process_agrees(&dir, &flags);
+    let h = &live["cycles"][0]["headline"];
+    let a = h["azimuth_deg"].as_f64().unwrap();
+    let phi = h["latitude_deg"].as_f64().unwrap();
+    assert!((a - TRUTH_AZIMUTH_DEG).abs() < 1e-9, "A = {a}");
+    assert!((phi - TRUTH_LATITUDE_DEG).abs() < 1e-9, "φ = {phi}");
+}
