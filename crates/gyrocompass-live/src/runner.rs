@@ -260,6 +260,28 @@ impl TurnCount {
     }
 }
 
+/// The `dwell_started` event (a rotation's turning rows alike).
+fn dwell_started(time_s: f64, cycle: u32, step: usize, label: &str, raw_offset: u64) -> Event {
+    Event::DwellStarted {
+        time_s,
+        cycle,
+        step,
+        label: label.to_string(),
+        raw_offset,
+    }
+}
+
+/// The `dwell_ended` event.
+fn dwell_ended(time_s: f64, cycle: u32, step: usize, label: &str, samples: u64) -> Event {
+    Event::DwellEnded {
+        time_s,
+        cycle,
+        step,
+        label: label.to_string(),
+        samples,
+    }
+}
+
 /// How a step ended.
 enum StepEnd {
     Next,
@@ -659,13 +681,13 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                 let time_s = st.time.journal_s(smp.time_s);
                 let in_dwell = matches!(phase, Phase::Dwell { .. });
                 if let Phase::Dwell { samples: 0 } = phase {
-                    self.journal.event(&Event::DwellStarted {
+                    self.journal.event(&dwell_started(
                         time_s,
                         cycle,
                         step,
-                        label: label.clone(),
-                        raw_offset: dwell_offset,
-                    })?;
+                        &label,
+                        dwell_offset,
+                    ))?;
                 }
                 let lab = in_dwell.then_some(label.as_str());
                 if !in_dwell {
@@ -681,13 +703,8 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     _ => None,
                 };
                 if let Some(samples) = ended {
-                    self.journal.event(&Event::DwellEnded {
-                        time_s,
-                        cycle,
-                        step,
-                        label: label.clone(),
-                        samples,
-                    })?;
+                    self.journal
+                        .event(&dwell_ended(time_s, cycle, step, &label, samples))?;
                     phase = Phase::Done;
                     self.sink.dwell_completed(cycle, step);
                 }
@@ -866,13 +883,13 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                     let starts = angle(smp.time_s - 0.5 * interval).is_some_and(|a| past(a, start));
                     if track_ready && starts && outside_rows > 0 && lost_now.is_none() {
                         dwell_offset = self.journal.raw_offset();
-                        self.journal.event(&Event::DwellStarted {
+                        self.journal.event(&dwell_started(
                             time_s,
                             cycle,
                             step,
-                            label: label.clone(),
-                            raw_offset: dwell_offset,
-                        })?;
+                            &label,
+                            dwell_offset,
+                        ))?;
                         phase = TurnPhase::Turning {
                             samples: 0,
                             since_s,
@@ -906,13 +923,8 @@ impl<T: Table, G: GyroSource, K: SampleSink> Runner<'_, T, G, K> {
                         (None, _) => *samples >= n,
                     };
                     if done {
-                        self.journal.event(&Event::DwellEnded {
-                            time_s,
-                            cycle,
-                            step,
-                            label: label.clone(),
-                            samples: *samples,
-                        })?;
+                        self.journal
+                            .event(&dwell_ended(time_s, cycle, step, &label, *samples))?;
                         self.sink.dwell_completed(cycle, step);
                         phase = TurnPhase::Stopping {
                             since_s: *since_s,

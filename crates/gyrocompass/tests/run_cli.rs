@@ -42,6 +42,17 @@ fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("run gyrocompass")
 }
 
+/// `run(args)`, which must succeed; its standard output.
+fn run_ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("read JSON")).expect("JSON")
 }
@@ -236,13 +247,7 @@ fn simulated_bench_equals_process_on_its_journal_and_finds_the_truth() {
         "run", "--gyro", "sim", "--table", "sim", "--speed", "1000", "-o", d, "--cycles", "2",
     ];
     args.extend_from_slice(&flags);
-    let out = run(&args);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = run_ok(&args);
     // Plain lines (stdout is a pipe): each cycle's result, the campaign, the summary.
     assert!(stdout.contains("cycle 1: A = "), "{stdout}");
     assert!(stdout.contains("cycle 2: A = "), "{stdout}");
@@ -278,17 +283,29 @@ fn simulated_bench_equals_process_on_its_journal_and_finds_the_truth() {
 struct Bench {
     _tmp: tempfile::TempDir,
     kvh: KvhEmulator,
-    _grbl: GrblEmulator,
+    grbl: GrblEmulator,
     gyro: PathBuf,
     table: PathBuf,
     out: PathBuf,
+    speed: f64,
+    rate_hz: f64,
 }
 
 const BENCH_SPEED: f64 = 400.0;
 
 fn bench(faults: GrblFaults) -> Bench {
+    bench_with(BENCH_SPEED, 1.0, Cyclogram::paper().move_s(), faults)
+}
+
+/// The bench at `speed`, the gyro at `rate_hz`, the table's moves taking `move_s`.
+fn bench_with(
+    speed: f64,
+    rate_hz: f64,
+    move_s: gyrocompass_pipeline::cyclogram::MoveTime,
+    faults: GrblFaults,
+) -> Bench {
     let tmp = tempfile::tempdir().unwrap();
-    let clock = ScaledClock::with_speed(BENCH_SPEED).shared();
+    let clock = ScaledClock::with_speed(speed).shared();
     let model = gyrocompass_sim::preset::tactical_cvg();
     let motion = SharedMotion::new(Pose::new(0.0, 0.0));
     let gyro = tmp.path().join("gyro");
@@ -297,19 +314,20 @@ fn bench(faults: GrblFaults) -> Bench {
         &gyro,
         clock.clone(),
         motion.clone(),
-        Signal::new(&model, 1.0, 7),
-        1.0,
+        Signal::new(&model, rate_hz, 7),
+        rate_hz,
     )
     .unwrap();
-    let grbl =
-        GrblEmulator::spawn(&table, clock, motion, Cyclogram::paper().move_s(), faults).unwrap();
+    let grbl = GrblEmulator::spawn(&table, clock, motion, move_s, faults).unwrap();
     Bench {
         out: tmp.path().join("campaign"),
         _tmp: tmp,
         kvh,
-        _grbl: grbl,
+        grbl,
         gyro,
         table,
+        speed,
+        rate_hz,
     }
 }
 
@@ -318,11 +336,11 @@ fn bench_command(b: &Bench, extra: &[&str]) -> Command {
     c.args([
         "run",
         "--gyro",
-        &format!("kvh1750:{}?rate_hz=1", b.gyro.display()),
+        &format!("kvh1750:{}?rate_hz={}", b.gyro.display(), b.rate_hz),
         "--table",
         &format!("grbl:{}", b.table.display()),
         "--speed",
-        &BENCH_SPEED.to_string(),
+        &b.speed.to_string(),
         "--settle",
         "3",
         "-o",
@@ -456,15 +474,10 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
         last_row_s >= last_progress_s - SAME_SAMPLE_S,
         "lost: last row {last_row_s} s, last reported sample {last_progress_s} s"
     );
-    let mut resumed = args.to_vec();
-    resumed.pop();
+    // The same command without `--jsonl`, resuming.
+    let mut resumed = args[..args.len() - 1].to_vec();
     resumed.push("--resume");
-    let out = run(&resumed);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&resumed);
     let ev = events(&dir);
     assert!(ev
         .iter()
@@ -772,13 +785,7 @@ fn simulated_carousel_equals_process_on_its_journal_and_finds_the_truth() {
         "run", "--gyro", "sim", "--table", "sim", "--speed", "200", "-o", d, "--cycles", "2",
     ];
     args.extend_from_slice(&flags);
-    let out = run(&args);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = run_ok(&args);
     assert!(stdout.contains("cycle 1 step 1/3 ROT"), "{stdout}");
     assert!(stdout.contains("cycle 2: A = "), "{stdout}");
     let live = assert_process_agrees(&dir, &flags);
@@ -837,64 +844,41 @@ fn a_manual_table_refuses_a_carousel_with_a_usage_error() {
     assert!(!tmp.path().join("c").exists(), "nothing is written");
 }
 
-/// A short carousel for the emulated bench: 3 turns at 12 °/s (30 s a turn), 40 s dwells.
-const SHORT_CAROUSEL: &str = r#"name = "short-carousel"
+/// A short carousel cyclogram: `revolutions` turns at `rate_dps` from `start_deg`, then UP and
+/// DN dwells of 40 s, moves of `move_s` = (min, max) s.
+fn short_carousel(rate_dps: f64, start_deg: f64, revolutions: u32, move_s: (f64, f64)) -> String {
+    format!(
+        r#"name = "short-carousel"
 dwell_s = 40.0
-move_s = { min = 2.0, max = 5.0 }
-rotation = { rate_dps = 12.0, start_deg = 30.0, revolutions = 3 }
+move_s = {{ min = {:?}, max = {:?} }}
+rotation = {{ rate_dps = {rate_dps:?}, start_deg = {start_deg:?}, revolutions = {revolutions} }}
 sequence = ["UP", "DN"]
 
 [positions]
-UP = { elevation_deg = 90.0 }
-DN = { elevation_deg = -90.0 }
-"#;
+UP = {{ elevation_deg = 90.0 }}
+DN = {{ elevation_deg = -90.0 }}
+"#,
+        move_s.0, move_s.1
+    )
+}
 
 #[test]
 fn kvh_and_grbl_emulators_run_a_carousel() {
-    let tmp = tempfile::tempdir().unwrap();
-    let speed = 20.0;
-    let clock = ScaledClock::with_speed(speed).shared();
-    let model = gyrocompass_sim::preset::tactical_cvg();
-    let motion = SharedMotion::new(Pose::new(0.0, 0.0));
-    let (gyro, table) = (tmp.path().join("gyro"), tmp.path().join("table"));
-    let cyclogram = tmp.path().join("carousel.toml");
-    std::fs::write(&cyclogram, SHORT_CAROUSEL).unwrap();
-    let c = Cyclogram::from_path(&cyclogram).unwrap();
-    let _kvh = KvhEmulator::spawn(
-        &gyro,
-        clock.clone(),
-        motion.clone(),
-        Signal::new(&model, 10.0, 7),
-        10.0,
-    )
-    .unwrap();
-    let grbl =
-        GrblEmulator::spawn(&table, clock, motion, c.move_s(), GrblFaults::default()).unwrap();
-    let dir = tmp.path().join("campaign");
+    // 3 turns at 12 °/s (30 s a turn), the gyro at 10 Hz, the clock at ×20.
+    let text = short_carousel(12.0, 30.0, 3, (2.0, 5.0));
+    let c = Cyclogram::from_toml_str(&text, "short-carousel").unwrap();
+    let b = bench_with(20.0, 10.0, c.move_s(), GrblFaults::default());
+    let cyclogram = b.out.with_file_name("carousel.toml");
+    std::fs::write(&cyclogram, text).unwrap();
+    let dir = b.out.clone();
     let flags = ["--cyclogram", cyclogram.to_str().unwrap()];
-    let mut child = bin()
-        .args([
-            "run",
-            "--gyro",
-            &format!("kvh1750:{}?rate_hz=10", gyro.display()),
-            "--table",
-            &format!("grbl:{}", table.display()),
-            "--speed",
-            &speed.to_string(),
-            "-o",
-            dir.to_str().unwrap(),
-        ])
-        .args(flags)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = bench_command(&b, &flags).spawn().unwrap();
     let status = wait_with_timeout(&mut child);
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(status.success(), "{err}");
     // The turn is one G1 feed move at 12 °/s = 720 °/min, after the settings were read.
-    let lines = grbl.lines();
+    let lines = b.grbl.lines();
     assert!(lines.iter().any(|l| l == "$$"), "{lines:?}");
     assert!(
         lines
@@ -919,21 +903,10 @@ fn kvh_and_grbl_emulators_run_a_carousel() {
     assert!(d.abs() < 2.0, "A = {a}, truth {TRUTH_AZIMUTH_DEG}");
 }
 
-/// A short carousel for the simulated bench: 2 turns at 6 °/s (120 rows at 1 Hz), 40 s dwells.
-const SHORT_SIM_CAROUSEL: &str = r#"name = "short-sim-carousel"
-dwell_s = 40.0
-move_s = { min = 1.0, max = 2.0 }
-rotation = { rate_dps = 6.0, start_deg = 0.0, revolutions = 2 }
-sequence = ["UP", "DN"]
-
-[positions]
-UP = { elevation_deg = 90.0 }
-DN = { elevation_deg = -90.0 }
-"#;
-
 #[test]
 fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
-    let (_tmp, cyclogram, dir) = campaign_with(SHORT_SIM_CAROUSEL);
+    // 2 turns at 6 °/s: 120 rows at 1 Hz.
+    let (_tmp, cyclogram, dir) = campaign_with(&short_carousel(6.0, 0.0, 2, (1.0, 2.0)));
     let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
     let args = sim_jsonl_args(c, d);
     // 30 turning rows into cycle 1's rotation (step 0), kill -9.
@@ -941,15 +914,10 @@ fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
         v["step"] == 0 && v["label"] == "ROT" && v["n"].as_u64() >= Some(30)
     })
     .expect("progress lines");
-    let mut resumed = args.to_vec();
-    resumed.pop();
+    // The same command without `--jsonl`, resuming.
+    let mut resumed = args[..args.len() - 1].to_vec();
     resumed.push("--resume");
-    let out = run(&resumed);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&resumed);
     let ev = events(&dir);
     // The interrupted rotation was turned again from its start: step 0 of cycle 1 twice.
     assert_eq!(
@@ -989,12 +957,7 @@ fn a_noise_free_simulated_carousel_gives_the_truth_to_rounding() {
         dir.to_str().unwrap(),
     ];
     args.extend_from_slice(&flags);
-    let out = run(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&args);
     let live = assert_process_agrees(&dir, &flags);
     let h = &live["cycles"][0]["headline"];
     let a = h["azimuth_deg"].as_f64().unwrap();
