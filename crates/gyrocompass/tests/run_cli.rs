@@ -42,6 +42,17 @@ fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("run gyrocompass")
 }
 
+/// `run(args)`, which must succeed; its standard output.
+fn run_ok(args: &[&str]) -> String {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 fn read_json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("read JSON")).expect("JSON")
 }
@@ -236,13 +247,7 @@ fn simulated_bench_equals_process_on_its_journal_and_finds_the_truth() {
         "run", "--gyro", "sim", "--table", "sim", "--speed", "1000", "-o", d, "--cycles", "2",
     ];
     args.extend_from_slice(&flags);
-    let out = run(&args);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = run_ok(&args);
     // Plain lines (stdout is a pipe): each cycle's result, the campaign, the summary.
     assert!(stdout.contains("cycle 1: A = "), "{stdout}");
     assert!(stdout.contains("cycle 2: A = "), "{stdout}");
@@ -278,17 +283,29 @@ fn simulated_bench_equals_process_on_its_journal_and_finds_the_truth() {
 struct Bench {
     _tmp: tempfile::TempDir,
     kvh: KvhEmulator,
-    _grbl: GrblEmulator,
+    grbl: GrblEmulator,
     gyro: PathBuf,
     table: PathBuf,
     out: PathBuf,
+    speed: f64,
+    rate_hz: f64,
 }
 
 const BENCH_SPEED: f64 = 400.0;
 
 fn bench(faults: GrblFaults) -> Bench {
+    bench_with(BENCH_SPEED, 1.0, Cyclogram::paper().move_s(), faults)
+}
+
+/// The bench at `speed`, the gyro at `rate_hz`, the table's moves taking `move_s`.
+fn bench_with(
+    speed: f64,
+    rate_hz: f64,
+    move_s: gyrocompass_pipeline::cyclogram::MoveTime,
+    faults: GrblFaults,
+) -> Bench {
     let tmp = tempfile::tempdir().unwrap();
-    let clock = ScaledClock::with_speed(BENCH_SPEED).shared();
+    let clock = ScaledClock::with_speed(speed).shared();
     let model = gyrocompass_sim::preset::tactical_cvg();
     let motion = SharedMotion::new(Pose::new(0.0, 0.0));
     let gyro = tmp.path().join("gyro");
@@ -297,19 +314,20 @@ fn bench(faults: GrblFaults) -> Bench {
         &gyro,
         clock.clone(),
         motion.clone(),
-        Signal::new(&model, 1.0, 7),
-        1.0,
+        Signal::new(&model, rate_hz, 7),
+        rate_hz,
     )
     .unwrap();
-    let grbl =
-        GrblEmulator::spawn(&table, clock, motion, Cyclogram::paper().move_s(), faults).unwrap();
+    let grbl = GrblEmulator::spawn(&table, clock, motion, move_s, faults).unwrap();
     Bench {
         out: tmp.path().join("campaign"),
         _tmp: tmp,
         kvh,
-        _grbl: grbl,
+        grbl,
         gyro,
         table,
+        speed,
+        rate_hz,
     }
 }
 
@@ -318,11 +336,11 @@ fn bench_command(b: &Bench, extra: &[&str]) -> Command {
     c.args([
         "run",
         "--gyro",
-        &format!("kvh1750:{}?rate_hz=1", b.gyro.display()),
+        &format!("kvh1750:{}?rate_hz={}", b.gyro.display(), b.rate_hz),
         "--table",
         &format!("grbl:{}", b.table.display()),
         "--speed",
-        &BENCH_SPEED.to_string(),
+        &b.speed.to_string(),
         "--settle",
         "3",
         "-o",
@@ -431,60 +449,13 @@ U6 = { elevation_deg = -90.0 }
 
 #[test]
 fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cyclogram = tmp.path().join("short.cyclogram.toml");
-    std::fs::write(&cyclogram, SHORT_CYCLOGRAM).unwrap();
-    let dir = tmp.path().join("campaign");
+    let (_tmp, cyclogram, dir) = campaign_with(SHORT_CYCLOGRAM);
     let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
-    let args = [
-        "run",
-        "--gyro",
-        "sim",
-        "--table",
-        "sim",
-        "--speed",
-        "100",
-        "--cyclogram",
-        c,
-        "--cycles",
-        "2",
-        "-o",
-        d,
-        "--jsonl",
-    ];
-    let mut child = bin()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args = sim_jsonl_args(c, d);
     // Read the progress lines (one per sample at 1 Hz) until U3's dwell (step 2) is 10
     // samples in, then kill -9.
-    let mut stdout = BufReader::new(child.stdout.take().unwrap());
-    let mut last_progress_s = None;
-    let mut line = String::new();
-    while stdout.read_line(&mut line).unwrap() > 0 {
-        let v: Value = serde_json::from_str(line.trim()).unwrap();
-        line.clear();
-        if v["event"] == "progress" {
-            last_progress_s = v["time_s"].as_f64();
-            if v["step"] == 2 && v["n"].as_u64() >= Some(10) {
-                child.kill().unwrap();
-                break;
-            }
-        }
-    }
-    child.wait().unwrap();
-    // What the child printed before it died (still in the pipe) is the last sample it had.
-    while stdout.read_line(&mut line).unwrap() > 0 {
-        if let Ok(v) = serde_json::from_str::<Value>(line.trim()) {
-            if v["event"] == "progress" {
-                last_progress_s = v["time_s"].as_f64();
-            }
-        }
-        line.clear();
-    }
-    let last_progress_s = last_progress_s.expect("progress lines");
+    let last_progress_s = kill_9_when(&args, |v| v["step"] == 2 && v["n"].as_u64() >= Some(10))
+        .expect("progress lines");
     let raw = std::fs::read_to_string(dir.join("raw.csv")).unwrap();
     let last_row_s: f64 = raw
         .lines()
@@ -503,15 +474,10 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
         last_row_s >= last_progress_s - SAME_SAMPLE_S,
         "lost: last row {last_row_s} s, last reported sample {last_progress_s} s"
     );
-    let mut resumed = args.to_vec();
-    resumed.pop();
+    // The same command without `--jsonl`, resuming.
+    let mut resumed = args[..args.len() - 1].to_vec();
     resumed.push("--resume");
-    let out = run(&resumed);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&resumed);
     let ev = events(&dir);
     assert!(ev
         .iter()
@@ -539,6 +505,71 @@ fn kill_9_mid_dwell_then_resume_completes_the_campaign() {
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
     assert!(times.windows(2).all(|w| w[1] > w[0]));
+}
+
+/// A temporary directory with the cyclogram `text` and the campaign directory's path in it.
+fn campaign_with(text: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let cyclogram = tmp.path().join("cyclogram.toml");
+    std::fs::write(&cyclogram, text).unwrap();
+    let dir = tmp.path().join("campaign");
+    (tmp, cyclogram, dir)
+}
+
+/// Two cycles of the cyclogram `c` on the simulated bench at 100× into `d`, events on stdout.
+fn sim_jsonl_args<'a>(c: &'a str, d: &'a str) -> [&'a str; 14] {
+    [
+        "run",
+        "--gyro",
+        "sim",
+        "--table",
+        "sim",
+        "--speed",
+        "100",
+        "--cyclogram",
+        c,
+        "--cycles",
+        "2",
+        "-o",
+        d,
+        "--jsonl",
+    ]
+}
+
+/// Runs `gyrocompass args` (with `--jsonl`) and kills it with SIGKILL at the first `progress` line
+/// that satisfies `pred`; returns the time of the last progress line it printed (some may still
+/// be in the pipe after the one that matched: the last sample it had).
+fn kill_9_when(args: &[&str], pred: impl Fn(&Value) -> bool) -> Option<f64> {
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut last_progress_s = None;
+    let mut line = String::new();
+    while stdout.read_line(&mut line).unwrap() > 0 {
+        let v: Value = serde_json::from_str(line.trim()).unwrap();
+        line.clear();
+        if v["event"] == "progress" {
+            last_progress_s = v["time_s"].as_f64();
+            if pred(&v) {
+                child.kill().unwrap();
+                break;
+            }
+        }
+    }
+    child.wait().unwrap();
+    while stdout.read_line(&mut line).unwrap() > 0 {
+        if let Ok(v) = serde_json::from_str::<Value>(line.trim()) {
+            if v["event"] == "progress" {
+                last_progress_s = v["time_s"].as_f64();
+            }
+        }
+        line.clear();
+    }
+    last_progress_s
 }
 
 /// `run` on the simulated bench at 1000× into `dir`, with `extra` flags.
@@ -681,4 +712,256 @@ for line in sys.stdin.read().split("\r\n"):
     } else {
         eprintln!("SKIPPED the pynmea2 check: no /tmp/venv-nmea/bin/python with pynmea2");
     }
+}
+
+/// The runs of labelled rows of a journal: (label, rows, first and last line's θ).
+fn labelled_runs(dir: &Path) -> Vec<(String, usize, Vec<f64>)> {
+    let raw = std::fs::read_to_string(dir.join("raw.csv")).unwrap();
+    let mut runs: Vec<(String, usize, Vec<f64>)> = Vec::new();
+    let mut previous = String::new();
+    for l in raw.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let (label, theta) = (f[2].to_string(), f[3].parse::<f64>().unwrap_or(f64::NAN));
+        if label.is_empty() {
+            previous.clear();
+            continue;
+        }
+        match runs.last_mut() {
+            Some((last, k, thetas)) if *last == label && previous == label => {
+                *k += 1;
+                thetas.push(theta);
+            }
+            _ => runs.push((label.clone(), 1, vec![theta])),
+        }
+        previous = label;
+    }
+    runs
+}
+
+/// A carousel cycle's journal: one block of `n` turning rows (`ROT`), each θ in [0, 360) one
+/// step of `step_deg` (± `tol_deg`) after the last (wrapped), then the static dwells of
+/// `dwell_n` rows, `cycles` times.
+fn assert_carousel_rows(
+    dir: &Path,
+    cycles: usize,
+    n: std::ops::RangeInclusive<usize>,
+    step_deg: f64,
+    tol_deg: f64,
+    dwell_n: usize,
+) {
+    let runs = labelled_runs(dir);
+    let shape: Vec<(&str, usize)> = runs.iter().map(|(l, k, _)| (l.as_str(), *k)).collect();
+    assert_eq!(shape.len(), 3 * cycles, "{shape:?}");
+    for c in shape.chunks(3) {
+        assert!(c[0].0 == "ROT" && n.contains(&c[0].1), "{shape:?}");
+        assert_eq!(&c[1..], &[("UP", dwell_n), ("DN", dwell_n)], "{shape:?}");
+    }
+    for (_, _, thetas) in runs.iter().filter(|(l, _, _)| l == "ROT") {
+        assert!(
+            thetas.iter().all(|t| (0.0..360.0).contains(t)),
+            "{thetas:?}"
+        );
+        for w in thetas.windows(2) {
+            let step = (w[1] - w[0]).rem_euclid(360.0);
+            assert!((step - step_deg).abs() <= tol_deg, "step {step}° in {w:?}");
+        }
+    }
+}
+
+#[test]
+fn simulated_carousel_equals_process_on_its_journal_and_finds_the_truth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("carousel");
+    let d = dir.to_str().unwrap();
+    let flags = [
+        "--cyclogram",
+        "examples/carousel.cyclogram.toml",
+        "--latitude",
+        "50.429",
+        "--k-ratio",
+        CVG43_K_RATIO,
+    ];
+    let mut args = vec![
+        "run", "--gyro", "sim", "--table", "sim", "--speed", "200", "-o", d, "--cycles", "2",
+    ];
+    args.extend_from_slice(&flags);
+    let stdout = run_ok(&args);
+    assert!(stdout.contains("cycle 1 step 1/3 ROT"), "{stdout}");
+    assert!(stdout.contains("cycle 2: A = "), "{stdout}");
+    let live = assert_process_agrees(&dir, &flags);
+    let cycles = live["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), 2);
+    for c in cycles {
+        // Ten whole turns of 60 rows at 1 Hz, none left over, and the two static dwells.
+        let k = &c["carousel"];
+        assert_eq!(k["revolutions"], 10, "{k}");
+        assert_eq!(k["samples"], 600, "{k}");
+        assert_eq!(k["samples_unused"], 0, "{k}");
+        assert_eq!(k["dwells"], 2, "{k}");
+        assert!(
+            (k["mean_rate_dps"].as_f64().unwrap() - 6.0).abs() < 1e-9,
+            "{k}"
+        );
+        // The azimuth within its σ's bound; the latitude of the UP/DN dwells is not checked
+        // here (its σ does not hold the model's Gauss–Markov drift over two 120 s dwells:
+        // `simulate`'s own carousel logs give the same scatter).
+        assert_truth_within_sigmas(c, false);
+    }
+    // The simulated table's angle is exact: each turning row 6° after the last.
+    assert_carousel_rows(&dir, 2, 600..=600, 6.0, 1e-9, 120);
+    // The rotation is journalled as step 0 of each cycle, a dwell with the rotation's label.
+    let ev = events(&dir);
+    let rot: Vec<&Value> = ev
+        .iter()
+        .filter(|e| e["event"] == "dwell_ended" && e["label"] == "ROT")
+        .collect();
+    assert_eq!(rot.len(), 2);
+    assert!(rot.iter().all(|e| e["step"] == 0 && e["samples"] == 600));
+}
+
+#[test]
+fn a_manual_table_refuses_a_carousel_with_a_usage_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "run",
+        "--gyro",
+        "ascii:/dev/null",
+        "--table",
+        "manual",
+        "--cyclogram",
+        "examples/carousel.cyclogram.toml",
+        "-o",
+        tmp.path().join("c").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("gyrocompass: ")
+            && err.contains("--table manual")
+            && err.lines().count() == 1,
+        "{err}"
+    );
+    assert!(!tmp.path().join("c").exists(), "nothing is written");
+}
+
+/// A short carousel cyclogram: `revolutions` turns at `rate_dps` from `start_deg`, then UP and
+/// DN dwells of 40 s, moves of `move_s` = (min, max) s.
+fn short_carousel(rate_dps: f64, start_deg: f64, revolutions: u32, move_s: (f64, f64)) -> String {
+    format!(
+        r#"name = "short-carousel"
+dwell_s = 40.0
+move_s = {{ min = {:?}, max = {:?} }}
+rotation = {{ rate_dps = {rate_dps:?}, start_deg = {start_deg:?}, revolutions = {revolutions} }}
+sequence = ["UP", "DN"]
+
+[positions]
+UP = {{ elevation_deg = 90.0 }}
+DN = {{ elevation_deg = -90.0 }}
+"#,
+        move_s.0, move_s.1
+    )
+}
+
+#[test]
+fn kvh_and_grbl_emulators_run_a_carousel() {
+    // 3 turns at 12 °/s (30 s a turn), the gyro at 10 Hz, the clock at ×20.
+    let text = short_carousel(12.0, 30.0, 3, (2.0, 5.0));
+    let c = Cyclogram::from_toml_str(&text, "short-carousel").unwrap();
+    let b = bench_with(20.0, 10.0, c.move_s(), GrblFaults::default());
+    let cyclogram = b.out.with_file_name("carousel.toml");
+    std::fs::write(&cyclogram, text).unwrap();
+    let dir = b.out.clone();
+    let flags = ["--cyclogram", cyclogram.to_str().unwrap()];
+    let mut child = bench_command(&b, &flags).spawn().unwrap();
+    let status = wait_with_timeout(&mut child);
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    // The turn is one G1 feed move at 12 °/s = 720 °/min, after the settings were read.
+    let lines = b.grbl.lines();
+    assert!(lines.iter().any(|l| l == "$$"), "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("G1 X") && l.ends_with(" Y0.0000 F720.0000")),
+        "{lines:?}"
+    );
+    let live = assert_process_agrees(&dir, &flags);
+    let cycle = &live["cycles"][0];
+    assert_eq!(cycle["carousel"]["revolutions"], 3, "{cycle}");
+    assert_eq!(cycle["carousel"]["samples_unused"], 0, "{cycle}");
+    // 3 turns of 300 rows at 10 Hz, each θ extrapolated from GRBL's status reports: 1.2° a
+    // row but for the reports' errors (their stamps' host-time jitter, ×20 on this clock), so
+    // the rows that make 3 whole turns by their angles are a few more or less than 900.
+    assert_carousel_rows(&dir, 1, 890..=910, 1.2, 0.6, 400);
+    let a = cycle["headline"]["azimuth_deg"].as_f64().unwrap();
+    let d = (a - TRUTH_AZIMUTH_DEG + 180.0).rem_euclid(360.0) - 180.0;
+    eprintln!(
+        "emulated carousel: A = {a}, {d:+} from the truth, σ {}",
+        cycle["headline"]["azimuth_sigma_deg"]
+    );
+    assert!(d.abs() < 2.0, "A = {a}, truth {TRUTH_AZIMUTH_DEG}");
+}
+
+#[test]
+fn kill_9_mid_rotation_then_resume_turns_again_and_completes_the_campaign() {
+    // 2 turns at 6 °/s: 120 rows at 1 Hz.
+    let (_tmp, cyclogram, dir) = campaign_with(&short_carousel(6.0, 0.0, 2, (1.0, 2.0)));
+    let (c, d) = (cyclogram.to_str().unwrap(), dir.to_str().unwrap());
+    let args = sim_jsonl_args(c, d);
+    // 30 turning rows into cycle 1's rotation (step 0), kill -9.
+    kill_9_when(&args, |v| {
+        v["step"] == 0 && v["label"] == "ROT" && v["n"].as_u64() >= Some(30)
+    })
+    .expect("progress lines");
+    // The same command without `--jsonl`, resuming.
+    let mut resumed = args[..args.len() - 1].to_vec();
+    resumed.push("--resume");
+    run_ok(&resumed);
+    let ev = events(&dir);
+    // The interrupted rotation was turned again from its start: step 0 of cycle 1 twice.
+    assert_eq!(
+        ev.iter()
+            .filter(|e| e["event"] == "dwell_started" && e["cycle"] == 1 && e["step"] == 0)
+            .count(),
+        2
+    );
+    // Its rows were unlabelled: two whole rotations of 120 rows and their dwells remain.
+    assert_carousel_rows(&dir, 2, 120..=120, 6.0, 1e-9, 40);
+    let live = assert_process_agrees(&dir, &["--cyclogram", c]);
+    let cycles = live["cycles"].as_array().unwrap();
+    assert_eq!(cycles.len(), 2);
+    for cy in cycles {
+        assert_eq!(cy["carousel"]["revolutions"], 2, "{cy}");
+        assert_eq!(cy["carousel"]["samples_unused"], 0, "{cy}");
+    }
+}
+
+#[test]
+fn a_noise_free_simulated_carousel_gives_the_truth_to_rounding() {
+    // `sim:ideal` has no noise and equal scale factors: the turning rows are the exact
+    // interval means of the Earth rate at exact angles, so the carousel least squares returns
+    // the site (a wrong interval mean, angle or time would show as a bias far above 1e-9°).
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ideal");
+    let flags = ["--cyclogram", "examples/carousel.cyclogram.toml"];
+    let mut args = vec![
+        "run",
+        "--gyro",
+        "sim:ideal",
+        "--table",
+        "sim",
+        "--speed",
+        "400",
+        "-o",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(&flags);
+    run_ok(&args);
+    let live = assert_process_agrees(&dir, &flags);
+    let h = &live["cycles"][0]["headline"];
+    let a = h["azimuth_deg"].as_f64().unwrap();
+    let phi = h["latitude_deg"].as_f64().unwrap();
+    assert!((a - TRUTH_AZIMUTH_DEG).abs() < 1e-9, "A = {a}");
+    assert!((phi - TRUTH_LATITUDE_DEG).abs() < 1e-9, "φ = {phi}");
 }
