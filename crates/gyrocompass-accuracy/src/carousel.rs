@@ -41,7 +41,7 @@ use gyrocompass_pipeline::cyclogram::{
 };
 use gyrocompass_pipeline::Cyclogram;
 use gyrocompass_sim::timeline::{self, Move};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::covariance::dwell_covariance;
@@ -440,6 +440,9 @@ pub struct GroupSolution {
     pub bias_dph: f64,
     /// 1σ of the bias, °/h.
     pub bias_sigma_dph: f64,
+    /// The fit's χ² = rᵀ C⁻¹ r of the residuals r under the noise model's covariance C, and
+    /// its degrees of freedom (rows − unknowns): χ²/dof ≈ 1 when the model describes the gyro.
+    pub chi2: (f64, usize),
 }
 
 /// Solves a processed carousel group by GLS under `noise` (docs/method.md §6.7): the rows of
@@ -479,6 +482,13 @@ pub fn solve_group(
     let x = gls.unknowns(&values);
     let g = gls.g_of(&x);
     let c = &gls.covariance;
+    let fitted = &h * &x;
+    let residuals = DVector::from_iterator(
+        values.len(),
+        values.iter().zip(fitted.iter()).map(|(v, f)| v - f),
+    );
+    let chi2 = residuals.dot(&chol.solve(&residuals));
+    let dof = values.len().saturating_sub(h.ncols());
     let amplitude_dph = g[0].hypot(g[1]);
     let var_amplitude = (g[0] * g[0] * c[(nb, nb)]
         + 2.0 * g[0] * g[1] * c[(nb, nb + 1)]
@@ -490,6 +500,7 @@ pub fn solve_group(
         amplitude_sigma_dph: var_amplitude.max(0.0).sqrt(),
         bias_dph: x[0],
         bias_sigma_dph: c[(0, 0)].max(0.0).sqrt(),
+        chi2: (chi2, dof),
     })
 }
 

@@ -131,6 +131,7 @@ impl CycleEstimator for GlsEstimator {
             amplitude_sigma_dph: Some(plain.amplitude_sigma_dph),
             bias_dph: plain.bias_dph,
             bias_sigma_dph: Some(plain.bias_sigma_dph),
+            chi2: Some(plain.chi2),
         })
     }
 }

@@ -143,6 +143,32 @@ pub struct CarouselHeadline {
     pub bias_dph: f64,
     /// 1σ of the bias, °/h.
     pub bias_sigma_dph: Option<f64>,
+    /// The fit's χ² under the estimator's noise model and its degrees of freedom, when the
+    /// estimator weights by one: a χ² beyond its 0.1 % tail warns (the model lacks a term).
+    pub chi2: Option<(f64, usize)>,
+}
+
+/// The 0.999 quantile of χ² with `dof` degrees of freedom (Wilson–Hilferty, within 1 % of the
+/// exact quantile from 10 degrees of freedom up).
+fn chi2_upper_tail(dof: usize) -> f64 {
+    const Z_0999: f64 = 3.090_232;
+    let k = dof as f64;
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + Z_0999 * a.sqrt()).powi(3)
+}
+
+/// The warning of a weighted fit whose residuals the noise model does not explain.
+fn chi2_warning(name: &'static str, chi2: f64, dof: usize) -> Option<CycleWarning> {
+    if dof == 0 || !chi2.is_finite() || chi2 <= chi2_upper_tail(dof) {
+        return None;
+    }
+    Some(CycleWarning::Estimator {
+        name,
+        message: format!(
+            "the residuals are {:.1} times the noise model's (χ² = {chi2:.0} for {dof} degrees of freedom, beyond its 0.1 % tail): the gyro has a term the model lacks, such as a ripple at the bins' rate, so the estimate may be biased and its σ is too small; try wider bins (--bin-deg) or an lsq-* estimator",
+            chi2 / dof as f64,
+        ),
+    })
 }
 
 /// A bin being filled: sums of its rows.
@@ -898,7 +924,15 @@ pub(crate) fn estimate_group(
     });
     let headline = match &weighted {
         None => headline,
-        Some(Ok(w)) => w.headline.clone(),
+        Some(Ok(w)) => {
+            if let Some(warning) = w
+                .chi2
+                .and_then(|(c, dof)| chi2_warning(estimator.name(), c, dof))
+            {
+                warnings.push(warning);
+            }
+            w.headline.clone()
+        }
         Some(Err(message)) => {
             warnings.push(CycleWarning::Estimator {
                 name: estimator.name(),
@@ -1128,6 +1162,28 @@ fn lsq_report(s: &CarouselSolution, azimuth_batch_rad: Option<f64>) -> LsqReport
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_chi2_tail_is_the_published_quantile() {
+        // χ²₀.₉₉₉ from the tables (NIST/SEMATECH e-Handbook 1.3.6.7.4): 10 → 29.588,
+        // 100 → 149.449; Wilson–Hilferty is within 1 % from 10 degrees of freedom up.
+        for (dof, table) in [(10, 29.588), (100, 149.449)] {
+            let q = chi2_upper_tail(dof);
+            assert!((q / table - 1.0).abs() < 0.01, "{dof}: {q} against {table}");
+        }
+    }
+
+    #[test]
+    fn residuals_beyond_the_noise_model_warn_and_within_it_do_not() {
+        assert!(chi2_warning("gls", 600.0, 597).is_none());
+        assert!(chi2_warning("gls", 0.0, 0).is_none());
+        let Some(CycleWarning::Estimator { name, message }) = chi2_warning("gls", 2000.0, 597)
+        else {
+            panic!("no warning for χ²/dof = 3.4");
+        };
+        assert_eq!(name, "gls");
+        assert!(message.starts_with("the residuals are 3.4 times the noise model's (χ² = 2000 for 597 degrees of freedom"), "{message}");
+    }
 
     #[test]
     fn the_bin_rule_counts_whole_samples() {

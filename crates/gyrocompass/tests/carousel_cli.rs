@@ -514,6 +514,53 @@ fn gls_of_the_simulated_ideal_carousel_is_exact_and_its_sigma_is_the_bound() {
     }
 }
 
+/// A signal the noise model leaves out is flagged: `cvg43-paper`'s ±253 °/h square wave of
+/// period 2 s alternates between one-row bins (6° at 6 °/s and 1 Hz), so the GLS residuals'
+/// χ² under the preset's noise model is far beyond its tail and every group warns; bins of two
+/// rows (`--bin-deg 12`) cancel the wave and no group warns.
+#[test]
+fn gls_warns_when_the_residuals_are_not_the_noise_models() {
+    let d = dir("gls-chi2");
+    let (_, logs) = simulate_example(&d, "cvg43-paper", &["--seed", "5"]);
+    let noise = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/cvg43-paper.noise.toml"
+    );
+    let warned = |bin_deg: &str| {
+        let mut args = vec!["process"];
+        args.extend(logs.iter().map(|p| s(p)));
+        args.extend([
+            "--cyclogram",
+            EXAMPLE_CAROUSEL,
+            "--estimator",
+            "gls",
+            "--noise",
+            noise,
+            "--bin-deg",
+            bin_deg,
+            "--format",
+            "json",
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        let cycles = v["cycles"].as_array().unwrap().clone();
+        let n = cycles
+            .iter()
+            .filter(|c| {
+                c["warnings"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|w| w.to_string().contains("times the noise model's"))
+            })
+            .count();
+        (n, cycles.len())
+    };
+    let (n, total) = warned("5");
+    assert!(total >= 2);
+    assert_eq!(n, total, "one-row bins: every group warns");
+    assert_eq!(warned("12").0, 0, "two-row bins: none warns");
+}
+
 /// Monte Carlo of a short carousel (two turns at 6 °/s, 60 s up and down) on white noise and a
 /// strong rate random walk (`ideal`, N = 0.002 °/√h, K = 1 °/h/√h), where GLS's bound is 0.74 of
 /// the least squares' σ: gls's scatter is its bound (`predict`'s `gls`, the CRLB) and
