@@ -90,7 +90,7 @@ pub fn reduce(
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
-    reduce_on_grid(samples, &|k| k as u64, reduction, window)
+    reduce_slots(samples, |k| k as u64, reduction, window)
 }
 
 /// Reduces samples that sit on a regular time grid with holes (a logger that drops samples):
@@ -109,6 +109,17 @@ pub fn reduce(
 pub fn reduce_on_grid(
     samples: &mut [f64],
     slot: &dyn Fn(usize) -> u64,
+    reduction: Reduction,
+    window: usize,
+) -> Result<ReducedDwell, CoreError> {
+    reduce_slots(samples, |k| slot(k), reduction, window)
+}
+
+/// [`reduce_on_grid`] for any slot function: [`reduce`]'s identity is inlined, with no call
+/// per sample.
+fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
+    samples: &mut [f64],
+    slot: S,
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
@@ -200,9 +211,9 @@ fn std_about(xs: impl Iterator<Item = f64>, mean: f64) -> Option<f64> {
 ///
 /// The window content changes only where a sample enters or leaves it, so the positions are
 /// visited in runs of equal content: O(n) whatever the length of the gaps.
-fn moving_average_stats(
+fn moving_average_stats<S: Fn(usize) -> u64>(
     xs: &[f64],
-    slot: &dyn Fn(usize) -> u64,
+    slot: S,
     w: u64,
     mean: f64,
 ) -> (f64, Option<f64>) {
@@ -259,43 +270,51 @@ fn moving_average_stats(
     (ma_mean, std)
 }
 
-/// Means of the samples in each full, non-empty time block of w slots, in order.
-fn block_means<'a>(
-    xs: &'a [f64],
-    slot: &'a dyn Fn(usize) -> u64,
+/// The sample ranges of the full, non-empty time blocks of w slots, in order.
+fn block_ranges<S: Fn(usize) -> u64>(
+    n: usize,
+    slot: S,
     w: u64,
-) -> impl Iterator<Item = f64> + 'a {
-    let blocks = (slot(xs.len() - 1) + 1) / w;
+) -> impl Iterator<Item = core::ops::Range<usize>> {
+    let blocks = (slot(n - 1) + 1) / w;
     let mut k = 0;
     core::iter::from_fn(move || {
-        if k >= xs.len() {
+        if k >= n {
             return None;
         }
         let b = slot(k) / w;
         if b >= blocks {
             return None;
         }
+        // Slots increase: the block's samples are those before its end slot.
+        let end = (b + 1) * w;
         let start = k;
-        while k < xs.len() && slot(k) / w == b {
+        while k < n && slot(k) < end {
             k += 1;
         }
-        Some(mean_of(&xs[start..k]))
+        Some(start..k)
     })
 }
 
 /// Standard error of the mean from the means of non-overlapping w-slot time blocks (empty ones
 /// skipped); `None` with < 2 blocks.
-fn batch_means_sigma(xs: &[f64], slot: &dyn Fn(usize) -> u64, w: u64, mean: f64) -> Option<f64> {
-    let blocks = block_means(xs, slot, w).count();
+fn batch_means_sigma<S: Fn(usize) -> u64 + Copy>(
+    xs: &[f64],
+    slot: S,
+    w: u64,
+    mean: f64,
+) -> Option<f64> {
+    let block_means = || block_ranges(xs.len(), slot, w).map(|r| mean_of(&xs[r]));
+    let blocks = block_ranges(xs.len(), slot, w).count();
     if blocks < 2 {
         return None;
     }
     let block_mean = {
         let mut s = CompensatedSum::new();
-        block_means(xs, slot, w).for_each(|m| s.add(m - mean));
+        block_means().for_each(|m| s.add(m - mean));
         mean + s.total() / blocks as f64
     };
-    std_about(block_means(xs, slot, w), block_mean).map(|s| s / math::sqrt(blocks as f64))
+    std_about(block_means(), block_mean).map(|s| s / math::sqrt(blocks as f64))
 }
 
 #[cfg(test)]

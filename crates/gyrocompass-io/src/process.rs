@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use gyrocompass_pipeline::pipeline::{ProcessOptions, ProcessReport};
 use gyrocompass_pipeline::session::Session;
-use gyrocompass_pipeline::source::{LogLayout, Sample, SampleSource, SkipLog};
+use gyrocompass_pipeline::source::{LogLayout, Sample, SampleRun, SampleSource, SkipLog};
 
 use crate::log::LogReader;
 use crate::InputError;
@@ -21,6 +21,10 @@ impl SampleSource for LogReader {
 
     fn next_sample(&mut self) -> Result<Option<Sample>, InputError> {
         LogReader::next_sample(self)
+    }
+
+    fn next_run(&mut self, run: &mut SampleRun) -> Result<bool, InputError> {
+        LogReader::next_run(self, run)
     }
 
     fn runs(&self) -> &[String] {

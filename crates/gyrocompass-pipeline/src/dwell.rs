@@ -298,8 +298,8 @@ pub fn reduce_dwell(
     let used_lines = &dwell.lines[cut..];
     // The scan's scratch is then the reduction's copy of the samples.
     let scan = |scratch: &mut [f64]| outlier_warning(&label, used_rates, used_lines, scratch);
+    // `rates` holds a copy of the used samples.
     let reduce = |rates: &mut Vec<f64>| {
-        rates.copy_from_slice(used_rates);
         if gap_count == 0 {
             reduction::reduce(rates, options.reduction, window)
         } else {
@@ -323,7 +323,9 @@ pub fn reduce_dwell(
             (outliers, r)
         })
     } else {
-        (scan(&mut rates), reduce(&mut rates))
+        let outliers = scan(&mut rates);
+        rates.copy_from_slice(used_rates);
+        (outliers, reduce(&mut rates))
     };
     let r = r.map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     let last_line = dwell.lines.last().copied().unwrap_or(first_line);
@@ -399,14 +401,96 @@ fn grid_slots(times: &[f64], interval_s: f64, gap_threshold_s: f64) -> Vec<u64> 
 /// Median of the sampling intervals (1 s for a single sample: a dwell of one sample has no
 /// interval, and 1 s only sizes its pre-averaging window, which one sample fills anyway).
 fn median_interval(times: &[f64]) -> f64 {
+    if let Some(m) = few_values_upper_median(times.windows(2).map(|w| w[1] - w[0])) {
+        return m;
+    }
     let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     stats::upper_median(&mut dts).unwrap_or(1.0)
+}
+
+/// The most distinct values [`few_values_upper_median`] counts.
+const FEW_VALUES: usize = 16;
+
+/// [`stats::upper_median`] of `values` when they take at most [`FEW_VALUES`] distinct values
+/// (the intervals of a logger's grid: a handful of neighbouring doubles), by counting each: the
+/// same value, without a copy or a selection; `None` when empty or with more distinct values.
+fn few_values_upper_median(values: impl Iterator<Item = f64>) -> Option<f64> {
+    // Equal in `total_cmp`'s order means equal bits.
+    let mut distinct = [(0u64, 0usize); FEW_VALUES];
+    let mut used = 0;
+    let mut last = 0;
+    let mut n = 0usize;
+    for v in values {
+        let bits = v.to_bits();
+        n += 1;
+        if used > 0 && distinct[last].0 == bits {
+            distinct[last].1 += 1;
+            continue;
+        }
+        match distinct[..used].iter().position(|&(b, _)| b == bits) {
+            Some(i) => last = i,
+            None if used < FEW_VALUES => {
+                distinct[used] = (bits, 0);
+                last = used;
+                used += 1;
+            }
+            None => return None,
+        }
+        distinct[last].1 += 1;
+    }
+    let distinct = &mut distinct[..used];
+    distinct.sort_unstable_by(|a, b| f64::from_bits(a.0).total_cmp(&f64::from_bits(b.0)));
+    // The value at index n/2 in order: the first whose cumulative count passes n/2.
+    let mid = n / 2;
+    let mut below = 0;
+    distinct.iter().find_map(|&(bits, count)| {
+        below += count;
+        (below > mid).then(|| f64::from_bits(bits))
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::segment::RawDwell;
+
+    #[test]
+    fn few_values_median_is_the_upper_median() {
+        // Hand cases: the value at index n/2 in order.
+        assert_eq!(
+            few_values_upper_median([3.0, 1.0, 2.0].into_iter()),
+            Some(2.0)
+        );
+        assert_eq!(few_values_upper_median([1.0, 2.0].into_iter()), Some(2.0));
+        assert_eq!(
+            few_values_upper_median([0.5, 0.5, 0.25, 0.5].into_iter()),
+            Some(0.5)
+        );
+        assert_eq!(
+            few_values_upper_median([-0.0, 0.0].into_iter()).map(f64::to_bits),
+            Some(0.0f64.to_bits())
+        );
+        assert_eq!(few_values_upper_median(std::iter::empty()), None);
+        let many: Vec<f64> = (0..=FEW_VALUES).map(|i| i as f64).collect();
+        assert_eq!(few_values_upper_median(many.iter().copied()), None);
+        // Against the selection on a logger's grid: 1 kHz times over a binade boundary.
+        for start in [0.0, 99.997, 8191.9, 16383.95] {
+            let times: Vec<f64> = (0..120_000)
+                .map(|k| format!("{:.3}", start + k as f64 * 1e-3).parse().unwrap())
+                .collect();
+            let mut dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+            let selected = stats::upper_median(&mut dts).unwrap();
+            let counted = few_values_upper_median(times.windows(2).map(|w| w[1] - w[0]));
+            assert_eq!(
+                counted.map(f64::to_bits),
+                Some(selected.to_bits()),
+                "from {start}"
+            );
+        }
+        // With many distinct values the selection decides, as before.
+        let times: Vec<f64> = (0..1000).map(|k| (k * k) as f64).collect();
+        assert_eq!(median_interval(&times), 999.0);
+    }
 
     fn found(times: &[f64], rates: &[f64]) -> FoundDwell {
         FoundDwell {

@@ -32,7 +32,7 @@ use crate::pipeline::{
     SegmentOptions, SegmentationChoice, REJECTED_MESSAGES_KEPT,
 };
 use crate::segment::{FoundDwell, SegmentationMode, Segmenter};
-use crate::source::{LogLayout, LogOptions, Sample, SampleSource, SkipLog, TimeUnit};
+use crate::source::{LogLayout, LogOptions, Sample, SampleRun, SampleSource, SkipLog, TimeUnit};
 
 /// How the position of a sample ([`Sample::line`]) is counted in a source.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -374,6 +374,63 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
+    /// Feeds a run of samples of the open source ([`SampleRun`]), as [`Session::push`] of each
+    /// in turn would: the samples that can change nothing but the open dwell go to the
+    /// segmenter as slices ([`Segmenter::extend`]), every other one through `push`.
+    ///
+    /// # Errors
+    /// As [`Session::push`]; `out` then holds the events of the samples before the failing one.
+    pub fn push_run(&mut self, run: &SampleRun, out: &mut Vec<Event>) -> Result<(), InputError> {
+        let n = run.len();
+        let mut i = 0;
+        while i < n {
+            let before = out.len();
+            if let Err(e) = self.push(&run.sample(i), out) {
+                out.truncate(before);
+                return Err(e);
+            }
+            i += 1;
+            if i < n {
+                i += self.extend_open(run, i);
+            }
+        }
+        Ok(())
+    }
+
+    /// Hands the samples `from..` of `run` that follow sample `from − 1` (just pushed) without a
+    /// series gap to the open segmenter's [`Segmenter::extend`], and counts those it took as
+    /// [`Session::push`] would; returns how many. None in carousel mode (each row may turn).
+    fn extend_open(&mut self, run: &SampleRun, from: usize) -> usize {
+        if self.carousel.is_some() {
+            return 0;
+        }
+        let gap_s = self.options.series_gap_h.map(|h| h * 3600.0);
+        let Some(open) = self.open.as_mut() else {
+            return 0;
+        };
+        let times = &run.times_s;
+        let to = match gap_s {
+            Some(g) => {
+                from + times[from - 1..]
+                    .windows(2)
+                    .take_while(|w| w[1] - w[0] <= g)
+                    .count()
+            }
+            None => times.len(),
+        };
+        let taken = open.segmenter.extend(run, from, to);
+        if taken > 0 {
+            let last = from + taken - 1;
+            for w in times[from - 1..=last].windows(2) {
+                let dt = w[1] - w[0];
+                open.min_interval_s = Some(open.min_interval_s.map_or(dt, |m| m.min(dt)));
+            }
+            open.pushed += taken as u64;
+            open.last = Some((times[last], run.head.run));
+        }
+        taken
+    }
+
     /// Closes the open source: what its segmenter holds is reduced, the last cycle estimated and
     /// the series ended. Without an open source it does nothing.
     ///
@@ -435,15 +492,17 @@ impl<'a> Session<'a> {
             position: PositionKind::Line,
         };
         self.begin_source(info, &mut events)?;
-        while let Some(sample) = source.next_sample()? {
-            if sample.run.is_some_and(|r| r >= self.runs.len()) {
+        let mut run = SampleRun::default();
+        while source.next_run(&mut run)? {
+            if run.head.run.is_some_and(|r| r >= self.runs.len()) {
                 self.runs.clear();
                 self.runs.extend_from_slice(source.runs());
             }
-            self.push(&sample, &mut events)?;
+            let pushed = self.push_run(&run, &mut events);
             if !events.is_empty() {
                 events.drain(..).for_each(&mut *on_event);
             }
+            pushed?;
         }
         let end = SourceEnd {
             rows: Some(source.rows()),
@@ -1022,6 +1081,82 @@ mod tests {
         assert_eq!(report.cycles.len(), 2);
         assert_eq!(report.input.files[0].rows, 2080);
         assert_eq!(report.input.options.estimator, "lsq-const-hv");
+    }
+
+    /// Cuts samples into runs as a reader may: consecutive samples of one label and run, no
+    /// table angles or tilt after the head, at most `longest` each.
+    fn runs_of(samples: &[Sample], longest: usize) -> Vec<SampleRun> {
+        let mut runs: Vec<SampleRun> = Vec::new();
+        for s in samples {
+            let continues = runs.last().is_some_and(|r| {
+                r.len() < longest
+                    && r.head.position == s.position
+                    && r.head.run == s.run
+                    && s.table_azimuth_deg.is_none()
+                    && s.tilt.is_none()
+            });
+            if continues {
+                let r = runs.last_mut().unwrap();
+                r.times_s.push(s.time_s);
+                r.rates_dph.push(s.rate_dph);
+                r.lines.push(s.line);
+                r.temperatures_c.push(s.temperature_c.unwrap_or(f64::NAN));
+            } else {
+                let mut r = SampleRun::default();
+                r.start(*s, true);
+                runs.push(r);
+            }
+        }
+        runs
+    }
+
+    #[test]
+    fn runs_give_the_events_and_the_report_of_single_samples() {
+        // Three cycles, a gap that splits a dwell (40 s, over the label segmenter's 30 s), a
+        // gap that starts a new series (400 s over --series-gap 0.1 h), temperatures on some
+        // rows, a table reading on one.
+        let mut samples = cycle_samples(0.0, 1);
+        samples.extend(cycle_samples(1040.0, 1041));
+        samples.extend(cycle_samples(2480.0, 2081));
+        for (i, s) in samples.iter_mut().enumerate() {
+            if i % 7 < 3 {
+                s.temperature_c = Some(20.0 + 0.1 * (i % 5) as f64);
+            }
+            if i >= 50 {
+                s.time_s += 40.0;
+            }
+        }
+        samples[300].table_azimuth_deg = Some(90.0);
+        let opts = ProcessOptions {
+            series_gap_h: Some(0.1),
+            ..options()
+        };
+        let by_sample = {
+            let mut s = Session::new(&opts);
+            let mut events = Vec::new();
+            s.begin_source(device(), &mut events).unwrap();
+            for sample in &samples {
+                s.push(sample, &mut events).unwrap();
+            }
+            s.end_source(SourceEnd::default(), &mut events).unwrap();
+            (events, s.finish().unwrap())
+        };
+        assert_eq!(by_sample.1.input.files[0].series.len(), 2);
+        for longest in [1, 2, 7, 1000] {
+            let mut s = Session::new(&opts);
+            let mut events = Vec::new();
+            s.begin_source(device(), &mut events).unwrap();
+            for run in runs_of(&samples, longest) {
+                s.push_run(&run, &mut events).unwrap();
+            }
+            s.end_source(SourceEnd::default(), &mut events).unwrap();
+            assert_eq!(events, by_sample.0, "runs of at most {longest}");
+            assert_eq!(
+                s.finish().unwrap(),
+                by_sample.1,
+                "runs of at most {longest}"
+            );
+        }
     }
 
     #[test]

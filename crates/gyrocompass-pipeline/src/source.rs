@@ -138,7 +138,7 @@ impl Default for LogOptions {
 }
 
 /// One row of a log.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
     /// 1-based line number in the file.
     pub line: u64,
@@ -256,6 +256,83 @@ impl LogLayout {
     }
 }
 
+/// A run of consecutive samples that differ only in time, rate, line and temperature: the first
+/// ([`SampleRun::head`]) as any sample, the others of the same position label and run, without
+/// table angles or tilt readings, each later than the one before (what a log's rows between two
+/// label changes are). A source hands its samples over in such runs ([`SampleSource::next_run`])
+/// so that the session appends them to a dwell as slices instead of one [`Sample`] at a time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SampleRun {
+    /// The first sample, with every field.
+    pub head: Sample,
+    /// Times of all the samples, the head's first, s.
+    pub times_s: Vec<f64>,
+    /// Rates of all the samples, °/h.
+    pub rates_dph: Vec<f64>,
+    /// Lines (positions) of all the samples.
+    pub lines: Vec<u64>,
+    /// Temperatures of all the samples, °C, NaN where a sample has none; empty when the source
+    /// has no temperatures (else as long as the run).
+    pub temperatures_c: Vec<f64>,
+}
+
+impl SampleRun {
+    /// Empties the run, keeping its room.
+    pub fn clear(&mut self) {
+        self.times_s.clear();
+        self.rates_dph.clear();
+        self.lines.clear();
+        self.temperatures_c.clear();
+    }
+
+    /// Starts the run at `head`; `temperatures`: whether the run's samples may have a
+    /// temperature (then [`SampleRun::temperatures_c`] is kept for each).
+    pub fn start(&mut self, head: Sample, temperatures: bool) {
+        self.clear();
+        self.times_s.push(head.time_s);
+        self.rates_dph.push(head.rate_dph);
+        self.lines.push(head.line);
+        if temperatures || head.temperature_c.is_some() {
+            self.temperatures_c
+                .push(head.temperature_c.unwrap_or(f64::NAN));
+        }
+        self.head = head;
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.times_s.len()
+    }
+
+    /// Whether the run has no sample.
+    pub fn is_empty(&self) -> bool {
+        self.times_s.is_empty()
+    }
+
+    /// The temperature of sample `i`, if it has one.
+    #[inline]
+    pub fn temperature_c(&self, i: usize) -> Option<f64> {
+        self.temperatures_c.get(i).copied().filter(|t| !t.is_nan())
+    }
+
+    /// Sample `i` (0: the head) with all its fields.
+    pub fn sample(&self, i: usize) -> Sample {
+        if i == 0 {
+            return self.head;
+        }
+        Sample {
+            line: self.lines[i],
+            time_s: self.times_s[i],
+            rate_dph: self.rates_dph[i],
+            table_azimuth_deg: None,
+            table_elevation_deg: None,
+            temperature_c: self.temperature_c(i),
+            tilt: None,
+            ..self.head
+        }
+    }
+}
+
 /// Anything that delivers samples in time order: a log reader, a simulator, a device.
 pub trait SampleSource {
     /// The source's name as given (a file path, a device name), used in messages.
@@ -273,4 +350,23 @@ pub trait SampleSource {
     fn rows(&self) -> u64;
     /// Rows skipped so far (lenient mode).
     fn skipped(&self) -> &SkipLog;
+    /// The next samples as a [`SampleRun`] (replacing `run`'s contents), `Ok(false)` at the end:
+    /// the same samples, errors and skips as [`SampleSource::next_sample`] in the same order.
+    /// By default a run of one sample; a source that can tell more at once (a log reader) gives
+    /// longer runs.
+    ///
+    /// # Errors
+    /// As [`SampleSource::next_sample`].
+    fn next_run(&mut self, run: &mut SampleRun) -> Result<bool, InputError> {
+        match self.next_sample()? {
+            Some(head) => {
+                run.start(head, false);
+                Ok(true)
+            }
+            None => {
+                run.clear();
+                Ok(false)
+            }
+        }
+    }
 }

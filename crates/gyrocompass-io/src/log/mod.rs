@@ -38,7 +38,7 @@ use gyrocompass_core::units::RateUnit;
 use crate::{InputError, InputErrorKind};
 
 pub use gyrocompass_pipeline::source::{
-    columns, LogLayout, LogOptions, Sample, SkipLog, TiltColumns, TiltReading, TimeUnit,
+    columns, LogLayout, LogOptions, Sample, SampleRun, SkipLog, TiltColumns, TiltReading, TimeUnit,
     SKIP_MESSAGES_KEPT,
 };
 
@@ -319,6 +319,48 @@ impl LogReader {
             }
         }
         self.next_sample_slow()
+    }
+
+    /// The next samples as a run ([`SampleRun`]), `Ok(false)` at the end: the next sample and
+    /// the parsed rows after it in the same block that continue it (same label, no run, table
+    /// angles or tilt, later in time, in seconds). The same samples, errors and skips as
+    /// [`LogReader::next_sample`], in the same order.
+    ///
+    /// # Errors
+    /// As [`LogReader::next_sample`].
+    pub fn next_run(&mut self, run: &mut SampleRun) -> Result<bool, InputError> {
+        let Some(head) = self.next_sample()? else {
+            run.clear();
+            return Ok(false);
+        };
+        let temperatures = self.layout.has_temperature;
+        run.start(head, temperatures);
+        if head.run.is_some() || !self.seconds {
+            return Ok(true);
+        }
+        let mut last_s = head.time_s;
+        let first_line = self.batch.first_line;
+        let items = &self.batch.items[self.next..];
+        let mut taken = 0;
+        for item in items {
+            match item {
+                Item::Row(row) if row.continues(head.position) && row.time_s > last_s => {
+                    run.times_s.push(row.time_s);
+                    run.rates_dph.push(row.rate_dph);
+                    run.lines.push(first_line + row.line);
+                    if temperatures {
+                        run.temperatures_c.push(row.temperature_or_nan());
+                    }
+                    last_s = row.time_s;
+                    taken += 1;
+                }
+                _ => break,
+            }
+        }
+        self.next += taken;
+        self.rows += taken as u64;
+        self.last_time_s = Some(last_s);
+        Ok(true)
     }
 
     fn next_sample_slow(&mut self) -> Result<Option<Sample>, InputError> {
@@ -639,14 +681,19 @@ pub(crate) fn tilt_columns(
 mod tests {
     use super::*;
 
-    fn read_all(text: &str, options: &LogOptions) -> Result<(Vec<Sample>, SkipLog), InputError> {
+    /// A reader of `text` as `t.csv` with the labels U1 and U2.
+    fn reader(text: &str, options: &LogOptions) -> Result<LogReader, InputError> {
         let labels = vec!["U1".to_string(), "U2".to_string()];
-        let mut r = LogReader::from_reader(
+        LogReader::from_reader(
             Box::new(std::io::Cursor::new(text.as_bytes().to_vec())),
             "t.csv",
             &labels,
             options,
-        )?;
+        )
+    }
+
+    fn read_all(text: &str, options: &LogOptions) -> Result<(Vec<Sample>, SkipLog), InputError> {
+        let mut r = reader(text, options)?;
         let mut out = Vec::new();
         while let Some(s) = r.next_sample()? {
             out.push(s);
@@ -666,6 +713,57 @@ mod tests {
         assert_eq!(s[2].run, Some(1));
         assert_eq!(s[0].line, 4);
         assert_eq!(s[2].line, 6);
+    }
+
+    /// The samples of `next_run` flattened, then its error (or `None` at the end).
+    fn read_runs(text: &str, options: &LogOptions) -> (Vec<Sample>, usize, Option<String>) {
+        let mut r = reader(text, options).unwrap();
+        let mut run = SampleRun::default();
+        let mut out = Vec::new();
+        let mut runs = 0;
+        loop {
+            match r.next_run(&mut run) {
+                Ok(true) => {
+                    runs += 1;
+                    out.extend((0..run.len()).map(|i| run.sample(i)));
+                }
+                Ok(false) => return (out, runs, None),
+                Err(e) => return (out, runs, Some(e.to_string())),
+            }
+        }
+    }
+
+    #[test]
+    fn runs_are_the_samples_and_errors_of_next_sample() {
+        let texts = [
+            // Labels, empty labels, a run column, a temperature on some rows, a table angle.
+            "time_s,rate_dph,position,temperature_c\n0,1,U1,20\n1,2,U1,\n2,3,U1,21\n3,4,,\n4,5,,\n5,6,U2,\n6,7,U2,22\n",
+            "time_s,rate_dph,position,run\n0,1,U1,a\n1,2,U1,a\n2,3,U1,b\n3,4,U2,\n4,5,U2,\n",
+            "time_s,rate_dph,position,table_azimuth_deg\n0,1,U1,\n1,2,U1,\n2,3,U1,90\n3,4,U1,\n",
+            // Bad rows: skipped in lenient mode, the error otherwise, after the same samples.
+            "time_s,rate_dph,position\n0,1,U1\n1,2,U1\n2,x,U1\n3,4,U1\n3,5,U1\n2.5,5,U1\n4,6,U3\n5,7,U1\n6,8,U1\n",
+        ];
+        for text in texts {
+            for lenient in [false, true] {
+                let options = LogOptions {
+                    lenient,
+                    ..LogOptions::default()
+                };
+                let one_by_one = read_all(text, &options);
+                let (samples, runs, error) = read_runs(text, &options);
+                match one_by_one {
+                    Ok((expected, _)) => {
+                        assert_eq!(samples, expected, "{text:?}");
+                        assert_eq!(error, None);
+                        assert!(runs < expected.len(), "rows are taken in runs: {text:?}");
+                    }
+                    Err(e) => {
+                        assert_eq!(error, Some(e.to_string()), "{text:?}");
+                        assert_eq!(samples.len(), 2, "{text:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -103,6 +103,24 @@ impl Row {
         }
     }
 
+    /// Whether the row's sample may follow one at `position` in a
+    /// [`SampleRun`](gyrocompass_pipeline::source::SampleRun): the same label, no run
+    /// identifier, no table angles, no tilt reading.
+    #[inline]
+    pub fn continues(&self, position: Option<usize>) -> bool {
+        self.position == position.map_or(u32::MAX, |p| p as u32)
+            && self.run_kind == 0
+            && self.tilt_kind == 0
+            && self.table_azimuth_deg.is_nan()
+            && self.table_elevation_deg.is_nan()
+    }
+
+    /// The temperature, NaN without one (NaN is never a row's reading).
+    #[inline]
+    pub fn temperature_or_nan(&self) -> f64 {
+        self.temperature_c
+    }
+
     /// Whether the row has no run identifier (its sample needs nothing from the consumer but
     /// the time-order check).
     #[inline]

@@ -6,7 +6,7 @@
 
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::error::InputError;
-use crate::source::Sample;
+use crate::source::{Sample, SampleRun};
 
 /// The label segmenter.
 #[derive(Debug)]
@@ -66,6 +66,26 @@ impl Segmenter for LabelSegmenter {
             }
         }
         Ok(())
+    }
+
+    fn extend(&mut self, run: &SampleRun, from: usize, to: usize) -> usize {
+        match self.current.as_mut() {
+            // Rows of an empty label: each counted outside and ending no dwell (none is open).
+            None if run.head.position.is_none() => {
+                self.outside += (to - from) as u64;
+                to - from
+            }
+            None => 0,
+            Some(dwell) => {
+                // Same label: up to the first gap that splits.
+                let taken = run.times_s[from - 1..to]
+                    .windows(2)
+                    .take_while(|w| w[1] - w[0] <= self.split_gap_s)
+                    .count();
+                dwell.extend(run, from, from + taken);
+                taken
+            }
+        }
     }
 
     fn finish(&mut self, out: &mut Vec<FoundDwell>) -> Result<(), InputError> {

@@ -11,7 +11,7 @@ pub mod label;
 pub mod table;
 
 use crate::error::InputError;
-use crate::source::Sample;
+use crate::source::{Sample, SampleRun};
 use inferred::InferredEvidence;
 
 /// How a dwell was found.
@@ -135,6 +135,23 @@ impl RawDwell {
         }
     }
 
+    /// Appends samples `from..to` of a run (none of them has a tilt reading), as
+    /// [`RawDwell::push`] of each would.
+    pub fn extend(&mut self, run: &SampleRun, from: usize, to: usize) {
+        if self.times_s.is_empty() {
+            self.run = run.head.run;
+        }
+        self.times_s.extend_from_slice(&run.times_s[from..to]);
+        self.rates_dph.extend_from_slice(&run.rates_dph[from..to]);
+        self.lines.extend_from_slice(&run.lines[from..to]);
+        if !run.temperatures_c.is_empty() {
+            for t in run.temperatures_c[from..to].iter().filter(|t| !t.is_nan()) {
+                self.temperature_sum_c += t;
+                self.temperature_count += 1;
+            }
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.times_s.len()
@@ -170,6 +187,14 @@ impl FoundDwell {
 pub trait Segmenter {
     /// Feeds one sample; returns the dwells that this sample completed (usually none).
     fn push(&mut self, sample: &Sample, out: &mut Vec<FoundDwell>) -> Result<(), InputError>;
+    /// Takes samples `from..to` of `run` right after sample `from − 1` of it was pushed, as far
+    /// as they continue what that sample started without ending a dwell, and returns how many
+    /// it took: their pushes would have changed nothing but the dwell's samples and counts. The
+    /// caller pushes the next one ([`Segmenter::push`]). By default none is taken.
+    fn extend(&mut self, run: &SampleRun, from: usize, to: usize) -> usize {
+        let _ = (run, from, to);
+        0
+    }
     /// Ends the stream (end of a file or of a series) and returns what is left.
     fn finish(&mut self, out: &mut Vec<FoundDwell>) -> Result<(), InputError>;
     /// Rows that belonged to no dwell (moves, settling, unsteady readings).
