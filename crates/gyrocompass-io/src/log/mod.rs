@@ -341,6 +341,13 @@ impl LogReader {
         let mut last_s = head.time_s;
         let first_line = self.batch.first_line;
         let items = &self.batch.items[self.next..];
+        // Room for the rest of the block, so that no push below grows a vector.
+        run.times_s.reserve(items.len());
+        run.rates_dph.reserve(items.len());
+        run.lines.reserve(items.len());
+        if temperatures {
+            run.temperatures_c.reserve(items.len());
+        }
         let mut taken = 0;
         for item in items {
             match item {
