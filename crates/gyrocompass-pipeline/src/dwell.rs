@@ -231,11 +231,25 @@ pub fn reduce_dwell(
     options: &DwellOptions,
     path: &str,
 ) -> Result<DwellReport, InputError> {
+    reduce_found(&found, cyclogram, options, path)
+}
+
+/// [`reduce_dwell`] of a dwell the caller keeps (its buffers can then hold the next dwell).
+///
+/// # Errors
+/// As [`reduce_dwell`].
+pub fn reduce_found(
+    found: &FoundDwell,
+    cyclogram: &Cyclogram,
+    options: &DwellOptions,
+    path: &str,
+) -> Result<DwellReport, InputError> {
     let FoundDwell {
         dwell,
         mode,
         evidence,
     } = found;
+    let (mode, evidence) = (*mode, evidence.clone());
     let label = cyclogram.labels()[dwell.position].clone();
     let spec = &cyclogram.positions()[dwell.position];
     let times = &dwell.times_s;

@@ -9,7 +9,11 @@
 //! chosen from the source's columns, and lenient mode turns rejected dwells into warnings.
 //!
 //! The hot path ([`Session::push`]) allocates nothing per sample: events go into the caller's
-//! vector, which is touched only when a dwell ends.
+//! vector, which is touched only when a dwell ends. A source that delivers its samples in runs
+//! ([`SampleRun`]: the rows of one label between two label changes) goes through
+//! [`Session::push_run`]: each run's first sample and any sample that may start a series or end
+//! a dwell are pushed one at a time, the rest are appended to the open dwell as slices
+//! ([`Segmenter::extend`]): the same events, errors and report.
 
 use std::fmt;
 
@@ -24,7 +28,7 @@ use crate::cycle::{
     PaperRoles,
 };
 use crate::cyclogram::Cyclogram;
-use crate::dwell::{reduce_dwell, DwellOptions, DwellReport};
+use crate::dwell::{reduce_found, DwellOptions, DwellReport};
 use crate::error::{InputError, InputErrorKind};
 pub use crate::estimator::CycleEstimator;
 use crate::pipeline::{
@@ -613,7 +617,11 @@ impl<'a> Session<'a> {
         for f in self.found.drain(..) {
             let n = f.dwell.len() as u64;
             self.parts.dwells_found += 1;
-            match reduce_dwell(f, &self.options.cyclogram, &self.options.dwell, &open.name) {
+            let reduced =
+                reduce_found(&f, &self.options.cyclogram, &self.options.dwell, &open.name);
+            // The segmenter may fill the buffers again (no fresh pages for every dwell).
+            open.segmenter.recycle(f.dwell);
+            match reduced {
                 Ok(d) => {
                     let report = &mut open.report;
                     report.rows_in_dwells += d.n as u64;

@@ -16,6 +16,8 @@ pub struct LabelSegmenter {
     split_gap_s: f64,
     /// Length of the last dwell: room reserved for the next (dwells of a cyclogram are alike).
     capacity: usize,
+    /// A reduced dwell given back ([`Segmenter::recycle`]): its buffers hold the next one.
+    spare: Option<RawDwell>,
 }
 
 impl LabelSegmenter {
@@ -27,6 +29,7 @@ impl LabelSegmenter {
             outside: 0,
             split_gap_s,
             capacity: 0,
+            spare: None,
         }
     }
 
@@ -59,10 +62,15 @@ impl Segmenter for LabelSegmenter {
                 if split {
                     self.close(out);
                 }
-                let capacity = self.capacity;
-                self.current
-                    .get_or_insert_with(|| RawDwell::with_capacity(p, capacity))
-                    .push(sample);
+                if self.current.is_none() {
+                    self.current = Some(match self.spare.take() {
+                        Some(spare) => spare.reused(p, self.capacity),
+                        None => RawDwell::with_capacity(p, self.capacity),
+                    });
+                }
+                if let Some(dwell) = self.current.as_mut() {
+                    dwell.push(sample);
+                }
             }
         }
         Ok(())
@@ -86,6 +94,10 @@ impl Segmenter for LabelSegmenter {
                 taken
             }
         }
+    }
+
+    fn recycle(&mut self, dwell: RawDwell) {
+        self.spare = Some(dwell);
     }
 
     fn finish(&mut self, out: &mut Vec<FoundDwell>) -> Result<(), InputError> {

@@ -117,6 +117,24 @@ impl RawDwell {
         }
     }
 
+    /// This dwell's buffers emptied for a new dwell at `position` with room for `capacity`
+    /// samples.
+    pub fn reused(mut self, position: usize, capacity: usize) -> Self {
+        for v in [&mut self.times_s, &mut self.rates_dph] {
+            v.clear();
+            v.reserve(capacity);
+        }
+        self.lines.clear();
+        self.lines.reserve(capacity);
+        Self {
+            position,
+            times_s: self.times_s,
+            rates_dph: self.rates_dph,
+            lines: self.lines,
+            ..Self::default()
+        }
+    }
+
     /// Adds a sample.
     #[inline]
     pub fn push(&mut self, s: &Sample) {
@@ -194,6 +212,11 @@ pub trait Segmenter {
     fn extend(&mut self, run: &SampleRun, from: usize, to: usize) -> usize {
         let _ = (run, from, to);
         0
+    }
+    /// Takes back a dwell it found, once reduced, to hold a later one in its buffers; by
+    /// default it is dropped.
+    fn recycle(&mut self, dwell: RawDwell) {
+        drop(dwell);
     }
     /// Ends the stream (end of a file or of a series) and returns what is left.
     fn finish(&mut self, out: &mut Vec<FoundDwell>) -> Result<(), InputError>;
