@@ -112,7 +112,7 @@ pub fn reduce_on_grid(
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
-    reduce_slots(samples, |k| slot(k), reduction, window)
+    reduce_slots(samples, slot, reduction, window)
 }
 
 /// [`reduce_on_grid`] for any slot function: [`reduce`]'s identity is inlined, with no call
