@@ -147,6 +147,46 @@ mod tests {
     }
 
     #[test]
+    fn a_recycled_dwell_holds_the_next_as_a_fresh_one_would() {
+        let labels = [
+            Some(0),
+            Some(0),
+            Some(0),
+            None,
+            Some(1),
+            Some(1),
+            None,
+            Some(0),
+        ];
+        let run = |recycle: bool| {
+            let mut seg = LabelSegmenter::new(30.0);
+            let mut got = Vec::new();
+            for (i, p) in labels.into_iter().enumerate() {
+                let mut s = sample(i as f64, p);
+                s.temperature_c = Some(i as f64);
+                s.run = Some(i / 4);
+                let mut out = Vec::new();
+                seg.push(&s, &mut out).unwrap();
+                for f in out {
+                    if recycle {
+                        seg.recycle(f.dwell.clone());
+                    }
+                    got.push(f.dwell);
+                }
+            }
+            let mut out = Vec::new();
+            seg.finish(&mut out).unwrap();
+            got.extend(out.into_iter().map(|f| f.dwell));
+            got
+        };
+        let fresh = run(false);
+        assert_eq!(fresh.len(), 3);
+        assert_eq!(fresh[1].temperature_sum_c, 9.0);
+        assert_eq!(fresh[1].run, Some(1));
+        assert_eq!(run(true), fresh);
+    }
+
+    #[test]
     fn a_long_gap_splits_a_label_run() {
         let mut seg = LabelSegmenter::new(30.0);
         let mut out = Vec::new();
