@@ -6,7 +6,7 @@
 
 use super::{FoundDwell, RawDwell, SegmentationMode, Segmenter};
 use crate::error::InputError;
-use crate::source::Sample;
+use crate::source::{Sample, SampleRun};
 
 /// The label segmenter.
 #[derive(Debug)]
@@ -16,6 +16,8 @@ pub struct LabelSegmenter {
     split_gap_s: f64,
     /// Length of the last dwell: room reserved for the next (dwells of a cyclogram are alike).
     capacity: usize,
+    /// A reduced dwell given back ([`Segmenter::recycle`]): its buffers hold the next one.
+    spare: Option<RawDwell>,
 }
 
 impl LabelSegmenter {
@@ -27,6 +29,7 @@ impl LabelSegmenter {
             outside: 0,
             split_gap_s,
             capacity: 0,
+            spare: None,
         }
     }
 
@@ -59,13 +62,42 @@ impl Segmenter for LabelSegmenter {
                 if split {
                     self.close(out);
                 }
-                let capacity = self.capacity;
-                self.current
-                    .get_or_insert_with(|| RawDwell::with_capacity(p, capacity))
-                    .push(sample);
+                if self.current.is_none() {
+                    self.current = Some(match self.spare.take() {
+                        Some(spare) => spare.reused(p, self.capacity),
+                        None => RawDwell::with_capacity(p, self.capacity),
+                    });
+                }
+                if let Some(dwell) = self.current.as_mut() {
+                    dwell.push(sample);
+                }
             }
         }
         Ok(())
+    }
+
+    fn extend(&mut self, run: &SampleRun, from: usize, to: usize) -> usize {
+        match self.current.as_mut() {
+            // Rows of an empty label: each counted outside and ending no dwell (none is open).
+            None if run.head.position.is_none() => {
+                self.outside += (to - from) as u64;
+                to - from
+            }
+            None => 0,
+            Some(dwell) => {
+                // Same label: up to the first gap that splits.
+                let taken = run.times_s[from - 1..to]
+                    .windows(2)
+                    .take_while(|w| w[1] - w[0] <= self.split_gap_s)
+                    .count();
+                dwell.extend(run, from, from + taken);
+                taken
+            }
+        }
+    }
+
+    fn recycle(&mut self, dwell: RawDwell) {
+        self.spare = Some(dwell);
     }
 
     fn finish(&mut self, out: &mut Vec<FoundDwell>) -> Result<(), InputError> {
@@ -112,6 +144,46 @@ mod tests {
         assert_eq!(got, [(0, 2), (1, 2), (0, 1)]);
         assert_eq!(seg.rows_outside_dwells(), 2);
         assert_eq!(out[0].dwell.temperature_count, 2);
+    }
+
+    #[test]
+    fn a_recycled_dwell_holds_the_next_as_a_fresh_one_would() {
+        let labels = [
+            Some(0),
+            Some(0),
+            Some(0),
+            None,
+            Some(1),
+            Some(1),
+            None,
+            Some(0),
+        ];
+        let run = |recycle: bool| {
+            let mut seg = LabelSegmenter::new(30.0);
+            let mut got = Vec::new();
+            for (i, p) in labels.into_iter().enumerate() {
+                let mut s = sample(i as f64, p);
+                s.temperature_c = Some(i as f64);
+                s.run = Some(i / 4);
+                let mut out = Vec::new();
+                seg.push(&s, &mut out).unwrap();
+                for f in out {
+                    if recycle {
+                        seg.recycle(f.dwell.clone());
+                    }
+                    got.push(f.dwell);
+                }
+            }
+            let mut out = Vec::new();
+            seg.finish(&mut out).unwrap();
+            got.extend(out.into_iter().map(|f| f.dwell));
+            got
+        };
+        let fresh = run(false);
+        assert_eq!(fresh.len(), 3);
+        assert_eq!(fresh[1].temperature_sum_c, 9.0);
+        assert_eq!(fresh[1].run, Some(1));
+        assert_eq!(run(true), fresh);
     }
 
     #[test]
