@@ -177,8 +177,13 @@ pub fn outlier_warning(
     scratch: &mut [f64],
 ) -> Option<String> {
     let median = stats::median(scratch)?;
+    let mut max_dev = 0.0_f64;
     for (d, &x) in scratch.iter_mut().zip(rates) {
         *d = (x - median).abs();
+        max_dev = max_dev.max(*d);
+    }
+    if no_outlier_without_the_mad(scratch, max_dev) {
+        return None;
     }
     let sigma = stats::median(scratch)? * stats::MAD_TO_SIGMA;
     let limit = (OUTLIER_ROBUST_SIGMAS * sigma).max(OUTLIER_FLOOR_DPH);
@@ -204,6 +209,20 @@ pub fn outlier_warning(
         lines.get(i).copied().unwrap_or(0),
         Num(rates[i]),
     ))
+}
+
+/// Whether the deviations `devs` (largest `max_dev`) hold no outlier, decided without their
+/// median where that is cheap: none when the largest is within the floor, or when more than
+/// half the deviations reach the largest one's share of the limit, t = max_dev / (10 · 1.4826)
+/// (then both middle values, hence the MAD, are ≥ t, and the limit ≥ max_dev; the factor
+/// 1 + 10⁻⁹ covers the rounding of the limit's two products). Otherwise `false`, and the caller
+/// takes the MAD (a Monte Carlo dwell saves one selection of its two: 7 % of a cycle).
+fn no_outlier_without_the_mad(devs: &[f64], max_dev: f64) -> bool {
+    if max_dev <= OUTLIER_FLOOR_DPH {
+        return true;
+    }
+    let share = max_dev / (OUTLIER_ROBUST_SIGMAS * stats::MAD_TO_SIGMA) * (1.0 + 1e-9);
+    devs.iter().filter(|&&d| d >= share).count() > devs.len() / 2
 }
 
 /// `x` to 4 decimals when that is short, for a message.
@@ -467,6 +486,66 @@ fn few_values_upper_median(values: impl Iterator<Item = f64>) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::segment::RawDwell;
+
+    /// The outlier scan with the MAD always taken: what the shortcut must reproduce.
+    fn outliers_with_the_mad(rates: &[f64]) -> Option<(usize, usize)> {
+        let mut s = rates.to_vec();
+        let median = stats::median(&mut s)?;
+        let mut devs: Vec<f64> = rates.iter().map(|x| (x - median).abs()).collect();
+        let sigma = stats::median(&mut devs)? * stats::MAD_TO_SIGMA;
+        let limit = (OUTLIER_ROBUST_SIGMAS * sigma).max(OUTLIER_FLOOR_DPH);
+        let beyond: Vec<usize> = (0..rates.len())
+            .filter(|&i| (rates[i] - median).abs() > limit)
+            .collect();
+        let worst = beyond.iter().copied().max_by(|&a, &b| {
+            let (da, db) = ((rates[a] - median).abs(), (rates[b] - median).abs());
+            da.total_cmp(&db).then(b.cmp(&a))
+        })?;
+        Some((beyond.len(), worst))
+    }
+
+    proptest::proptest! {
+        /// The scan's shortcut (no MAD when the deviations decide) gives the full scan's answer:
+        /// a ripple of any size, gaussian-ish noise, and outliers from just inside to far beyond
+        /// the limit, with ties (repeated values) and even and odd lengths.
+        #[test]
+        fn the_outlier_scan_without_the_mad_is_the_full_scan(
+            n in 1usize..200,
+            ripple in 0.0f64..400.0,
+            noise in 0.0f64..30.0,
+            outliers in proptest::collection::vec((0usize..200, -3000.0f64..3000.0), 0..4),
+            quantum in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.01f64..5.0],
+            seed in 0u64..1000,
+        ) {
+            let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let mut uniform = || {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let mut rates: Vec<f64> = (0..n)
+                .map(|i| {
+                    let x = 100.0 + if i % 2 == 0 { ripple } else { -ripple } + noise * uniform();
+                    if quantum > 0.0 { (x / quantum).round() * quantum } else { x }
+                })
+                .collect();
+            for (i, v) in outliers {
+                if i < n {
+                    rates[i] += v;
+                }
+            }
+            let lines: Vec<u64> = (2..).take(n).collect();
+            let mut scratch = rates.clone();
+            let got = outlier_warning("U1", &rates, &lines, &mut scratch);
+            let want = outliers_with_the_mad(&rates);
+            proptest::prop_assert_eq!(got.is_some(), want.is_some(), "{:?} against {:?}", got, want);
+            if let (Some(text), Some((count, worst))) = (got, want) {
+                let expected_count = format!("{count} sample(s) beyond");
+                let expected_line = format!("the worst: line {}", lines[worst]);
+                proptest::prop_assert!(text.contains(&expected_count), "{}", text);
+                proptest::prop_assert!(text.contains(&expected_line), "{}", text);
+            }
+        }
+    }
 
     #[test]
     fn few_values_median_is_the_upper_median() {
