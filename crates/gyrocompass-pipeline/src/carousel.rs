@@ -826,17 +826,21 @@ pub(crate) fn estimate_group(
         )
     };
     // Per-revolution azimuths and amplitudes with a model, for the batch-means σ.
-    let per_revolution = |model: BiasModel| -> (Vec<f64>, Vec<f64>) {
+    let per_revolution = |model: BiasModel| -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let options = LsqOptions {
             bias_model: revolution_model(model),
             k_ratio: 1.0,
         };
-        group
+        let solved: Vec<CarouselSolution> = group
             .revs
             .iter()
             .filter_map(|r| carousel::solve(r, &[], &options).ok())
-            .map(|s| (s.azimuth_rad, s.amplitude_dph))
-            .unzip()
+            .collect();
+        (
+            solved.iter().map(|s| s.azimuth_rad).collect(),
+            solved.iter().map(|s| s.amplitude_dph).collect(),
+            solved.iter().map(|s| s.bias_dph).collect(),
+        )
     };
     let head_model = match e.estimator {
         Estimator::Lsq(m) => m,
@@ -866,18 +870,22 @@ pub(crate) fn estimate_group(
         Err(_) => None,
     };
     let batch = |model: BiasModel| {
-        let (az, amp) = per_revolution(model);
+        let (az, amp, bias) = per_revolution(model);
         (
             batch_means_sigma_rad(&az),
             batch_means_sigma(&amp),
             az.into_iter().map(rad_to_deg).collect::<Vec<_>>(),
+            bias,
         )
     };
     let lsq_report = lsq.as_ref().map(|s| {
-        let (az_batch, _, _) = batch(e.bias_model);
+        let (az_batch, _, _, _) = batch(e.bias_model);
         lsq_report(s, az_batch)
     });
-    let (az_batch, amp_batch, rev_az) = batch(head_model);
+    let (az_batch, amp_batch, rev_az, rev_bias) = batch(head_model);
+    let revolution_s = cyclogram
+        .rotation()
+        .map_or(0.0, |r| 360.0 / r.rate_dps.abs());
     let sigma_source = if az_batch.is_some() {
         CarouselSigmaSource::BatchMeans
     } else {
@@ -897,10 +905,18 @@ pub(crate) fn estimate_group(
                 latitude_deg: uncorrected.map(rad_to_deg),
                 latitude_corrected_deg: e.k_ratio.and(h.latitude_rad).map(rad_to_deg),
                 latitude_sigma_deg: match (az_batch, amp_batch) {
-                    (Some(_), Some(amp_sigma)) => {
-                        latitude_sigma_batch_rad(h, amp_sigma, &group.dwells, cyclogram, kappa)
-                            .or(h.latitude_sigma_rad)
-                    }
+                    (Some(_), Some(amp_sigma)) => latitude_sigma_batch_rad(
+                        h,
+                        amp_sigma,
+                        &group.dwells,
+                        cyclogram,
+                        kappa,
+                        &BiasWander {
+                            revolution_biases_dph: &rev_bias,
+                            revolution_s,
+                        },
+                    )
+                    .or(h.latitude_sigma_rad),
                     _ => h.latitude_sigma_rad,
                 }
                 .map(rad_to_deg),
@@ -1075,18 +1091,54 @@ pub(crate) fn estimate_group(
     }
 }
 
+/// The bias's wander seen by a group's turns: each revolution's fitted bias, and a revolution's
+/// time.
+struct BiasWander<'a> {
+    revolution_biases_dph: &'a [f64],
+    revolution_s: f64,
+}
+
+impl BiasWander<'_> {
+    /// The variance (°/h²) of the difference of two adjacent means of `dwell_s` each, as the
+    /// revolutions' biases show it: twice their Allan variance at τ = m revolutions, m the
+    /// whole number of revolutions nearest `dwell_s` (block means of m consecutive revolution
+    /// biases, their adjacent differences). This is what separates the UP and DN means of a
+    /// slowly wandering bias (a Gauss–Markov term of 20 min, flicker), which each dwell's own
+    /// batch-means σ cannot see. `None` with fewer than two blocks.
+    fn pair_difference_var_dph2(&self, dwell_s: f64) -> Option<f64> {
+        if !(self.revolution_s > 0.0 && dwell_s > 0.0) {
+            return None;
+        }
+        let m = ((dwell_s / self.revolution_s).round() as usize).max(1);
+        let means: Vec<f64> = self
+            .revolution_biases_dph
+            .chunks_exact(m)
+            .map(|c| c.iter().sum::<f64>() / m as f64)
+            .collect();
+        if means.len() < 2 {
+            return None;
+        }
+        let sum: f64 = means.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
+        let avar = sum / (2.0 * (means.len() - 1) as f64);
+        let var = 2.0 * avar;
+        var.is_finite().then_some(var)
+    }
+}
+
 /// 1σ of the latitude when the azimuth's σ comes from batch means: the horizontal amplitude's
 /// σ from the scatter of the per-revolution amplitudes (`amplitude_sigma_dph`), and g_z's from
 /// the vertical dwells' own σ (`value_sigma_dph`, the reduction's batch means) through the
-/// least squares of (b_v, g_z) on those dwells; φ = atan2(g_z, |g_h|) propagated to first
-/// order. `None` without two vertical dwells of different sign that state their σ (then the
-/// residuals' σ stands).
+/// least squares of (b_v, g_z) on those dwells, or, when larger, from the bias's wander between
+/// the dwells as the revolutions show it ([`BiasWander`]: κ² · var(ȳ_UP − ȳ_DN) / Δd_z²);
+/// φ = atan2(g_z, |g_h|) propagated to first order. `None` without two vertical dwells of
+/// different sign that state their σ (then the residuals' σ stands).
 fn latitude_sigma_batch_rad(
     head: &CarouselSolution,
     amplitude_sigma_dph: f64,
     dwells: &[DwellReport],
     cyclogram: &Cyclogram,
     kappa: f64,
+    wander: &BiasWander<'_>,
 ) -> Option<f64> {
     if !head.has_vertical {
         return None;
@@ -1094,6 +1146,8 @@ fn latitude_sigma_batch_rad(
     // Normal equations of rows [1, d_z/κ] with weights 1/σ².
     let (mut n00, mut n01, mut n11) = (0.0, 0.0, 0.0);
     let (mut up, mut down) = (false, false);
+    let mut dz_range = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut vertical_s = Vec::new();
     for d in dwells {
         let position = &cyclogram.positions()[d.position];
         if !is_vertical_deg(position.elevation_deg) {
@@ -1108,12 +1162,19 @@ fn latitude_sigma_batch_rad(
         n11 += w * h1 * h1;
         up |= dz > 0.0;
         down |= dz < 0.0;
+        dz_range = (dz_range.0.min(dz), dz_range.1.max(dz));
+        vertical_s.push(d.end_s - d.start_s);
     }
     let det = n00 * n11 - n01 * n01;
     if !(up && down && det > 0.0) {
         return None;
     }
-    let var_gz = n00 / det;
+    let dwell_s = vertical_s.iter().sum::<f64>() / vertical_s.len() as f64;
+    let dz_span = dz_range.1 - dz_range.0;
+    let var_gz_wander = wander
+        .pair_difference_var_dph2(dwell_s)
+        .map_or(0.0, |v| kappa * kappa * v / (dz_span * dz_span));
+    let var_gz = (n00 / det).max(var_gz_wander);
     let [gx, gy, gz] = head.g_dph;
     let gh = gx.hypot(gy);
     let g2 = gh * gh + gz * gz;
@@ -1162,6 +1223,50 @@ fn lsq_report(s: &CarouselSolution, azimuth_batch_rad: Option<f64>) -> LsqReport
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bias_wander_is_the_allan_variance_of_the_revolution_biases_worked_by_hand() {
+        let w = |b: &'static [f64]| BiasWander {
+            revolution_biases_dph: b,
+            revolution_s: 60.0,
+        };
+        // m = 2 (120 s dwells, 60 s turns): block means 0, 1, 2; differences 1, 1; AVAR =
+        // 2 / (2·2) = 0.5; the pair difference's variance 2·AVAR = 1.
+        let ramp = w(&[0.0, 0.0, 1.0, 1.0, 2.0, 2.0]);
+        assert_eq!(ramp.pair_difference_var_dph2(120.0), Some(1.0));
+        // m = 1: differences 0, 1, 0, 1, 0; AVAR = 2 / (2·5) = 0.2; variance 0.4.
+        assert!((ramp.pair_difference_var_dph2(60.0).unwrap() - 0.4).abs() < 1e-15);
+        // An alternation within each block averages out.
+        let alternating = w(&[0.0, 1.0, 0.0, 1.0, 0.0, 1.0]);
+        assert_eq!(alternating.pair_difference_var_dph2(120.0), Some(0.0));
+        // Fewer than two blocks, or no time: nothing to say.
+        assert_eq!(w(&[0.0, 1.0, 2.0]).pair_difference_var_dph2(120.0), None);
+        assert_eq!(ramp.pair_difference_var_dph2(0.0), None);
+    }
+
+    #[test]
+    fn bias_wander_of_white_revolution_biases_is_the_variance_of_a_mean_difference() {
+        use rand::{Rng, SeedableRng};
+        // White biases of σ = 0.3 °/h a turn: the difference of two means of m = 2 turns has
+        // variance 2σ²/m = 0.09. 20 000 turns give 9 999 differences of adjacent block means,
+        // neighbours correlated by −½ (var d² = 2σ_d⁴, neighbours' covariance ½σ_d⁴), so their
+        // mean square has a relative standard error of √(3/9 999) = 1.7 %; the tolerance is
+        // 2.3 of those.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        // Box–Muller: the workspace's rand_distr is not a dependency of this crate.
+        let biases: Vec<f64> = (0..20_000)
+            .map(|_| {
+                let (u, v): (f64, f64) = (rng.random(), rng.random());
+                0.3 * (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+            })
+            .collect();
+        let w = BiasWander {
+            revolution_biases_dph: &biases,
+            revolution_s: 60.0,
+        };
+        let var = w.pair_difference_var_dph2(120.0).unwrap();
+        assert!((var / 0.09 - 1.0).abs() < 0.04, "{var}");
+    }
 
     #[test]
     fn the_chi2_tail_is_the_published_quantile() {
