@@ -125,6 +125,12 @@ pub struct OptionsEcho {
     pub lenient: bool,
     /// Requested segmentation.
     pub segmentation: SegmentationChoice,
+    /// Whole turns per carousel group (`--revolutions`, else the cyclogram's); null for an
+    /// indexing cyclogram.
+    pub revolutions: Option<u32>,
+    /// Largest turn of one bin of the carousel's weighted solve (`--bin-deg`), degrees; null
+    /// unless the headline estimator bins a carousel's turns (GLS).
+    pub bin_deg: Option<f64>,
 }
 
 /// How many rejected-dwell messages are kept verbatim (the rest are counted by reason), like

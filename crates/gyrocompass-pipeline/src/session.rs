@@ -541,7 +541,7 @@ impl<'a> Session<'a> {
             r.rows_turning = self.carousel.as_ref().map(CarouselTracker::rows);
             parts.files.push(r);
         }
-        build_report(self.options, self.estimator_name(), parts)
+        build_report(self.options, self.estimator_name(), self.bin_deg(), parts)
     }
 
     /// Ends the session (closing a source still open) and gives the report.
@@ -552,7 +552,16 @@ impl<'a> Session<'a> {
         let mut events = Vec::new();
         self.end_source(SourceEnd::default(), &mut events)?;
         let estimator = self.estimator_name();
-        build_report(self.options, estimator, self.parts)
+        let bin_deg = self.bin_deg();
+        build_report(self.options, estimator, bin_deg, self.parts)
+    }
+
+    /// The bin width of a carousel's weighted solve, when the headline estimator bins the turns.
+    fn bin_deg(&self) -> Option<f64> {
+        self.carousel
+            .as_ref()
+            .and(self.headline.carousel_bins())
+            .map(|b| b.bin_deg)
     }
 
     fn series_source(&self, run: Option<usize>) -> String {
@@ -803,6 +812,7 @@ struct Parts {
 fn build_report(
     opts: &ProcessOptions,
     estimator: &'static str,
+    bin_deg: Option<f64>,
     parts: Parts,
 ) -> Result<ProcessReport, InputError> {
     if parts.cycles.is_empty() {
@@ -926,6 +936,8 @@ fn build_report(
             dwell_sigma_dph: e.dwell_sigma_dph,
             lenient: opts.log.lenient,
             segmentation: opts.segmentation,
+            revolutions: opts.cyclogram.rotation().map(|r| r.revolutions),
+            bin_deg,
         },
     };
     Ok(ProcessReport {

@@ -542,6 +542,10 @@ fn gls_warns_when_the_residuals_are_not_the_noise_models() {
             "json",
         ]);
         let v: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        // The echo says which bins and groups gave these numbers.
+        let options = &v["input"]["options"];
+        assert_eq!(options["bin_deg"].as_f64(), bin_deg.parse::<f64>().ok());
+        assert_eq!(options["revolutions"], 10);
         let cycles = v["cycles"].as_array().unwrap().clone();
         let n = cycles
             .iter()
