@@ -482,11 +482,7 @@ pub fn solve_group(
     let x = gls.unknowns(&values);
     let g = gls.g_of(&x);
     let c = &gls.covariance;
-    let fitted = &h * &x;
-    let residuals = DVector::from_iterator(
-        values.len(),
-        values.iter().zip(fitted.iter()).map(|(v, f)| v - f),
-    );
+    let residuals = DVector::from_column_slice(&values) - &h * &x;
     let chi2 = residuals.dot(&chol.solve(&residuals));
     let dof = values.len().saturating_sub(h.ncols());
     let amplitude_dph = g[0].hypot(g[1]);
