@@ -21,6 +21,7 @@
 //! The rule changes only where blocks end: the same lines are parsed the same way, with the same
 //! line numbers, samples and errors (tested against the file path on the example log).
 
+mod fast;
 mod parse;
 
 pub(crate) use parse::tilt_pair;
@@ -31,7 +32,7 @@ use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS, MAX_ABS_RATE_DPH};
-use parse::{Batch, Delivery, Item, RowParser, RunField};
+use parse::{Batch, Buffers, Delivery, Item, PlainRun, RowParser, RunField};
 
 use gyrocompass_core::units::RateUnit;
 
@@ -81,10 +82,15 @@ pub struct LogReader {
     skipped: SkipLog,
     rows: u64,
     batches: Receiver<Batch>,
-    recycle: SyncSender<Vec<Item>>,
+    recycle: SyncSender<Buffers>,
     time_column: usize,
     batch: Batch,
+    /// The cursor: the item, and within an [`Item::Plain`] run the row.
     next: usize,
+    sub: usize,
+    /// Whether the rows of the current plain run from the cursor on follow the last sample (one
+    /// of the run before them was accepted), so that they need no time-order check.
+    trusted: bool,
     finished: bool,
     /// Whether the time column is in seconds (no conversion).
     seconds: bool,
@@ -230,9 +236,10 @@ impl LogReader {
             labels,
             rate_factor,
             &header,
+            (options.time_unit != TimeUnit::S).then(|| options.time_unit.seconds()),
         );
         let (tx, rx) = sync_channel::<Batch>(BLOCKS_IN_FLIGHT);
-        let (recycle_tx, recycle_rx) = sync_channel::<Vec<Item>>(BLOCKS_IN_FLIGHT + 2);
+        let (recycle_tx, recycle_rx) = sync_channel::<Buffers>(BLOCKS_IN_FLIGHT + 2);
         let first_line = line_no + 1;
         std::thread::Builder::new()
             .name("log-reader".into())
@@ -264,6 +271,8 @@ impl LogReader {
             time_column,
             batch: Batch::default(),
             next: 0,
+            sub: 0,
+            trusted: false,
             finished: false,
             seconds: options.time_unit == TimeUnit::S,
         })
@@ -307,23 +316,36 @@ impl LogReader {
     /// The next valid sample, `Ok(None)` at the end.
     #[inline]
     pub fn next_sample(&mut self) -> Result<Option<Sample>, InputError> {
-        // The common row: parsed, in seconds, without a run, after the previous one in time.
-        // [`LogReader::accept`] would find nothing to say about it and give this sample.
-        if let Some(Item::Row(row)) = self.batch.items.get(self.next) {
-            if row.plain() && self.last_time_s.is_none_or(|p| row.time_s > p) && self.seconds {
+        match self.batch.items.get(self.next) {
+            // A plain row that follows the last sample (or one of its run that did).
+            Some(Item::Plain(run)) => {
+                let run = *run;
+                let time_s = self.batch.plain.times_s[run.start as usize + self.sub];
+                if self.trusted || self.last_time_s.is_none_or(|p| time_s > p) {
+                    return Ok(Some(self.take_plain(run)));
+                }
+            }
+            // A row in seconds, without a run, after the previous one in time:
+            // [`LogReader::accept`] would find nothing to say about it and give this sample.
+            Some(Item::Row(row))
+                if row.plain()
+                    && self.last_time_s.is_none_or(|p| row.time_s > p)
+                    && self.seconds =>
+            {
                 let sample = row.sample(self.batch.first_line + row.line, None);
                 self.next += 1;
                 self.rows += 1;
                 self.last_time_s = Some(sample.time_s);
                 return Ok(Some(sample));
             }
+            _ => {}
         }
         self.next_sample_slow()
     }
 
-    /// The next samples as a run ([`SampleRun`]), `Ok(false)` at the end: the next sample and
-    /// the parsed rows after it in the same block that continue it (same label, no run, table
-    /// angles or tilt, later in time, in seconds). The same samples, errors and skips as
+    /// The next samples as a run ([`SampleRun`]), `Ok(false)` at the end: the next sample and,
+    /// when it is a plain row of a batch ([`PlainRun`]), the rest of its run (same label, no run,
+    /// table angles or tilt, later in time). The same samples, errors and skips as
     /// [`LogReader::next_sample`], in the same order.
     ///
     /// # Errors
@@ -335,39 +357,60 @@ impl LogReader {
         };
         let temperatures = self.layout.has_temperature;
         run.start(head, temperatures);
-        if head.run.is_some() || !self.seconds {
-            return Ok(true);
-        }
-        let mut last_s = head.time_s;
-        let first_line = self.batch.first_line;
-        let items = &self.batch.items[self.next..];
-        // Room for the rest of the block, so that no push below grows a vector.
-        run.times_s.reserve(items.len());
-        run.rates_dph.reserve(items.len());
-        run.lines.reserve(items.len());
-        if temperatures {
-            run.temperatures_c.reserve(items.len());
-        }
-        let mut taken = 0;
-        for item in items {
-            match item {
-                Item::Row(row) if row.continues(head.position) && row.time_s > last_s => {
-                    run.times_s.push(row.time_s);
-                    run.rates_dph.push(row.rate_dph);
-                    run.lines.push(first_line + row.line);
-                    if temperatures {
-                        run.temperatures_c.push(row.temperature_or_nan());
-                    }
-                    last_s = row.time_s;
-                    taken += 1;
-                }
-                _ => break,
+        // The head was a plain row with more of its run after it: they all follow it.
+        if let (true, Some(Item::Plain(plain_run))) =
+            (self.trusted, self.batch.items.get(self.next))
+        {
+            let from = plain_run.start as usize + self.sub;
+            let to = (plain_run.start + plain_run.len) as usize;
+            let plain = &self.batch.plain;
+            run.times_s.extend_from_slice(&plain.times_s[from..to]);
+            run.rates_dph.extend_from_slice(&plain.rates_dph[from..to]);
+            let first_line = self.batch.first_line;
+            run.lines.extend(
+                plain.lines[from..to]
+                    .iter()
+                    .map(|&l| first_line + u64::from(l)),
+            );
+            if temperatures {
+                run.temperatures_c
+                    .extend_from_slice(&plain.temperatures_c[from..to]);
             }
+            self.rows += (to - from) as u64;
+            self.last_time_s = Some(plain.times_s[to - 1]);
+            self.next += 1;
+            self.sub = 0;
+            self.trusted = false;
         }
-        self.next += taken;
-        self.rows += taken as u64;
-        self.last_time_s = Some(last_s);
         Ok(true)
+    }
+
+    /// The plain row at the cursor as a sample, accepted (its time follows the last sample's).
+    #[inline]
+    fn take_plain(&mut self, run: PlainRun) -> Sample {
+        let i = run.start as usize + self.sub;
+        let plain = &self.batch.plain;
+        let sample = Sample {
+            line: self.batch.first_line + u64::from(plain.lines[i]),
+            time_s: plain.times_s[i],
+            rate_dph: plain.rates_dph[i],
+            position: run.position(),
+            table_azimuth_deg: None,
+            table_elevation_deg: None,
+            run: None,
+            temperature_c: plain.temperatures_c.get(i).copied().filter(|t| !t.is_nan()),
+            tilt: None,
+        };
+        self.rows += 1;
+        self.last_time_s = Some(sample.time_s);
+        self.sub += 1;
+        // The rest of the run follows this sample.
+        self.trusted = self.sub < run.len as usize;
+        if !self.trusted {
+            self.next += 1;
+            self.sub = 0;
+        }
+        sample
     }
 
     fn next_sample_slow(&mut self) -> Result<Option<Sample>, InputError> {
@@ -385,12 +428,17 @@ impl LogReader {
                 }
                 match self.batches.recv() {
                     Ok(b) => {
-                        // The producer clears the buffer when it fills it again: dropping
+                        // The producer clears the buffers when it fills them again: dropping
                         // the items visits each, which is the parsing threads' time, not ours.
-                        let used = std::mem::replace(&mut self.batch, b).items;
-                        // A full return channel just drops the buffer.
-                        let _ = self.recycle.try_send(used);
+                        let used = std::mem::replace(&mut self.batch, b);
+                        // A full return channel just drops the buffers.
+                        let _ = self.recycle.try_send(Buffers {
+                            items: used.items,
+                            plain: used.plain,
+                        });
                         self.next = 0;
+                        self.sub = 0;
+                        self.trusted = false;
                     }
                     Err(_) => {
                         self.finished = true;
@@ -406,14 +454,40 @@ impl LogReader {
             }
             // Rows are Copy: read in place; only the rare bad row is moved out.
             let index = self.next;
-            self.next += 1;
-            self.rows += 1;
             let result = match &self.batch.items[index] {
+                Item::Plain(run) => {
+                    let run = *run;
+                    let i = run.start as usize + self.sub;
+                    let time_s = self.batch.plain.times_s[i];
+                    match self.order_error(time_s) {
+                        None => Ok(self.take_plain(run)),
+                        Some(kind) => {
+                            // Refused: the next row of the run is checked in turn.
+                            let line = self.batch.first_line + u64::from(self.batch.plain.lines[i]);
+                            self.rows += 1;
+                            self.sub += 1;
+                            if self.sub == run.len as usize {
+                                self.next += 1;
+                                self.sub = 0;
+                            }
+                            Err(InputError::at(
+                                &self.path,
+                                line,
+                                Some(self.time_column + 1),
+                                kind,
+                            ))
+                        }
+                    }
+                }
                 Item::Row(row) => {
                     let row = *row;
+                    self.next += 1;
+                    self.rows += 1;
                     self.accept(row)
                 }
                 Item::Bad(_) => {
+                    self.next += 1;
+                    self.rows += 1;
                     match std::mem::replace(&mut self.batch.items[index], Item::Taken) {
                         Item::Bad(bad) => Err(InputError::at(
                             &self.path,
@@ -424,7 +498,11 @@ impl LogReader {
                         _ => continue,
                     }
                 }
-                Item::Taken => continue,
+                Item::Taken => {
+                    self.next += 1;
+                    self.rows += 1;
+                    continue;
+                }
             };
             match result {
                 Ok(sample) => {
@@ -437,31 +515,31 @@ impl LogReader {
         }
     }
 
+    /// Why a sample at `time_s` may not follow the last one (a duplicate or earlier time).
+    fn order_error(&self, time_s: f64) -> Option<InputErrorKind> {
+        let previous_s = self.last_time_s?;
+        if time_s == previous_s {
+            Some(InputErrorKind::DuplicateTime { time_s })
+        } else if time_s < previous_s {
+            Some(InputErrorKind::TimeNotIncreasing { time_s, previous_s })
+        } else {
+            None
+        }
+    }
+
     /// Checks the order of time and resolves the run identifier of a parsed row.
     fn accept(&mut self, mut row: parse::Row) -> Result<Sample, InputError> {
         row.line += self.batch.first_line;
         if self.options.time_unit != TimeUnit::S {
             row.time_s *= self.options.time_unit.seconds();
         }
-        if let Some(previous_s) = self.last_time_s {
-            let kind = if row.time_s == previous_s {
-                Some(InputErrorKind::DuplicateTime { time_s: row.time_s })
-            } else if row.time_s < previous_s {
-                Some(InputErrorKind::TimeNotIncreasing {
-                    time_s: row.time_s,
-                    previous_s,
-                })
-            } else {
-                None
-            };
-            if let Some(kind) = kind {
-                return Err(InputError::at(
-                    &self.path,
-                    row.line,
-                    Some(self.time_column + 1),
-                    kind,
-                ));
-            }
+        if let Some(kind) = self.order_error(row.time_s) {
+            return Err(InputError::at(
+                &self.path,
+                row.line,
+                Some(self.time_column + 1),
+                kind,
+            ));
         }
         let run = match row.run() {
             None => None,

@@ -103,22 +103,20 @@ impl Row {
         }
     }
 
-    /// Whether the row's sample may follow one at `position` in a
-    /// [`SampleRun`](gyrocompass_pipeline::source::SampleRun): the same label, no run
-    /// identifier, no table angles, no tilt reading.
-    #[inline]
-    pub fn continues(&self, position: Option<usize>) -> bool {
-        self.position == position.map_or(u32::MAX, |p| p as u32)
-            && self.run_kind == 0
-            && self.tilt_kind == 0
-            && self.table_azimuth_deg.is_nan()
-            && self.table_elevation_deg.is_nan()
-    }
-
     /// The temperature, NaN without one (NaN is never a row's reading).
     #[inline]
     pub fn temperature_or_nan(&self) -> f64 {
         self.temperature_c
+    }
+
+    /// Whether the row goes into a batch's plain runs ([`PlainRun`]): no run identifier, table
+    /// angles or tilt reading.
+    #[inline]
+    pub fn continues_plainly(&self) -> bool {
+        self.run_kind == 0
+            && self.tilt_kind == 0
+            && self.table_azimuth_deg.is_nan()
+            && self.table_elevation_deg.is_nan()
     }
 
     /// Whether the row has no run identifier (its sample needs nothing from the consumer but
@@ -189,19 +187,81 @@ pub(crate) struct BadRow {
     pub kind: InputErrorKind,
 }
 
-/// One line's outcome.
+/// One line's outcome, or a run of plain rows.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum Item {
+    /// A row with a run identifier, table angles or a tilt reading.
     Row(Row),
     Bad(Box<BadRow>),
+    /// Rows in the batch's columns ([`PlainRun`]).
+    Plain(PlainRun),
     /// Already handed to the consumer.
     Taken,
+}
+
+/// Consecutive rows of a batch held in its columns ([`PlainColumns`], from `start`): of one
+/// position label (or none), without a run identifier, table angles or a tilt reading, each
+/// later in time than the one before (times already in seconds). They need nothing from the
+/// consumer but the time-order check of the first one that it accepts: the rest follow it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PlainRun {
+    /// The label's index, `u32::MAX` for none.
+    pub position: u32,
+    pub start: u32,
+    pub len: u32,
+}
+
+impl PlainRun {
+    /// The label's index.
+    pub fn position(&self) -> Option<usize> {
+        (self.position != u32::MAX).then_some(self.position as usize)
+    }
+}
+
+/// The plain rows of a batch, column by column.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct PlainColumns {
+    /// Times in seconds (converted from the log's unit).
+    pub times_s: Vec<f64>,
+    /// Rates in °/h.
+    pub rates_dph: Vec<f64>,
+    /// Lines relative to the batch's first line.
+    pub lines: Vec<u32>,
+    /// Temperatures, NaN for none; empty when the layout has no temperature column.
+    pub temperatures_c: Vec<f64>,
+}
+
+impl PlainColumns {
+    fn clear(&mut self) {
+        self.times_s.clear();
+        self.rates_dph.clear();
+        self.lines.clear();
+        self.temperatures_c.clear();
+    }
+
+    fn reserve(&mut self, rows: usize, temperatures: bool) {
+        self.times_s.reserve(rows);
+        self.rates_dph.reserve(rows);
+        self.lines.reserve(rows);
+        if temperatures {
+            self.temperatures_c.reserve(rows);
+        }
+    }
+}
+
+/// A batch's buffers, handed back by the consumer to be filled again (no fresh pages per block).
+#[derive(Debug, Default)]
+pub(crate) struct Buffers {
+    pub items: Vec<Item>,
+    pub plain: PlainColumns,
 }
 
 /// Parsed lines of one block, in order.
 #[derive(Debug, Default)]
 pub(crate) struct Batch {
     pub items: Vec<Item>,
+    /// The rows of the [`Item::Plain`] runs.
+    pub plain: PlainColumns,
     /// The bytes the rows' run ranges point into (shared by the two halves of a block).
     pub block: Arc<Vec<u8>>,
     pub extra: Vec<Vec<u8>>,
@@ -381,6 +441,12 @@ pub(crate) struct RowParser {
     roles: Vec<Role>,
     /// [`short_key`] of each label.
     label_keys: Vec<Option<u64>>,
+    /// For a `time, rate` (false) or `time, rate, position` (true) layout, the fastest way
+    /// ([`super::fast`]) is tried first.
+    fast_label: Option<bool>,
+    /// The factor from the log's time unit to seconds, `None` for seconds: the plain runs hold
+    /// seconds, converted as the consumer converts a row.
+    time_scale: Option<f64>,
 }
 
 /// What a column holds, for the fast path.
@@ -412,7 +478,7 @@ enum Num {
 }
 
 /// Powers of ten that are exact in f64.
-const EXACT_POW10: [f64; 23] = [
+pub(crate) const EXACT_POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
@@ -531,6 +597,9 @@ fn trim(bytes: &[u8]) -> &[u8] {
 }
 
 impl RowParser {
+    /// A parser of rows with `n_fields` fields in the header's `columns`; `time_scale` converts
+    /// the log's time unit to seconds (`None` for seconds).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         columns: Columns,
         n_fields: usize,
@@ -538,16 +607,25 @@ impl RowParser {
         labels: &[String],
         rate_factor: f64,
         header: &[String],
+        time_scale: Option<f64>,
     ) -> Self {
+        let roles = roles(&columns, n_fields);
+        let fast_label = match roles.as_slice() {
+            [Role::Time, Role::Rate] => Some(false),
+            [Role::Time, Role::Rate, Role::Position] => Some(true),
+            _ => None,
+        };
         Self {
             n_fields,
             delimiter,
             labels: labels.iter().map(|l| l.as_bytes().to_vec()).collect(),
             rate_factor,
             names: header.to_vec(),
-            roles: roles(&columns, n_fields),
+            roles,
             label_keys: labels.iter().map(|l| short_key(l.as_bytes())).collect(),
             columns,
+            fast_label,
+            time_scale,
         }
     }
 
@@ -684,47 +762,145 @@ impl RowParser {
 
     /// Parses the lines of `block`; `offset` is the block's offset in the batch's bytes, for run
     /// ranges. Line numbers are relative to the block's first line (0), so that the two halves
-    /// need no counting pass before they start; the consumer adds [`Batch::first_line`]. Returns
-    /// the items, the owned run fields and the number of newlines seen.
+    /// need no counting pass before they start; the consumer adds [`Batch::first_line`]. Fills
+    /// `buffers` (cleared first) with the items and plain rows; returns the owned run fields and
+    /// the number of newlines seen.
     fn parse_block(
         &self,
         block: &[u8],
         offset: usize,
-        mut items: Vec<Item>,
-    ) -> (Vec<Item>, Vec<Vec<u8>>, u64) {
+        buffers: &mut Buffers,
+    ) -> (Vec<Vec<u8>>, u64) {
+        let Buffers { items, plain } = buffers;
         items.clear();
-        items.reserve(block.len() / 16 + 1);
+        plain.clear();
+        let temperatures = self.columns.temperature.is_some();
+        plain.reserve(block.len() / 16 + 1, temperatures);
         let mut extra = Vec::new();
         let mut ranges = Vec::with_capacity(self.n_fields + 1);
         let mut scratch = Vec::new();
+        // The last label met the fastest way and its index.
+        let mut last_label: (&[u8], u32) = (&[], u32::MAX);
         let mut line_no = 0u64;
-        let mut line_start = 0;
-        // Each line goes the fast way ([`RowParser::plain_row`]: one pass, fields parsed as they
-        // are met) or, for anything else, the general way, which gives every error.
-        let mut finish_line = |raw: &[u8],
-                               line_start: usize,
-                               line_no: u64,
-                               items: &mut Vec<Item>| {
-            let line = raw.strip_suffix(b"\r").unwrap_or(raw);
-            if is_skipped_line(line) {
-                return;
+        let mut at = 0;
+        while at < block.len() {
+            if let Some(with_label) = self.fast_label {
+                if let Some(row) = self.fast_row(block, at, with_label, &mut last_label) {
+                    let (time_s, rate_dph, position, next) = row;
+                    self.push_plain(items, plain, time_s, rate_dph, position, line_no, f64::NAN);
+                    line_no += 1;
+                    at = next;
+                    continue;
+                }
             }
-            let at = offset + line_start;
-            let item = match self.plain_row(line, line_no, at) {
-                Some(row) => Item::Row(row),
-                None => self.parse_line(line, line_no, at, &mut ranges, &mut scratch, &mut extra),
-            };
-            items.push(item);
+            // Each line goes the one-pass way ([`RowParser::plain_row`]: fields parsed as they
+            // are met) or, for anything else, the general way, which gives every error.
+            let end = memchr::memchr(b'\n', &block[at..]).map_or(block.len(), |i| at + i);
+            let raw = &block[at..end];
+            let line = raw.strip_suffix(b"\r").unwrap_or(raw);
+            if !is_skipped_line(line) {
+                let start = offset + at;
+                let item = match self.plain_row(line, line_no, start) {
+                    Some(row) => Item::Row(row),
+                    None => {
+                        self.parse_line(line, line_no, start, &mut ranges, &mut scratch, &mut extra)
+                    }
+                };
+                match item {
+                    Item::Row(row) if row.continues_plainly() => {
+                        let time_s = self.time_scale.map_or(row.time_s, |f| row.time_s * f);
+                        let position = row.position;
+                        let temperature = row.temperature_or_nan();
+                        self.push_plain(
+                            items,
+                            plain,
+                            time_s,
+                            row.rate_dph,
+                            position,
+                            line_no,
+                            temperature,
+                        );
+                    }
+                    item => items.push(item),
+                }
+            }
+            if end < block.len() {
+                line_no += 1;
+            }
+            at = end + 1;
+        }
+        (extra, line_no)
+    }
+
+    /// The line at `at` the fastest way ([`super::fast::line`]): its time (in seconds), rate
+    /// (°/h), label index and where the next line starts, with the one-pass way's checks; `None` where that way would
+    /// decline it or another way must decide. `last_label` caches the last label looked up.
+    #[inline(always)]
+    fn fast_row<'b>(
+        &self,
+        block: &'b [u8],
+        at: usize,
+        with_label: bool,
+        last_label: &mut (&'b [u8], u32),
+    ) -> Option<(f64, f64, u32, usize)> {
+        let line = super::fast::line(block, at, self.delimiter, with_label)?;
+        let rate_dph = line.rate * self.rate_factor;
+        if !rate_dph.is_finite() || rate_dph.abs() > MAX_ABS_RATE_DPH {
+            return None;
+        }
+        let (a, b) = line.label;
+        let field = &block[a..b];
+        let position = if field.is_empty() {
+            u32::MAX
+        } else if field == last_label.0 {
+            last_label.1
+        } else {
+            // The one-pass way compares a label as it stands, and declines one with spaces.
+            if field[0].is_ascii_whitespace() || field[field.len() - 1].is_ascii_whitespace() {
+                return None;
+            }
+            let index = self.label_index(field)? as u32;
+            *last_label = (field, index);
+            index
         };
-        for pos in memchr::memchr_iter(b'\n', block) {
-            finish_line(&block[line_start..pos], line_start, line_no, &mut items);
-            line_no += 1;
-            line_start = pos + 1;
+        let time_s = self.time_scale.map_or(line.time, |f| line.time * f);
+        Some((time_s, rate_dph, position, line.next))
+    }
+
+    /// Appends a plain row to the open [`Item::Plain`] run if it continues it (the same label,
+    /// later in time), else to a new one.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn push_plain(
+        &self,
+        items: &mut Vec<Item>,
+        plain: &mut PlainColumns,
+        time_s: f64,
+        rate_dph: f64,
+        position: u32,
+        line_no: u64,
+        temperature_c: f64,
+    ) {
+        // The open run is the last item: any other item closes it.
+        match (items.last_mut(), plain.times_s.last()) {
+            (Some(Item::Plain(run)), Some(&last_s))
+                if run.position == position && time_s > last_s =>
+            {
+                run.len += 1;
+            }
+            _ => items.push(Item::Plain(PlainRun {
+                position,
+                start: plain.times_s.len() as u32,
+                len: 1,
+            })),
         }
-        if line_start < block.len() {
-            finish_line(&block[line_start..], line_start, line_no, &mut items);
+        plain.times_s.push(time_s);
+        plain.rates_dph.push(rate_dph);
+        // A block's lines are far fewer than u32::MAX (a block is a few MiB).
+        plain.lines.push(line_no as u32);
+        if self.columns.temperature.is_some() {
+            plain.temperatures_c.push(temperature_c);
         }
-        (items, extra, line_no)
     }
 
     /// Parses one line the general way (any quoting, every error).
@@ -970,7 +1146,7 @@ pub(crate) fn produce(
     block_bytes: usize,
     delivery: Delivery,
     tx: SyncSender<Batch>,
-    recycle: Receiver<Vec<Item>>,
+    recycle: Receiver<Buffers>,
 ) {
     let prompt = delivery == Delivery::Prompt;
     let mut eof = false;
@@ -1030,22 +1206,23 @@ pub(crate) fn produce(
         let block = std::mem::replace(&mut carry, rest);
         let half = block.len() / 2;
         let mid = memchr::memchr(b'\n', &block[half..]).map_or(block.len(), |i| half + i + 1);
-        // Item buffers come back from the consumer: no fresh pages per block.
-        let buf_a = recycle.try_recv().unwrap_or_default();
-        let buf_b = recycle.try_recv().unwrap_or_default();
-        let ((items_a, extra_a, lines_a), (items_b, extra_b, lines_b)) = rayon::join(
-            || parser.parse_block(&block[..mid], 0, buf_a),
-            || parser.parse_block(&block[mid..], mid, buf_b),
+        // Buffers come back from the consumer: no fresh pages per block.
+        let mut buf_a = recycle.try_recv().unwrap_or_default();
+        let mut buf_b = recycle.try_recv().unwrap_or_default();
+        let ((extra_a, lines_a), (extra_b, lines_b)) = rayon::join(
+            || parser.parse_block(&block[..mid], 0, &mut buf_a),
+            || parser.parse_block(&block[mid..], mid, &mut buf_b),
         );
         let block = Arc::new(block);
         let halves = [
-            (items_a, extra_a, line_no),
-            (items_b, extra_b, line_no + lines_a),
+            (buf_a, extra_a, line_no),
+            (buf_b, extra_b, line_no + lines_a),
         ];
         line_no += lines_a + lines_b;
-        for (items, extra, first_line) in halves {
+        for (Buffers { items, plain }, extra, first_line) in halves {
             let batch = Batch {
                 items,
+                plain,
                 block: Arc::clone(&block),
                 extra,
                 first_line,
@@ -1064,7 +1241,7 @@ pub(crate) fn produce(
 
 #[cfg(test)]
 mod tests {
-    use super::{fast_decimal, Item, RowParser};
+    use super::{fast_decimal, is_skipped_line, Buffers, Item, RowParser};
     use crate::log::{resolve_columns, LogOptions};
     use proptest::prelude::*;
 
@@ -1085,6 +1262,7 @@ mod tests {
             &labels,
             factor,
             &header,
+            None,
         )
     }
 
@@ -1180,6 +1358,151 @@ mod tests {
                 prop_assert_eq!(bits(&Item::Row(row)), bits(&general(&p, line.as_bytes())), "{}", line);
             }
         }
+    }
+
+    /// Each line of `block` as the consumer will see it: a plain row's line, time, rate, label
+    /// and temperature bits, or any other item as [`bits`].
+    fn outcomes(p: &RowParser, block: &[u8]) -> Vec<String> {
+        let mut buffers = Buffers::default();
+        let (_, newlines) = p.parse_block(block, 0, &mut buffers);
+        assert_eq!(newlines as usize, memchr::memchr_iter(b'\n', block).count());
+        let plain = &buffers.plain;
+        let mut out = Vec::new();
+        for item in &buffers.items {
+            match item {
+                Item::Plain(run) => {
+                    let rows = run.start as usize..(run.start + run.len) as usize;
+                    for i in rows.clone() {
+                        let temperature = plain.temperatures_c.get(i).map(|t| t.to_bits());
+                        out.push(format!(
+                            "line {} t {:x} r {:x} p {:?} temp {temperature:?}",
+                            plain.lines[i],
+                            plain.times_s[i].to_bits(),
+                            plain.rates_dph[i].to_bits(),
+                            run.position(),
+                        ));
+                    }
+                    // A run is one label, each row later than the one before.
+                    assert!(plain.times_s[rows].windows(2).all(|w| w[1] > w[0]));
+                }
+                other => out.push(bits(other)),
+            }
+        }
+        out
+    }
+
+    /// The same lines one at a time by the one-pass and general ways, as [`outcomes`] gives them.
+    fn line_by_line(p: &RowParser, block: &[u8], scale: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        for (line_no, raw) in block.split(|&b| b == b'\n').enumerate() {
+            let line = raw.strip_suffix(b"\r").unwrap_or(raw);
+            if is_skipped_line(line) {
+                continue;
+            }
+            let item = p
+                .plain_row(line, line_no as u64, 0)
+                .map_or_else(|| general_at(p, line, line_no as u64), Item::Row);
+            match item {
+                Item::Row(row) if row.continues_plainly() => out.push(format!(
+                    "line {line_no} t {:x} r {:x} p {:?} temp {:?}",
+                    (row.time_s * scale).to_bits(),
+                    row.rate_dph.to_bits(),
+                    row.position(),
+                    p.columns
+                        .temperature
+                        .map(|_| row.temperature_or_nan().to_bits()),
+                )),
+                other => out.push(bits(&other)),
+            }
+        }
+        out
+    }
+
+    fn general_at(p: &RowParser, line: &[u8], line_no: u64) -> Item {
+        p.parse_line(
+            line,
+            line_no,
+            0,
+            &mut Vec::new(),
+            &mut Vec::new(),
+            &mut Vec::new(),
+        )
+    }
+
+    /// A line of a `time,rate,position` log: mostly plain, sometimes not.
+    fn log_line() -> impl Strategy<Value = String> {
+        let number = prop_oneof![
+            8 => "-?[0-9]{1,6}\\.[0-9]{1,6}",
+            1 => "[0-9]{8,12}\\.[0-9]{1,9}",
+            1 => "[-+0-9. e]{0,6}",
+        ];
+        let label = prop_oneof![
+            6 => Just("U1".to_string()),
+            2 => Just(String::new()),
+            1 => Just("U2".to_string()),
+            1 => "[U12 \"]{0,3}",
+        ];
+        let end = prop_oneof![8 => Just(""), 1 => Just("\r"), 1 => Just(",x")];
+        prop_oneof![
+            20 => (number.clone(), number, label, end).prop_map(|(t, r, l, e)| format!("{t},{r},{l}{e}")),
+            1 => Just("# a comment".to_string()),
+            1 => Just(String::new()),
+        ]
+    }
+
+    proptest! {
+        /// Whole blocks: the plain runs and items give every line's outcome of the one-pass and
+        /// general ways, bit for bit, in order, also with a time unit to convert.
+        #[test]
+        fn blocks_give_the_rows_of_line_by_line_parsing(
+            lines in proptest::collection::vec(log_line(), 1..60),
+            newline_at_end in any::<bool>(),
+            milliseconds in any::<bool>(),
+        ) {
+            let options = LogOptions::default();
+            let mut p = parser("time_s,rate_dph,position", &options);
+            let scale = if milliseconds { 1e-3 } else { 1.0 };
+            if milliseconds {
+                p.time_scale = Some(scale);
+            }
+            let mut text = lines.join("\n");
+            if newline_at_end {
+                text.push('\n');
+            }
+            prop_assert_eq!(outcomes(&p, text.as_bytes()), line_by_line(&p, text.as_bytes(), scale));
+        }
+    }
+
+    #[test]
+    fn blocks_by_hand() {
+        let options = LogOptions::default();
+        let p = parser("time_s,rate_dph,position,temperature_c", &options);
+        let block = b"1.5,-2.25,U1,20.5\n# c\n2,3,U1,\n2,3,U1,\n3, 4,U2,21\n4,5,U9,1\n5,6,,7";
+        assert_eq!(outcomes(&p, block), line_by_line(&p, block, 1.0));
+        let mut buffers = Buffers::default();
+        p.parse_block(block, 0, &mut buffers);
+        // A repeated time and a label change start new runs; the bad label is an item.
+        let kinds: Vec<&str> = buffers
+            .items
+            .iter()
+            .map(|i| match i {
+                Item::Plain(_) => "plain",
+                Item::Bad(_) => "bad",
+                _ => "other",
+            })
+            .collect();
+        assert_eq!(kinds, ["plain", "plain", "plain", "bad", "plain"]);
+        let fast = parser("time_s,rate_dph,position", &options);
+        let block = b"0.000,-29.6473,\n0.001,-28.4623,U1\n0.002,-27.1816,U1\r\n0.003,1,U2\n";
+        assert_eq!(outcomes(&fast, block), line_by_line(&fast, block, 1.0));
+        // These lines take the fastest way.
+        let mut last = (&[][..], u32::MAX);
+        let row = fast.fast_row(block, 16, true, &mut last);
+        assert_eq!(row, Some((0.001, -28.4623, 0, 34)));
+        assert_eq!(
+            fast.fast_row(block, 34, true, &mut last),
+            Some((0.002, -27.1816, 0, 53))
+        );
     }
 
     #[test]

@@ -1,0 +1,270 @@
+//! The fastest way through the commonest lines: a log of `time_s,rate_dph[,position]` with
+//! plain decimals, read eight bytes at a time.
+//!
+//! A number's digits are found and converted by SWAR (SIMD within a register): one 64-bit load
+//! gives the count of leading digits (a mask of the bytes outside `'0'..='9'`) and three
+//! multiplications give their value, so a field costs a few instructions and no branch per digit
+//! (the digit loops' exits were the parser's mispredicted branches: field lengths vary from row
+//! to row). The value is then formed as [`super::parse`]'s fast path forms it, an exact integer
+//! mantissa over an exact power of ten (Clinger), so the bits are the same.
+//!
+//! This way declines anything it does not fully take (more digits than it handles, the end of a
+//! block within sixteen bytes, spaces, a quote, a field count other than the layout's); the line
+//! then goes the one-pass and general ways, which alone decide errors.
+
+/// Eight bytes of `b` from `at` as a little-endian integer, if there are eight.
+#[inline(always)]
+fn load8(b: &[u8], at: usize) -> Option<u64> {
+    let chunk: [u8; 8] = b.get(at..at.checked_add(8)?)?.try_into().ok()?;
+    Some(u64::from_le_bytes(chunk))
+}
+
+/// The count of leading ASCII digits among the eight bytes of `x` (the first byte lowest), and
+/// `x` with `'0'` taken from each byte: the digit values in the bytes before the first
+/// non-digit.
+///
+/// A byte b is a digit when neither b − 0x30 nor b + 0x46 sets its top bit. Borrows and carries
+/// only travel upwards from a non-digit, so the bytes below the first non-digit, and the top bit
+/// of that byte, are exact.
+#[inline(always)]
+fn leading_digits(x: u64) -> (usize, u64) {
+    let below = x.wrapping_sub(0x3030_3030_3030_3030);
+    let above = x.wrapping_add(0x4646_4646_4646_4646);
+    let outside = (below | above) & 0x8080_8080_8080_8080;
+    ((outside.trailing_zeros() / 8) as usize, below)
+}
+
+/// The value of the first `n` (at most 8) digits whose values sit in the bytes of `digits`.
+#[inline(always)]
+fn digits_value(digits: u64, n: usize) -> u64 {
+    // Shifted up so that the n digits fill the top bytes and zeros (leading zeros) the rest; no
+    // digit (n = 0) is a shift past the width, which is 0.
+    let v = digits.checked_shl(64 - 8 * n as u32).unwrap_or(0);
+    // Pairs, then quads, then the eight digits (Lemire's eight-digit conversion).
+    let v = ((v & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561)) >> 8;
+    let v = ((v & 0x00FF_00FF_00FF_00FF).wrapping_mul(6_553_601)) >> 16;
+    ((v & 0x0000_FFFF_0000_FFFF).wrapping_mul(42_949_672_960_001)) >> 32
+}
+
+/// Powers of ten in u64, up to 10¹⁵.
+const POW10_U64: [u64; 16] = {
+    let mut powers = [1u64; 16];
+    let mut i = 1;
+    while i < powers.len() {
+        powers[i] = powers[i - 1] * 10;
+        i += 1;
+    }
+    powers
+};
+
+/// The run of up to 15 digits at `at`: its length and value. `None` for 16 or more, or too
+/// near the end of `b` to load.
+#[inline(always)]
+fn digit_run(b: &[u8], at: usize) -> Option<(usize, u64)> {
+    let (n, digits) = leading_digits(load8(b, at)?);
+    if n < 8 {
+        return Some((n, digits_value(digits, n)));
+    }
+    let (m, more) = leading_digits(load8(b, at + 8)?);
+    if m == 8 {
+        return None;
+    }
+    Some((
+        8 + m,
+        digits_value(digits, 8) * POW10_U64[m] + digits_value(more, m),
+    ))
+}
+
+/// The plain decimal at `at` (`[+-]digits[.digits]`, at least one digit): where its characters
+/// end and its value, exactly [`super::parse`]'s fast path's value; `None` for anything else.
+#[inline(always)]
+pub(crate) fn number(b: &[u8], at: usize) -> Option<(usize, f64)> {
+    let first = *b.get(at)?;
+    let negative = first == b'-';
+    let start = at + usize::from(negative || first == b'+');
+    let (integer, int_value) = digit_run(b, start)?;
+    let mut end = start + integer;
+    let (fraction, mantissa) = if b.get(end) == Some(&b'.') {
+        let (fraction, frac_value) = digit_run(b, end + 1)?;
+        end += 1 + fraction;
+        // Beyond 19 digits the mantissa could overflow u64; the general way takes those.
+        if integer + fraction > 19 {
+            return None;
+        }
+        (fraction, int_value * POW10_U64[fraction] + frac_value)
+    } else {
+        (0, int_value)
+    };
+    if integer + fraction == 0 || mantissa >= 1 << 53 {
+        return None;
+    }
+    let v = mantissa as f64 / super::parse::EXACT_POW10[fraction];
+    Some((end, if negative { -v } else { v }))
+}
+
+/// One line of a `time, rate[, position]` log taken the fast way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FastLine {
+    /// The time as written (before any unit conversion).
+    pub time: f64,
+    /// The rate as written (before the unit's factor).
+    pub rate: f64,
+    /// The label field's range in the block (empty when the layout has none or it is empty),
+    /// without a final carriage return.
+    pub label: (usize, usize),
+    /// Where the next line starts.
+    pub next: usize,
+}
+
+/// The longest label field taken the fast way, bytes.
+const MAX_FAST_LABEL_BYTES: usize = 16;
+
+/// The line of `block` that starts at `at`, if it is `time<d>rate\n` (`with_label`: false) or
+/// `time<d>rate<d>label\n` with plain decimals and a label field without a quote or delimiter; a
+/// carriage return before the newline is allowed. Checks of the values (range, label) are the
+/// caller's.
+#[inline(always)]
+pub(crate) fn line(block: &[u8], at: usize, delimiter: u8, with_label: bool) -> Option<FastLine> {
+    let (end, time) = number(block, at)?;
+    if *block.get(end)? != delimiter {
+        return None;
+    }
+    let (end, rate) = number(block, end + 1)?;
+    let (label, newline) = if with_label {
+        if *block.get(end)? != delimiter {
+            return None;
+        }
+        let start = end + 1;
+        let mut i = start;
+        loop {
+            let b = *block.get(i)?;
+            if b == b'\n' {
+                break;
+            }
+            if b == delimiter || b == b'"' || i - start == MAX_FAST_LABEL_BYTES {
+                return None;
+            }
+            i += 1;
+        }
+        let stop = if i > start && block[i - 1] == b'\r' {
+            i - 1
+        } else {
+            i
+        };
+        ((start, stop), i)
+    } else {
+        let newline = match *block.get(end)? {
+            b'\n' => end,
+            b'\r' if block.get(end + 1) == Some(&b'\n') => end + 1,
+            _ => return None,
+        };
+        ((end, end), newline)
+    };
+    Some(FastLine {
+        time,
+        rate,
+        label,
+        next: newline + 1,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{digit_run, line, number, FastLine};
+    use proptest::prelude::*;
+
+    /// `text` followed by padding, so that the loads have their sixteen bytes.
+    fn padded(text: &str) -> Vec<u8> {
+        let mut b = text.as_bytes().to_vec();
+        b.extend_from_slice(b",,,,,,,,,,,,,,,,");
+        b
+    }
+
+    #[test]
+    fn digit_runs_by_hand() {
+        assert_eq!(digit_run(&padded("12345.6"), 0), Some((5, 12345)));
+        assert_eq!(digit_run(&padded(".6"), 0), Some((0, 0)));
+        assert_eq!(digit_run(&padded("00000007"), 0), Some((8, 7)));
+        assert_eq!(
+            digit_run(&padded("123456789012345x"), 0),
+            Some((15, 123_456_789_012_345))
+        );
+        assert_eq!(digit_run(&padded("1234567890123456"), 0), None);
+        // Bytes just outside the digits on both sides, and above 0x80.
+        for b in [b'/', b':', 0x80, 0xBA, 0xFF, 0x00] {
+            let mut text = b"98".to_vec();
+            text.push(b);
+            text.extend_from_slice(b"7777777777777777");
+            assert_eq!(digit_run(&text, 0), Some((2, 98)), "{b:#x}");
+        }
+        // Too near the end to load eight bytes.
+        assert_eq!(digit_run(b"1234567", 0), None);
+    }
+
+    #[test]
+    fn numbers_by_hand() {
+        let v = |t: &str| number(&padded(t), 0).map(|(end, v)| (end, v.to_bits()));
+        assert_eq!(v("-29.6473"), Some((8, (-29.6473f64).to_bits())));
+        assert_eq!(v("+1."), Some((3, 1f64.to_bits())));
+        assert_eq!(v(".5"), Some((2, 0.5f64.to_bits())));
+        assert_eq!(v("-0"), Some((2, (-0f64).to_bits())));
+        assert_eq!(v("86399.999"), Some((9, 86399.999f64.to_bits())));
+        assert_eq!(v("1734307200.123"), Some((14, 1734307200.123f64.to_bits())));
+        // 2⁵³ and more digits than 19 go the general way.
+        assert_eq!(v("9007199254740992"), None);
+        assert_eq!(
+            v("9007199254.740991"),
+            Some((17, 9007199254.740991f64.to_bits()))
+        );
+        assert_eq!(v("1234567.1234567890123"), None);
+        for declined in ["-", ".", "", "-.", "+-1", " 1", "e5"] {
+            assert_eq!(v(declined), None, "{declined:?}");
+        }
+    }
+
+    #[test]
+    fn lines_by_hand() {
+        let block = b"0.001,-29.6473,U1\n1,2\r\n3,4,\r\n5,6,U\"1\n7,8,U1,9\n";
+        let first = line(block, 0, b',', true).unwrap();
+        assert_eq!(
+            first,
+            FastLine {
+                time: 0.001,
+                rate: -29.6473,
+                label: (15, 17),
+                next: 18
+            }
+        );
+        assert_eq!(&block[15..17], b"U1");
+        let second = line(block, 18, b',', false).unwrap();
+        assert_eq!((second.time, second.rate, second.next), (1.0, 2.0, 23));
+        assert_eq!(line(block, 18, b',', true), None);
+        let third = line(block, 23, b',', true).unwrap();
+        assert_eq!((third.label, third.next), ((27, 27), 29));
+        assert_eq!(line(block, 29, b',', true), None, "a quote");
+        assert_eq!(line(block, 37, b',', true), None, "a fourth field");
+        assert_eq!(line(b"1,2,U1", 0, b',', true), None, "no newline");
+    }
+
+    proptest! {
+        /// Every plain decimal it takes has `str::parse`'s bits and ends where the text does.
+        #[test]
+        fn numbers_equal_std(int in "[0-9]{0,17}", frac in proptest::option::of("[0-9]{0,17}"), sign in "[-+]?") {
+            let text = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            if let Some((end, v)) = number(&padded(&text), 0) {
+                prop_assert_eq!(end, text.len());
+                prop_assert_eq!(v.to_bits(), text.parse::<f64>().unwrap().to_bits(), "{}", text);
+            }
+        }
+
+        /// It takes every plain decimal of up to 7 integer and 8 fraction digits.
+        #[test]
+        fn short_decimals_are_taken(int in "[0-9]{1,7}", frac in "[0-9]{0,8}") {
+            let text = format!("-{int}.{frac}");
+            prop_assert!(number(&padded(&text), 0).is_some(), "{}", text);
+        }
+    }
+}
