@@ -112,12 +112,86 @@ pub(crate) struct FastLine {
     /// The label field's range in the block (empty when the layout has none or it is empty),
     /// without a final carriage return.
     pub label: (usize, usize),
+    /// The label's bytes and length as one integer ([`label_key`]), for a label of up to seven
+    /// bytes (0 for none); `None` for a longer one.
+    pub key: Option<u64>,
     /// Where the next line starts.
     pub next: usize,
 }
 
 /// The longest label field taken the fast way, bytes.
 const MAX_FAST_LABEL_BYTES: usize = 16;
+
+/// Bytes of `x` equal to `byte`: the top bit of each such byte set. Exact at the lowest match
+/// (a false match needs a borrow, which only a true match below it makes).
+#[inline(always)]
+fn bytes_equal(x: u64, byte: u8) -> u64 {
+    let t = x ^ (u64::from(byte) * 0x0101_0101_0101_0101);
+    t.wrapping_sub(0x0101_0101_0101_0101) & !t & 0x8080_8080_8080_8080
+}
+
+/// The low `n` (at most 7) bytes of a word set.
+#[inline(always)]
+fn low_bytes(n: usize) -> u64 {
+    (1u64 << (8 * n)) - 1
+}
+
+/// A label of up to seven bytes as one integer: its bytes, and its length in the top byte, so
+/// that equal keys are equal byte strings; 0 for the empty label. (The reader forms it from the
+/// loaded word; this is its definition.)
+#[cfg(test)]
+fn label_key(label: &[u8]) -> Option<u64> {
+    (label.len() <= 7).then(|| {
+        let mut bytes = [0u8; 8];
+        bytes[..label.len()].copy_from_slice(label);
+        u64::from_le_bytes(bytes) | (label.len() as u64) << 56
+    })
+}
+
+/// The label field at `start` when its newline is within eight bytes, read as one word: the
+/// label's end (before a carriage return), its [`label_key`] and the newline's index. `None` when
+/// there is no newline in the word, or a delimiter or quote before it.
+#[inline(always)]
+fn short_label(block: &[u8], start: usize, delimiter: u8) -> Option<(usize, u64, usize)> {
+    let x = load8(block, start)?;
+    let newlines = bytes_equal(x, b'\n');
+    if newlines == 0 {
+        return None;
+    }
+    let newline = (newlines.trailing_zeros() / 8) as usize;
+    let field = low_bytes(newline);
+    if (bytes_equal(x, delimiter) | bytes_equal(x, b'"')) & field != 0 {
+        return None;
+    }
+    let mut len = newline;
+    if len > 0 && (x >> (8 * (len - 1))) as u8 == b'\r' {
+        len -= 1;
+    }
+    let key = (x & low_bytes(len)) | (len as u64) << 56;
+    Some((start + len, key, start + newline))
+}
+
+/// The label field at `start` scanned byte by byte (a label longer than seven bytes): its end
+/// (before a carriage return) and the newline's index.
+fn long_label(block: &[u8], start: usize, delimiter: u8) -> Option<(usize, usize)> {
+    let mut i = start;
+    loop {
+        let b = *block.get(i)?;
+        if b == b'\n' {
+            break;
+        }
+        if b == delimiter || b == b'"' || i - start == MAX_FAST_LABEL_BYTES {
+            return None;
+        }
+        i += 1;
+    }
+    let stop = if i > start && block[i - 1] == b'\r' {
+        i - 1
+    } else {
+        i
+    };
+    Some((stop, i))
+}
 
 /// The line of `block` that starts at `at`, if it is `time<d>rate\n` (`with_label`: false) or
 /// `time<d>rate<d>label\n` with plain decimals and a label field without a quote or delimiter; a
@@ -130,47 +204,38 @@ pub(crate) fn line(block: &[u8], at: usize, delimiter: u8, with_label: bool) -> 
         return None;
     }
     let (end, rate) = number(block, end + 1)?;
-    let (label, newline) = if with_label {
+    let (label, key, newline) = if with_label {
         if *block.get(end)? != delimiter {
             return None;
         }
         let start = end + 1;
-        let mut i = start;
-        loop {
-            let b = *block.get(i)?;
-            if b == b'\n' {
-                break;
+        match short_label(block, start, delimiter) {
+            Some((stop, key, newline)) => ((start, stop), Some(key), newline),
+            None => {
+                let (stop, newline) = long_label(block, start, delimiter)?;
+                ((start, stop), None, newline)
             }
-            if b == delimiter || b == b'"' || i - start == MAX_FAST_LABEL_BYTES {
-                return None;
-            }
-            i += 1;
         }
-        let stop = if i > start && block[i - 1] == b'\r' {
-            i - 1
-        } else {
-            i
-        };
-        ((start, stop), i)
     } else {
         let newline = match *block.get(end)? {
             b'\n' => end,
             b'\r' if block.get(end + 1) == Some(&b'\n') => end + 1,
             _ => return None,
         };
-        ((end, end), newline)
+        ((end, end), Some(0), newline)
     };
     Some(FastLine {
         time,
         rate,
         label,
+        key,
         next: newline + 1,
     })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{digit_run, line, number, FastLine};
+    use super::{digit_run, label_key, line, number, FastLine};
     use proptest::prelude::*;
 
     /// `text` followed by padding, so that the loads have their sixteen bytes.
@@ -232,6 +297,7 @@ mod tests {
                 time: 0.001,
                 rate: -29.6473,
                 label: (15, 17),
+                key: label_key(b"U1"),
                 next: 18
             }
         );
@@ -244,6 +310,15 @@ mod tests {
         assert_eq!(line(block, 29, b',', true), None, "a quote");
         assert_eq!(line(block, 37, b',', true), None, "a fourth field");
         assert_eq!(line(b"1,2,U1", 0, b',', true), None, "no newline");
+        // Labels of eight bytes and more are scanned; their key is for the caller to find.
+        let long = b"1,2,LONGLABEL9\r\n1,2,U1\r\n3,4,\n";
+        let l = line(long, 0, b',', true).unwrap();
+        assert_eq!((l.label, l.key, l.next), ((4, 14), None, 16));
+        let l = line(long, 16, b',', true).unwrap();
+        assert_eq!((l.label, l.key, l.next), ((20, 22), label_key(b"U1"), 24));
+        assert_eq!(label_key(b""), Some(0));
+        assert_ne!(label_key(b"U1"), label_key(b"U1\0"));
+        assert_eq!(label_key(b"ABCDEFGH"), None);
     }
 
     proptest! {

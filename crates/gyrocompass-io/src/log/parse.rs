@@ -249,6 +249,25 @@ impl PlainColumns {
     }
 }
 
+/// The plain run being filled: its label, its first row in the columns and its last time.
+pub(crate) struct OpenRun {
+    position: u32,
+    start: usize,
+    last_s: f64,
+}
+
+/// Ends the `open` run as an [`Item::Plain`] of the rows from its start to the columns' end.
+fn close_run(items: &mut Vec<Item>, plain: &PlainColumns, open: Option<OpenRun>) {
+    if let Some(run) = open {
+        // A block's rows are far fewer than u32::MAX.
+        items.push(Item::Plain(PlainRun {
+            position: run.position,
+            start: run.start as u32,
+            len: (plain.times_s.len() - run.start) as u32,
+        }));
+    }
+}
+
 /// A batch's buffers, handed back by the consumer to be filled again (no fresh pages per block).
 #[derive(Debug, Default)]
 pub(crate) struct Buffers {
@@ -779,15 +798,17 @@ impl RowParser {
         let mut extra = Vec::new();
         let mut ranges = Vec::with_capacity(self.n_fields + 1);
         let mut scratch = Vec::new();
-        // The last label met the fastest way and its index.
-        let mut last_label: (&[u8], u32) = (&[], u32::MAX);
+        // The last short label met the fastest way: its key and index.
+        let mut last_label = (0u64, u32::MAX);
+        let mut open: Option<OpenRun> = None;
         let mut line_no = 0u64;
         let mut at = 0;
         while at < block.len() {
             if let Some(with_label) = self.fast_label {
                 if let Some(row) = self.fast_row(block, at, with_label, &mut last_label) {
                     let (time_s, rate_dph, position, next) = row;
-                    self.push_plain(items, plain, time_s, rate_dph, position, line_no, f64::NAN);
+                    let row = (time_s, rate_dph, position, f64::NAN);
+                    self.push_plain(items, plain, &mut open, row, line_no);
                     line_no += 1;
                     at = next;
                     continue;
@@ -809,19 +830,13 @@ impl RowParser {
                 match item {
                     Item::Row(row) if row.continues_plainly() => {
                         let time_s = self.time_scale.map_or(row.time_s, |f| row.time_s * f);
-                        let position = row.position;
-                        let temperature = row.temperature_or_nan();
-                        self.push_plain(
-                            items,
-                            plain,
-                            time_s,
-                            row.rate_dph,
-                            position,
-                            line_no,
-                            temperature,
-                        );
+                        let row = (time_s, row.rate_dph, row.position, row.temperature_or_nan());
+                        self.push_plain(items, plain, &mut open, row, line_no);
                     }
-                    item => items.push(item),
+                    item => {
+                        close_run(items, plain, open.take());
+                        items.push(item);
+                    }
                 }
             }
             if end < block.len() {
@@ -829,70 +844,69 @@ impl RowParser {
             }
             at = end + 1;
         }
+        close_run(items, plain, open.take());
         (extra, line_no)
     }
 
     /// The line at `at` the fastest way ([`super::fast::line`]): its time (in seconds), rate
-    /// (°/h), label index and where the next line starts, with the one-pass way's checks; `None` where that way would
-    /// decline it or another way must decide. `last_label` caches the last label looked up.
+    /// (°/h), label index and where the next line starts, with the one-pass way's checks;
+    /// `None` where that way would decline it or another way must decide. `last_label` caches
+    /// the last short label's key and index.
     #[inline(always)]
-    fn fast_row<'b>(
+    fn fast_row(
         &self,
-        block: &'b [u8],
+        block: &[u8],
         at: usize,
         with_label: bool,
-        last_label: &mut (&'b [u8], u32),
+        last_label: &mut (u64, u32),
     ) -> Option<(f64, f64, u32, usize)> {
         let line = super::fast::line(block, at, self.delimiter, with_label)?;
         let rate_dph = line.rate * self.rate_factor;
         if !rate_dph.is_finite() || rate_dph.abs() > MAX_ABS_RATE_DPH {
             return None;
         }
-        let (a, b) = line.label;
-        let field = &block[a..b];
-        let position = if field.is_empty() {
-            u32::MAX
-        } else if field == last_label.0 {
-            last_label.1
-        } else {
-            // The one-pass way compares a label as it stands, and declines one with spaces.
-            if field[0].is_ascii_whitespace() || field[field.len() - 1].is_ascii_whitespace() {
-                return None;
+        let position = match line.key {
+            // The empty label (or none in the layout): no position.
+            Some(0) => u32::MAX,
+            Some(key) if key == last_label.0 => last_label.1,
+            key => {
+                let field = &block[line.label.0..line.label.1];
+                // The one-pass way compares a label as it stands, and declines one with spaces.
+                if field.first()?.is_ascii_whitespace() || field.last()?.is_ascii_whitespace() {
+                    return None;
+                }
+                let index = self.label_index(field)? as u32;
+                if let Some(key) = key {
+                    *last_label = (key, index);
+                }
+                index
             }
-            let index = self.label_index(field)? as u32;
-            *last_label = (field, index);
-            index
         };
         let time_s = self.time_scale.map_or(line.time, |f| line.time * f);
         Some((time_s, rate_dph, position, line.next))
     }
 
-    /// Appends a plain row to the open [`Item::Plain`] run if it continues it (the same label,
-    /// later in time), else to a new one.
-    #[allow(clippy::too_many_arguments)]
+    /// Appends a plain row (time in s, rate in °/h, position, temperature or NaN) to the
+    /// `open` run if it continues it (the same label, later in time), else to a new one.
     #[inline(always)]
     fn push_plain(
         &self,
         items: &mut Vec<Item>,
         plain: &mut PlainColumns,
-        time_s: f64,
-        rate_dph: f64,
-        position: u32,
+        open: &mut Option<OpenRun>,
+        (time_s, rate_dph, position, temperature_c): (f64, f64, u32, f64),
         line_no: u64,
-        temperature_c: f64,
     ) {
-        // The open run is the last item: any other item closes it.
-        match (items.last_mut(), plain.times_s.last()) {
-            (Some(Item::Plain(run)), Some(&last_s))
-                if run.position == position && time_s > last_s =>
-            {
-                run.len += 1;
+        match open {
+            Some(run) if run.position == position && time_s > run.last_s => run.last_s = time_s,
+            _ => {
+                close_run(items, plain, open.take());
+                *open = Some(OpenRun {
+                    position,
+                    start: plain.times_s.len(),
+                    last_s: time_s,
+                });
             }
-            _ => items.push(Item::Plain(PlainRun {
-                position,
-                start: plain.times_s.len() as u32,
-                len: 1,
-            })),
         }
         plain.times_s.push(time_s);
         plain.rates_dph.push(rate_dph);
@@ -1157,7 +1171,14 @@ pub(crate) fn produce(
         while !eof && !ready && carry.len() < block_bytes {
             // In steps of 64 KiB: a small input does not pay for zeroing a whole block.
             let want = (block_bytes - carry.len()).min(READ_STEP_BYTES);
-            match read_more(&mut input, &mut carry, want) {
+            let got = if prompt {
+                read_more(&mut input, &mut carry, want)
+            } else {
+                // A file: up to `want` bytes (fewer only at its end) into the buffer's spare
+                // room, which `read_to_end` does not zero first.
+                (&mut input).take(want as u64).read_to_end(&mut carry)
+            };
+            match got {
                 Ok(0) => eof = true,
                 // A short read: the writer has nothing more for now; do not wait to fill.
                 Ok(n) => ready = prompt && n < want && memchr::memrchr(b'\n', &carry).is_some(),
@@ -1440,6 +1461,8 @@ mod tests {
             6 => Just("U1".to_string()),
             2 => Just(String::new()),
             1 => Just("U2".to_string()),
+            1 => Just("LONGLABEL9".to_string()),
+            1 => Just("U1\u{2033}".to_string()),
             1 => "[U12 \"]{0,3}",
         ];
         let end = prop_oneof![8 => Just(""), 1 => Just("\r"), 1 => Just(",x")];
@@ -1496,7 +1519,7 @@ mod tests {
         let block = b"0.000,-29.6473,\n0.001,-28.4623,U1\n0.002,-27.1816,U1\r\n0.003,1,U2\n";
         assert_eq!(outcomes(&fast, block), line_by_line(&fast, block, 1.0));
         // These lines take the fastest way.
-        let mut last = (&[][..], u32::MAX);
+        let mut last = (0, u32::MAX);
         let row = fast.fast_row(block, 16, true, &mut last);
         assert_eq!(row, Some((0.001, -28.4623, 0, 34)));
         assert_eq!(
