@@ -32,7 +32,7 @@ use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
 pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS, MAX_ABS_RATE_DPH};
-use parse::{Batch, Buffers, Delivery, Item, PlainRun, RowParser, RunField};
+use parse::{Batch, Buffers, Delivery, Item, PendingBatch, PlainRun, RowParser, RunField};
 
 use gyrocompass_core::units::RateUnit;
 
@@ -81,7 +81,9 @@ pub struct LogReader {
     options: LogOptions,
     skipped: SkipLog,
     rows: u64,
-    batches: Receiver<Batch>,
+    batches: Receiver<PendingBatch>,
+    /// The file line of the next batch's first line.
+    next_line: u64,
     recycle: SyncSender<Buffers>,
     time_column: usize,
     batch: Batch,
@@ -238,7 +240,7 @@ impl LogReader {
             &header,
             (options.time_unit != TimeUnit::S).then(|| options.time_unit.seconds()),
         );
-        let (tx, rx) = sync_channel::<Batch>(BLOCKS_IN_FLIGHT);
+        let (tx, rx) = sync_channel::<PendingBatch>(BLOCKS_IN_FLIGHT);
         let (recycle_tx, recycle_rx) = sync_channel::<Buffers>(BLOCKS_IN_FLIGHT + 2);
         let first_line = line_no + 1;
         std::thread::Builder::new()
@@ -247,7 +249,6 @@ impl LogReader {
                 parse::produce(
                     input,
                     buf,
-                    first_line,
                     parser,
                     BLOCK_BYTES,
                     delivery,
@@ -267,6 +268,7 @@ impl LogReader {
             skipped: SkipLog::default(),
             rows: 0,
             batches: rx,
+            next_line: first_line,
             recycle: recycle_tx,
             time_column,
             batch: Batch::default(),
@@ -419,15 +421,25 @@ impl LogReader {
                 if let Some(e) = self.batch.io_error.take() {
                     return Err(InputError::file(&self.path, InputErrorKind::Io(e)));
                 }
-                if let Some((line, kind)) = self.batch.fatal.take() {
+                if let Some(kind) = self.batch.fatal.take() {
                     self.finished = true;
-                    return Err(InputError::at(&self.path, line, None, kind));
+                    return Err(InputError::at(&self.path, self.next_line, None, kind));
                 }
                 if self.finished {
                     return Ok(None);
                 }
-                match self.batches.recv() {
-                    Ok(b) => {
+                // A pending batch whose parser is gone (it cannot panic on any input) would be
+                // an I/O error of the reader's own.
+                let received = self.batches.recv().map(|pending| {
+                    pending.recv().unwrap_or_else(|_| Batch {
+                        io_error: Some("the log's parsing thread stopped".into()),
+                        ..Batch::default()
+                    })
+                });
+                match received {
+                    Ok(mut b) => {
+                        b.first_line = self.next_line;
+                        self.next_line += b.newlines;
                         // The producer clears the buffers when it fills them again: dropping
                         // the items visits each, which is the parsing threads' time, not ours.
                         let used = std::mem::replace(&mut self.batch, b);

@@ -11,7 +11,7 @@
 //! sees the rows in file order.
 
 use std::io::Read;
-use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::Arc;
 
 use super::{read_more, Columns};
@@ -284,11 +284,27 @@ pub(crate) struct Batch {
     /// The bytes the rows' run ranges point into (shared by the two halves of a block).
     pub block: Arc<Vec<u8>>,
     pub extra: Vec<Vec<u8>>,
-    /// The 1-based file line of the batch's first line; item lines are relative to it.
+    /// The 1-based file line of the batch's first line; item lines are relative to it. Set by
+    /// the consumer, which counts the lines of the batches before ([`Batch::newlines`]).
     pub first_line: u64,
+    /// The newlines of the batch's text.
+    pub newlines: u64,
     pub io_error: Option<String>,
-    /// An error that ends the reading even in lenient mode, at a file line.
-    pub fatal: Option<(u64, InputErrorKind)>,
+    /// An error that ends the reading even in lenient mode, at the line after all the batches
+    /// before.
+    pub fatal: Option<InputErrorKind>,
+}
+
+/// A batch on its way: parsed on the rayon pool and sent when ready; the consumer takes these in
+/// file order, so that reading the next block and parsing go on at once.
+pub(crate) type PendingBatch = Receiver<Batch>;
+
+/// A batch that is ready at once (an error).
+fn ready_batch(batch: Batch) -> PendingBatch {
+    let (tx, rx) = sync_channel(1);
+    // The receiver is alive here, and the channel has room for one.
+    let _ = tx.send(batch);
+    rx
 }
 
 pub use gyrocompass_core::text::EXCERPT_CHARS;
@@ -870,12 +886,21 @@ impl RowParser {
             Some(0) => u32::MAX,
             Some(key) if key == last_label.0 => last_label.1,
             key => {
-                let field = &block[line.label.0..line.label.1];
-                // The one-pass way compares a label as it stands, and declines one with spaces.
-                if field.first()?.is_ascii_whitespace() || field.last()?.is_ascii_whitespace() {
-                    return None;
-                }
-                let index = self.label_index(field)? as u32;
+                let (start, newline) = line.label;
+                let stop = match key {
+                    Some(_) => super::fast::check_label(block, start, newline, self.delimiter)?,
+                    None => newline - usize::from(block[newline - 1] == b'\r'),
+                };
+                let field = &block[start..stop];
+                let index = match (field.first(), field.last()) {
+                    (None, _) | (_, None) => u32::MAX,
+                    // The one-pass way compares a label as it stands, and declines one with
+                    // spaces.
+                    (Some(a), Some(b)) if a.is_ascii_whitespace() || b.is_ascii_whitespace() => {
+                        return None;
+                    }
+                    _ => self.label_index(field)? as u32,
+                };
                 if let Some(key) = key {
                     *last_label = (key, index);
                 }
@@ -1130,12 +1155,12 @@ fn tilt_reading(kind: TiltColumns, a: f64, b: f64) -> Result<TiltReading, (bool,
 }
 
 /// Hands an I/O error to the consumer as the last batch.
-fn send_io_error(tx: &SyncSender<Batch>, e: &std::io::Error) {
+fn send_io_error(tx: &SyncSender<PendingBatch>, e: &std::io::Error) {
     // The consumer may have hung up already; then nobody needs the error.
-    let _ = tx.send(Batch {
+    let _ = tx.send(ready_batch(Batch {
         io_error: Some(e.to_string()),
         ..Batch::default()
-    });
+    }));
 }
 
 /// How the producer decides that a block is complete (see the module doc of [`super`]).
@@ -1148,20 +1173,20 @@ pub(crate) enum Delivery {
     Prompt,
 }
 
-/// The producer: reads whole-line blocks from `input` (after the `carry` already read), parses
-/// them on the rayon pool and sends them in order. Stops at the end, on an I/O error (sent as the
-/// last batch) or when the consumer hangs up.
-#[allow(clippy::too_many_arguments)]
+/// The producer: reads whole-line blocks from `input` (after the `carry` already read), has each
+/// block's two halves parsed on the rayon pool while it reads the next, and sends the pending
+/// batches in order. Stops at the end, on an I/O error (sent as the last batch) or when the
+/// consumer hangs up.
 pub(crate) fn produce(
     mut input: Box<dyn Read + Send>,
     mut carry: Vec<u8>,
-    mut line_no: u64,
     parser: RowParser,
     block_bytes: usize,
     delivery: Delivery,
-    tx: SyncSender<Batch>,
+    tx: SyncSender<PendingBatch>,
     recycle: Receiver<Buffers>,
 ) {
+    let parser = Arc::new(parser);
     let prompt = delivery == Delivery::Prompt;
     let mut eof = false;
     // Whole lines that a short read left in `carry` go out before the next read: the header's
@@ -1195,10 +1220,10 @@ pub(crate) fn produce(
             match memchr::memrchr(b'\n', &carry) {
                 Some(i) => i + 1,
                 None if carry.len() > super::MAX_LINE_BYTES => {
-                    let _ = tx.send(Batch {
-                        fatal: Some((line_no, long_line_error())),
+                    let _ = tx.send(ready_batch(Batch {
+                        fatal: Some(long_line_error()),
                         ..Batch::default()
-                    });
+                    }));
                     return;
                 }
                 // A line longer than a block: read on until it ends.
@@ -1228,29 +1253,28 @@ pub(crate) fn produce(
         let half = block.len() / 2;
         let mid = memchr::memchr(b'\n', &block[half..]).map_or(block.len(), |i| half + i + 1);
         // Buffers come back from the consumer: no fresh pages per block.
-        let mut buf_a = recycle.try_recv().unwrap_or_default();
-        let mut buf_b = recycle.try_recv().unwrap_or_default();
-        let ((extra_a, lines_a), (extra_b, lines_b)) = rayon::join(
-            || parser.parse_block(&block[..mid], 0, &mut buf_a),
-            || parser.parse_block(&block[mid..], mid, &mut buf_b),
-        );
         let block = Arc::new(block);
-        let halves = [
-            (buf_a, extra_a, line_no),
-            (buf_b, extra_b, line_no + lines_a),
-        ];
-        line_no += lines_a + lines_b;
-        for (Buffers { items, plain }, extra, first_line) in halves {
-            let batch = Batch {
-                items,
-                plain,
-                block: Arc::clone(&block),
-                extra,
-                first_line,
-                io_error: None,
-                fatal: None,
-            };
-            if tx.send(batch).is_err() {
+        for range in [0..mid, mid..block.len()] {
+            let mut buffers = recycle.try_recv().unwrap_or_default();
+            let (done, pending) = sync_channel(1);
+            let (parser, block) = (Arc::clone(&parser), Arc::clone(&block));
+            rayon::spawn(move || {
+                let offset = range.start;
+                let (extra, newlines) = parser.parse_block(&block[range], offset, &mut buffers);
+                let Buffers { items, plain } = buffers;
+                // The consumer may have hung up; then nobody needs the batch.
+                let _ = done.send(Batch {
+                    items,
+                    plain,
+                    block,
+                    extra,
+                    first_line: 0,
+                    newlines,
+                    io_error: None,
+                    fatal: None,
+                });
+            });
+            if tx.send(pending).is_err() {
                 return;
             }
         }
