@@ -34,16 +34,21 @@ fn leading_digits(x: u64) -> (usize, u64) {
     ((outside.trailing_zeros() / 8) as usize, below)
 }
 
-/// The value of the first `n` (at most 8) digits whose values sit in the bytes of `digits`.
+/// The value of the eight digits whose values sit in the bytes of `digits` (the first in the
+/// lowest byte): pairs, then quads, then all eight (Lemire's eight-digit conversion).
 #[inline(always)]
-fn digits_value(digits: u64, n: usize) -> u64 {
-    // Shifted up so that the n digits fill the top bytes and zeros (leading zeros) the rest; no
-    // digit (n = 0) is a shift past the width, which is 0.
-    let v = digits.checked_shl(64 - 8 * n as u32).unwrap_or(0);
-    // Pairs, then quads, then the eight digits (Lemire's eight-digit conversion).
-    let v = ((v & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561)) >> 8;
+fn eight_digits_value(digits: u64) -> u64 {
+    let v = ((digits & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561)) >> 8;
     let v = ((v & 0x00FF_00FF_00FF_00FF).wrapping_mul(6_553_601)) >> 16;
     ((v & 0x0000_FFFF_0000_FFFF).wrapping_mul(42_949_672_960_001)) >> 32
+}
+
+/// The value of the first `n` (at most 7) digits whose values sit in the bytes of `digits`.
+#[inline(always)]
+fn digits_value(digits: u64, n: usize) -> u64 {
+    // Shifted up so that the n digits fill the top bytes and zeros (leading zeros) the rest, in
+    // two shifts that stay below the width for every n in 0..8 (no digit: 0).
+    eight_digits_value((digits << 8) << (56 - 8 * n))
 }
 
 /// Powers of ten in u64, up to 10¹⁵.
@@ -71,14 +76,17 @@ fn digit_run(b: &[u8], at: usize) -> Option<(usize, u64)> {
     }
     Some((
         8 + m,
-        digits_value(digits, 8) * POW10_U64[m] + digits_value(more, m),
+        eight_digits_value(digits) * POW10_U64[m] + digits_value(more, m),
     ))
 }
 
 /// The plain decimal at `at` (`[+-]digits[.digits]`, at least one digit): where its characters
-/// end and its value, exactly [`super::parse`]'s fast path's value; `None` for anything else.
+/// end and its value as a signed mantissa and a count of fraction digits, `mantissa /
+/// EXACT_POW10[fraction]` being exactly [`super::parse`]'s fast path's value (Clinger: both are
+/// exact in f64, so the one division rounds correctly; the sign commutes with it). `None` for
+/// anything else.
 #[inline(always)]
-pub(crate) fn number(b: &[u8], at: usize) -> Option<(usize, f64)> {
+pub(crate) fn number_parts(b: &[u8], at: usize) -> Option<(usize, f64, u8)> {
     let first = *b.get(at)?;
     let negative = first == b'-';
     let start = at + usize::from(negative || first == b'+');
@@ -87,33 +95,43 @@ pub(crate) fn number(b: &[u8], at: usize) -> Option<(usize, f64)> {
     let (fraction, mantissa) = if b.get(end) == Some(&b'.') {
         let (fraction, frac_value) = digit_run(b, end + 1)?;
         end += 1 + fraction;
-        // Beyond 19 digits the mantissa could overflow u64; the general way takes those.
-        if integer + fraction > 19 {
+        // Up to 7 + 7 digits the mantissa is below 10¹⁴ < 2⁵³; longer parts are checked: beyond
+        // 19 digits it could overflow u64.
+        if (integer | fraction) >= 8 && integer + fraction > 19 {
             return None;
         }
-        (fraction, int_value * POW10_U64[fraction] + frac_value)
+        // `fraction` is at most 15 (`digit_run`): the mask only tells the compiler so.
+        (fraction, int_value * POW10_U64[fraction & 15] + frac_value)
     } else {
         (0, int_value)
     };
-    if integer + fraction == 0 || mantissa >= 1 << 53 {
+    if integer + fraction == 0 || ((integer | fraction) >= 8 && mantissa >= 1 << 53) {
         return None;
     }
-    let v = mantissa as f64 / super::parse::EXACT_POW10[fraction];
-    Some((end, if negative { -v } else { v }))
+    let m = mantissa as f64;
+    Some((end, if negative { -m } else { m }, fraction as u8))
+}
+
+/// [`number_parts`] as one value: where the number ends and its value.
+#[cfg(test)]
+pub(crate) fn number(b: &[u8], at: usize) -> Option<(usize, f64)> {
+    let (end, m, fraction) = number_parts(b, at)?;
+    Some((end, m / super::parse::EXACT_POW10[usize::from(fraction)]))
 }
 
 /// One line of a `time, rate[, position]` log taken the fast way.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FastLine {
-    /// The time as written (before any unit conversion).
-    pub time: f64,
-    /// The rate as written (before the unit's factor).
-    pub rate: f64,
-    /// The label field's range in the block (empty when the layout has none or it is empty),
-    /// without a final carriage return.
+    /// The time as written (before any unit conversion), as [`number_parts`] gives it: a signed
+    /// mantissa and its count of fraction digits.
+    pub time: (f64, u8),
+    /// The rate as written (before the unit's factor), the same way.
+    pub rate: (f64, u8),
+    /// The label field: its start and the newline's index.
     pub label: (usize, usize),
-    /// The label's bytes and length as one integer ([`label_key`]), for a label of up to seven
-    /// bytes (0 for none); `None` for a longer one.
+    /// The label field's bytes and length as one integer ([`label_key`]), a carriage return
+    /// included, for a field of up to seven bytes (0 for none); `None` for a longer one, whose
+    /// field was checked ([`check_label`]).
     pub key: Option<u64>,
     /// Where the next line starts.
     pub next: usize,
@@ -148,72 +166,73 @@ fn label_key(label: &[u8]) -> Option<u64> {
     })
 }
 
-/// The label field at `start` when its newline is within eight bytes, read as one word: the
-/// label's end (before a carriage return), its [`label_key`] and the newline's index. `None` when
-/// there is no newline in the word, or a delimiter or quote before it.
+/// The label field at `start` when its newline is within eight bytes, read as one word: its
+/// [`label_key`] as it stands (a carriage return before the newline included) and the newline's
+/// index; `None` without a newline in the word. The field is not checked: a key the caller has
+/// met before stands for the same bytes, checked then ([`check_label`]).
 #[inline(always)]
-fn short_label(block: &[u8], start: usize, delimiter: u8) -> Option<(usize, u64, usize)> {
+fn short_label(block: &[u8], start: usize) -> Option<(u64, usize)> {
     let x = load8(block, start)?;
     let newlines = bytes_equal(x, b'\n');
     if newlines == 0 {
         return None;
     }
-    let newline = (newlines.trailing_zeros() / 8) as usize;
-    let field = low_bytes(newline);
-    if (bytes_equal(x, delimiter) | bytes_equal(x, b'"')) & field != 0 {
-        return None;
-    }
-    let mut len = newline;
-    if len > 0 && (x >> (8 * (len - 1))) as u8 == b'\r' {
-        len -= 1;
-    }
-    let key = (x & low_bytes(len)) | (len as u64) << 56;
-    Some((start + len, key, start + newline))
+    let len = (newlines.trailing_zeros() / 8) as usize;
+    Some(((x & low_bytes(len)) | (len as u64) << 56, start + len))
 }
 
-/// The label field at `start` scanned byte by byte (a label longer than seven bytes): its end
-/// (before a carriage return) and the newline's index.
-fn long_label(block: &[u8], start: usize, delimiter: u8) -> Option<(usize, usize)> {
-    let mut i = start;
-    loop {
-        let b = *block.get(i)?;
-        if b == b'\n' {
-            break;
-        }
-        if b == delimiter || b == b'"' || i - start == MAX_FAST_LABEL_BYTES {
-            return None;
-        }
-        i += 1;
+/// The label field `block[start..newline]` checked as the fast way takes it: without a
+/// delimiter or quote; its end before a carriage return.
+pub(crate) fn check_label(
+    block: &[u8],
+    start: usize,
+    newline: usize,
+    delimiter: u8,
+) -> Option<usize> {
+    let field = &block[start..newline];
+    if field.iter().any(|&b| b == delimiter || b == b'"') {
+        return None;
     }
-    let stop = if i > start && block[i - 1] == b'\r' {
-        i - 1
+    Some(if field.last() == Some(&b'\r') {
+        newline - 1
     } else {
-        i
-    };
-    Some((stop, i))
+        newline
+    })
+}
+
+/// The label field at `start` found with `memchr` (a field of eight bytes or more, checked by
+/// [`check_label`]): the newline's index.
+fn long_label(block: &[u8], start: usize, delimiter: u8) -> Option<usize> {
+    let rel = memchr::memchr(b'\n', block.get(start..)?)?;
+    if rel > MAX_FAST_LABEL_BYTES {
+        return None;
+    }
+    let newline = start + rel;
+    check_label(block, start, newline, delimiter)?;
+    Some(newline)
 }
 
 /// The line of `block` that starts at `at`, if it is `time<d>rate\n` (`with_label`: false) or
-/// `time<d>rate<d>label\n` with plain decimals and a label field without a quote or delimiter; a
-/// carriage return before the newline is allowed. Checks of the values (range, label) are the
+/// `time<d>rate<d>label\n` with plain decimals; a carriage return before the newline is allowed.
+/// Checks of the values (range) and of a short label field ([`check_label`], the label) are the
 /// caller's.
 #[inline(always)]
 pub(crate) fn line(block: &[u8], at: usize, delimiter: u8, with_label: bool) -> Option<FastLine> {
-    let (end, time) = number(block, at)?;
+    let (end, time_m, time_k) = number_parts(block, at)?;
     if *block.get(end)? != delimiter {
         return None;
     }
-    let (end, rate) = number(block, end + 1)?;
+    let (end, rate_m, rate_k) = number_parts(block, end + 1)?;
     let (label, key, newline) = if with_label {
         if *block.get(end)? != delimiter {
             return None;
         }
         let start = end + 1;
-        match short_label(block, start, delimiter) {
-            Some((stop, key, newline)) => ((start, stop), Some(key), newline),
+        match short_label(block, start) {
+            Some((key, newline)) => ((start, newline), Some(key), newline),
             None => {
-                let (stop, newline) = long_label(block, start, delimiter)?;
-                ((start, stop), None, newline)
+                let newline = long_label(block, start, delimiter)?;
+                ((start, newline), None, newline)
             }
         }
     } else {
@@ -225,8 +244,8 @@ pub(crate) fn line(block: &[u8], at: usize, delimiter: u8, with_label: bool) -> 
         ((end, end), Some(0), newline)
     };
     Some(FastLine {
-        time,
-        rate,
+        time: (time_m, time_k),
+        rate: (rate_m, rate_k),
         label,
         key,
         next: newline + 1,
@@ -294,8 +313,8 @@ mod tests {
         assert_eq!(
             first,
             FastLine {
-                time: 0.001,
-                rate: -29.6473,
+                time: (1.0, 3),
+                rate: (-296473.0, 4),
                 label: (15, 17),
                 key: label_key(b"U1"),
                 next: 18
@@ -303,19 +322,38 @@ mod tests {
         );
         assert_eq!(&block[15..17], b"U1");
         let second = line(block, 18, b',', false).unwrap();
-        assert_eq!((second.time, second.rate, second.next), (1.0, 2.0, 23));
+        assert_eq!(
+            (second.time, second.rate, second.next),
+            ((1.0, 0), (2.0, 0), 23)
+        );
         assert_eq!(line(block, 18, b',', true), None);
         let third = line(block, 23, b',', true).unwrap();
-        assert_eq!((third.label, third.next), ((27, 27), 29));
-        assert_eq!(line(block, 29, b',', true), None, "a quote");
-        assert_eq!(line(block, 37, b',', true), None, "a fourth field");
+        assert_eq!((third.label, third.next), ((27, 28), 29));
+        // A quote or a fourth field is the caller's to find (`check_label`) for a short field.
+        assert!(line(block, 29, b',', true).is_some());
+        assert!(line(b"7,8,U1,9\n1234567", 0, b',', true).is_some());
+        assert_eq!(
+            line(block, 37, b',', true),
+            None,
+            "too near the end for a word: checked"
+        );
+        assert_eq!(line(b"5,6,LONG\"LABEL\n", 0, b',', true), None, "a quote");
+        assert_eq!(
+            line(b"7,8,LONGLABEL,9\n", 0, b',', true),
+            None,
+            "a fourth field"
+        );
         assert_eq!(line(b"1,2,U1", 0, b',', true), None, "no newline");
         // Labels of eight bytes and more are scanned; their key is for the caller to find.
         let long = b"1,2,LONGLABEL9\r\n1,2,U1\r\n3,4,\n";
         let l = line(long, 0, b',', true).unwrap();
-        assert_eq!((l.label, l.key, l.next), ((4, 14), None, 16));
+        assert_eq!((l.label, l.key, l.next), ((4, 15), None, 16));
+        assert_eq!(super::check_label(long, 4, 15, b','), Some(14));
         let l = line(long, 16, b',', true).unwrap();
-        assert_eq!((l.label, l.key, l.next), ((20, 22), label_key(b"U1"), 24));
+        assert_eq!((l.label, l.key, l.next), ((20, 23), label_key(b"U1\r"), 24));
+        assert_eq!(super::check_label(long, 20, 23, b','), Some(22));
+        assert_eq!(super::check_label(b"U\"1\n", 0, 3, b','), None);
+        assert_eq!(super::check_label(b"U,1\n", 0, 3, b','), None);
         assert_eq!(label_key(b""), Some(0));
         assert_ne!(label_key(b"U1"), label_key(b"U1\0"));
         assert_eq!(label_key(b"ABCDEFGH"), None);

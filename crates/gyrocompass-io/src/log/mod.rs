@@ -246,15 +246,7 @@ impl LogReader {
         std::thread::Builder::new()
             .name("log-reader".into())
             .spawn(move || {
-                parse::produce(
-                    input,
-                    buf,
-                    parser,
-                    BLOCK_BYTES,
-                    delivery,
-                    tx,
-                    recycle_rx,
-                )
+                parse::produce(input, buf, parser, BLOCK_BYTES, delivery, tx, recycle_rx)
             })
             .map_err(io_err)?;
         Ok(Self {

@@ -229,7 +229,14 @@ pub(crate) struct PlainColumns {
     pub lines: Vec<u32>,
     /// Temperatures, NaN for none; empty when the layout has no temperature column.
     pub temperatures_c: Vec<f64>,
+    /// While a block is parsed: how each row's time and rate are to be finished
+    /// ([`PlainColumns::finish`]), a count of fraction digits for a mantissa or [`FINISHED`].
+    time_fractions: Vec<u8>,
+    rate_fractions: Vec<u8>,
 }
+
+/// A plain row's number already in its final form (not a mantissa).
+const FINISHED: u8 = u8::MAX;
 
 impl PlainColumns {
     fn clear(&mut self) {
@@ -237,24 +244,91 @@ impl PlainColumns {
         self.rates_dph.clear();
         self.lines.clear();
         self.temperatures_c.clear();
+        self.time_fractions.clear();
+        self.rate_fractions.clear();
     }
 
     fn reserve(&mut self, rows: usize, temperatures: bool) {
         self.times_s.reserve(rows);
         self.rates_dph.reserve(rows);
         self.lines.reserve(rows);
+        self.time_fractions.reserve(rows);
+        self.rate_fractions.reserve(rows);
         if temperatures {
             self.temperatures_c.reserve(rows);
         }
     }
+
+    /// Turns the mantissas of the fastest way into values, as the one-pass way forms them (the
+    /// division by the power of ten, then the time's unit and the rate's factor), in a pass of
+    /// its own: the divisions do not wait on each other there, where in the parsing loop each
+    /// one's latency held up the row. Returns whether every time is later than the one before.
+    fn finish(&mut self, time_scale: Option<f64>, rate_factor: f64) -> bool {
+        let mut previous = f64::NEG_INFINITY;
+        let mut ordered = true;
+        let rows = self.times_s.iter_mut().zip(&self.time_fractions);
+        for (t, &k) in rows {
+            if k != FINISHED {
+                *t /= EXACT_POW10[usize::from(k & 15)];
+                if let Some(scale) = time_scale {
+                    *t *= scale;
+                }
+            }
+            ordered &= *t > previous;
+            previous = *t;
+        }
+        let rows = self.rates_dph.iter_mut().zip(&self.rate_fractions);
+        for (r, &k) in rows {
+            if k != FINISHED {
+                *r = *r / EXACT_POW10[usize::from(k & 15)] * rate_factor;
+            }
+        }
+        ordered
+    }
 }
 
-/// The plain run being filled: its label, its first row in the columns and its last time.
+/// Splits the plain runs of `items` where a time is not later than the one before (the runs were
+/// formed by label only while the times were mantissas).
+fn split_disordered_runs(items: &mut Vec<Item>, times_s: &[f64]) {
+    let formed = std::mem::take(items);
+    for item in formed {
+        let Item::Plain(run) = item else {
+            items.push(item);
+            continue;
+        };
+        let (start, end) = (run.start as usize, (run.start + run.len) as usize);
+        let mut from = start;
+        for i in start + 1..end {
+            if times_s[i] <= times_s[i - 1] {
+                items.push(Item::Plain(PlainRun {
+                    start: from as u32,
+                    len: (i - from) as u32,
+                    ..run
+                }));
+                from = i;
+            }
+        }
+        items.push(Item::Plain(PlainRun {
+            start: from as u32,
+            len: (end - from) as u32,
+            ..run
+        }));
+    }
+}
+
+/// The plain run being filled: its label and its first row in the columns.
 pub(crate) struct OpenRun {
     position: u32,
     start: usize,
-    last_s: f64,
 }
+
+/// A number as a signed mantissa and its count of fraction digits, or (with [`FINISHED`]) as
+/// its value.
+type Mantissa = (f64, u8);
+
+/// A plain row on its way into the columns: time and rate ([`Mantissa`]), the label's index,
+/// the temperature or NaN.
+type PlainRow = (Mantissa, Mantissa, u32, f64);
 
 /// Ends the `open` run as an [`Item::Plain`] of the rows from its start to the columns' end.
 fn close_run(items: &mut Vec<Item>, plain: &PlainColumns, open: Option<OpenRun>) {
@@ -482,6 +556,9 @@ pub(crate) struct RowParser {
     /// The factor from the log's time unit to seconds, `None` for seconds: the plain runs hold
     /// seconds, converted as the consumer converts a row.
     time_scale: Option<f64>,
+    /// Whether every mantissa the fastest way takes (below 2⁵³) gives a rate within
+    /// ±[`MAX_ABS_RATE_DPH`] under `rate_factor`, so that its range needs no check per row.
+    fast_rates_in_range: bool,
 }
 
 /// What a column holds, for the fast path.
@@ -661,6 +738,7 @@ impl RowParser {
             columns,
             fast_label,
             time_scale,
+            fast_rates_in_range: (rate_factor.abs() * 2f64.powi(53)) <= MAX_ABS_RATE_DPH,
         }
     }
 
@@ -822,8 +900,8 @@ impl RowParser {
         while at < block.len() {
             if let Some(with_label) = self.fast_label {
                 if let Some(row) = self.fast_row(block, at, with_label, &mut last_label) {
-                    let (time_s, rate_dph, position, next) = row;
-                    let row = (time_s, rate_dph, position, f64::NAN);
+                    let (time, rate, position, next) = row;
+                    let row = (time, rate, position, f64::NAN);
                     self.push_plain(items, plain, &mut open, row, line_no);
                     line_no += 1;
                     at = next;
@@ -846,7 +924,12 @@ impl RowParser {
                 match item {
                     Item::Row(row) if row.continues_plainly() => {
                         let time_s = self.time_scale.map_or(row.time_s, |f| row.time_s * f);
-                        let row = (time_s, row.rate_dph, row.position, row.temperature_or_nan());
+                        let row = (
+                            (time_s, FINISHED),
+                            (row.rate_dph, FINISHED),
+                            row.position,
+                            row.temperature_or_nan(),
+                        );
                         self.push_plain(items, plain, &mut open, row, line_no);
                     }
                     item => {
@@ -861,13 +944,17 @@ impl RowParser {
             at = end + 1;
         }
         close_run(items, plain, open.take());
+        if !plain.finish(self.time_scale, self.rate_factor) {
+            split_disordered_runs(items, &plain.times_s);
+        }
         (extra, line_no)
     }
 
-    /// The line at `at` the fastest way ([`super::fast::line`]): its time (in seconds), rate
-    /// (°/h), label index and where the next line starts, with the one-pass way's checks;
-    /// `None` where that way would decline it or another way must decide. `last_label` caches
-    /// the last short label's key and index.
+    /// The line at `at` the fastest way ([`super::fast::line`]): its time and rate as
+    /// mantissas with their counts of fraction digits (finished by [`PlainColumns::finish`]),
+    /// label index and where the next line starts, with the one-pass way's checks; `None` where
+    /// that way would decline it or another way must decide. `last_label` caches the last short
+    /// label's key and index.
     #[inline(always)]
     fn fast_row(
         &self,
@@ -875,11 +962,14 @@ impl RowParser {
         at: usize,
         with_label: bool,
         last_label: &mut (u64, u32),
-    ) -> Option<(f64, f64, u32, usize)> {
+    ) -> Option<(Mantissa, Mantissa, u32, usize)> {
         let line = super::fast::line(block, at, self.delimiter, with_label)?;
-        let rate_dph = line.rate * self.rate_factor;
-        if !rate_dph.is_finite() || rate_dph.abs() > MAX_ABS_RATE_DPH {
-            return None;
+        if !self.fast_rates_in_range {
+            let (m, k) = line.rate;
+            let rate_dph = m / EXACT_POW10[usize::from(k & 15)] * self.rate_factor;
+            if !rate_dph.is_finite() || rate_dph.abs() > MAX_ABS_RATE_DPH {
+                return None;
+            }
         }
         let position = match line.key {
             // The empty label (or none in the layout): no position.
@@ -907,34 +997,32 @@ impl RowParser {
                 index
             }
         };
-        let time_s = self.time_scale.map_or(line.time, |f| line.time * f);
-        Some((time_s, rate_dph, position, line.next))
+        Some((line.time, line.rate, position, line.next))
     }
 
-    /// Appends a plain row (time in s, rate in °/h, position, temperature or NaN) to the
-    /// `open` run if it continues it (the same label, later in time), else to a new one.
+    /// Appends a plain row to the `open` run if it continues its label, else to a new one (runs
+    /// are split where time does not increase once the times are values:
+    /// [`split_disordered_runs`]).
     #[inline(always)]
     fn push_plain(
         &self,
         items: &mut Vec<Item>,
         plain: &mut PlainColumns,
         open: &mut Option<OpenRun>,
-        (time_s, rate_dph, position, temperature_c): (f64, f64, u32, f64),
+        ((time, time_k), (rate, rate_k), position, temperature_c): PlainRow,
         line_no: u64,
     ) {
-        match open {
-            Some(run) if run.position == position && time_s > run.last_s => run.last_s = time_s,
-            _ => {
-                close_run(items, plain, open.take());
-                *open = Some(OpenRun {
-                    position,
-                    start: plain.times_s.len(),
-                    last_s: time_s,
-                });
-            }
+        if open.as_ref().is_none_or(|run| run.position != position) {
+            close_run(items, plain, open.take());
+            *open = Some(OpenRun {
+                position,
+                start: plain.times_s.len(),
+            });
         }
-        plain.times_s.push(time_s);
-        plain.rates_dph.push(rate_dph);
+        plain.times_s.push(time);
+        plain.time_fractions.push(time_k);
+        plain.rates_dph.push(rate);
+        plain.rate_fractions.push(rate_k);
         // A block's lines are far fewer than u32::MAX (a block is a few MiB).
         plain.lines.push(line_no as u32);
         if self.columns.temperature.is_some() {
@@ -1545,10 +1633,10 @@ mod tests {
         // These lines take the fastest way.
         let mut last = (0, u32::MAX);
         let row = fast.fast_row(block, 16, true, &mut last);
-        assert_eq!(row, Some((0.001, -28.4623, 0, 34)));
+        assert_eq!(row, Some(((1.0, 3), (-284623.0, 4), 0, 34)));
         assert_eq!(
             fast.fast_row(block, 34, true, &mut last),
-            Some((0.002, -27.1816, 0, 53))
+            Some(((2.0, 3), (-271816.0, 4), 0, 53))
         );
     }
 
