@@ -357,21 +357,31 @@ impl LogReader {
         {
             let from = plain_run.start as usize + self.sub;
             let to = (plain_run.start + plain_run.len) as usize;
-            let plain = &self.batch.plain;
-            run.times_s.extend_from_slice(&plain.times_s[from..to]);
-            run.rates_dph.extend_from_slice(&plain.rates_dph[from..to]);
+            let plain = &mut self.batch.plain;
+            if from == 1 && to == plain.times_s.len() {
+                // The head and the rest are all the batch's plain rows: the run takes the
+                // columns themselves (its old vectors go back to be filled again).
+                std::mem::swap(&mut run.times_s, &mut plain.times_s);
+                std::mem::swap(&mut run.rates_dph, &mut plain.rates_dph);
+                if temperatures {
+                    std::mem::swap(&mut run.temperatures_c, &mut plain.temperatures_c);
+                }
+            } else {
+                run.times_s.extend_from_slice(&plain.times_s[from..to]);
+                run.rates_dph.extend_from_slice(&plain.rates_dph[from..to]);
+                if temperatures {
+                    run.temperatures_c
+                        .extend_from_slice(&plain.temperatures_c[from..to]);
+                }
+            }
             let first_line = self.batch.first_line;
             run.lines.extend(
                 plain.lines[from..to]
                     .iter()
                     .map(|&l| first_line + u64::from(l)),
             );
-            if temperatures {
-                run.temperatures_c
-                    .extend_from_slice(&plain.temperatures_c[from..to]);
-            }
             self.rows += (to - from) as u64;
-            self.last_time_s = Some(plain.times_s[to - 1]);
+            self.last_time_s = run.times_s.last().copied();
             self.next += 1;
             self.sub = 0;
             self.trusted = false;
