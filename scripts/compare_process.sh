@@ -57,11 +57,12 @@ run_case() {
   fi
 }
 for opts in "" "--format json" "--reduction median" "--reduction trimmed" "--reduction mean" \
-  "--estimator gls --noise examples/cvg43-paper.noise.toml --format json" "--series-gap 0.01 --format json"; do
+  "--estimator gls --noise examples/cvg43-paper.noise.toml --format json" "--series-gap 0.01 --format json" \
+  "--time-unit ms --format json" "--rate-scale 1.5 --format json" "--rate-unit dps --format json"; do
   # shellcheck disable=SC2086
   run_case "example $opts" process examples/paper-campaign.csv $opts
 done
-for f in crates/gyrocompass/tests/fixtures/*.csv crates/gyrocompass/tests/bad/* crates/gyrocompass/tests/bad_corpus/*; do
+for f in crates/gyrocompass/tests/fixtures/*.csv crates/gyrocompass/tests/bad/* crates/gyrocompass/tests/bad_corpus/*/*; do
   [ -f "$f" ] || continue
   run_case "$f" process "$f" --format json
   run_case "$f lenient" process "$f" --format json --lenient
