@@ -1,8 +1,10 @@
 //! The streaming reader of gyro logs (`docs/log-format.md`).
 //!
-//! A background thread reads the file in blocks of whole lines and parses each block on both
-//! cores ([`parse`]); the caller takes the rows one at a time with [`LogReader::next_sample`].
-//! At most a few blocks are in flight, so memory does not grow with the length of the log.
+//! A background thread reads the file in blocks of whole lines and has each block's halves parsed
+//! on the rayon pool while it reads on (`parse`; the commonest layout the fastest way,
+//! `fast`); the caller takes the rows one at a time with [`LogReader::next_sample`], or a label's
+//! run of plain rows at once with [`LogReader::next_run`]. At most a few blocks are in flight, so
+//! memory does not grow with the length of the log.
 //! Every row is checked (numbers, finiteness, strictly increasing time, known labels); a bad row
 //! is an [`InputError`] naming file, line and column, or, in lenient mode, a counted skip that the
 //! report lists ([`SkipLog`]).

@@ -1,9 +1,10 @@
 //! Line-level parsing of log blocks, off the consumer's thread.
 //!
-//! The producer reads blocks of whole lines and parses each block in two halves on the rayon pool,
-//! so both cores split and convert fields while the consumer segments and reduces. A plain line
-//! (no quote, plain decimals, known labels, the header's field count, values in range) is parsed
-//! in one pass over its bytes ([`RowParser::plain_row`]); any other line goes the general way
+//! The producer reads blocks of whole lines and has each block parsed in two halves as rayon tasks
+//! while it reads the next, so both cores split and convert fields while the consumer segments and
+//! reduces. A line of the commonest layout goes the fastest way first ([`super::fast`]); a plain
+//! line (no quote, plain decimals, known labels, the header's field count, values in range) is
+//! parsed in one pass over its bytes ([`RowParser::plain_row`]); any other line goes the general way
 //! ([`RowParser::parse_line`]), which alone decides errors: fields split with `memchr` on the
 //! delimiter, or for a line with a quote by a quote-aware splitter (RFC 4180 quoting by
 //! [`split_quoted`], one line at a time: quoted fields may not span lines). Both ways give the
