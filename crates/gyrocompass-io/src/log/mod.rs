@@ -340,7 +340,7 @@ impl LogReader {
     }
 
     /// The next samples as a run ([`SampleRun`]), `Ok(false)` at the end: the next sample and,
-    /// when it is a plain row of a batch ([`PlainRun`]), the rest of its run (same label, no run,
+    /// when it is a plain row of a batch (`PlainRun`), the rest of its run (same label, no run,
     /// table angles or tilt, later in time). The same samples, errors and skips as
     /// [`LogReader::next_sample`], in the same order.
     ///
