@@ -834,6 +834,136 @@ mod tests {
         }
     }
 
+    /// A reader that hands its bytes over in reads of the given sizes (then the rest), so that
+    /// blocks end at arbitrary lines.
+    struct Pieces {
+        bytes: Vec<u8>,
+        sizes: Vec<usize>,
+        at: usize,
+        read: usize,
+    }
+
+    impl Read for Pieces {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let size = self.sizes.get(self.read).copied().unwrap_or(usize::MAX);
+            self.read += 1;
+            let n = size.min(buf.len()).min(self.bytes.len() - self.at);
+            buf[..n].copy_from_slice(&self.bytes[self.at..self.at + n]);
+            self.at += n;
+            Ok(n)
+        }
+    }
+
+    /// One generated data row: a time step (0: the previous time again; negative: backwards),
+    /// how the rate is written, the label, and whether the line ends with CR LF.
+    fn generated_row() -> impl proptest::strategy::Strategy<Value = (i32, u32, u8, bool, u8)> {
+        use proptest::prelude::*;
+        (
+            prop_oneof![20 => 1i32..3, 1 => Just(0), 1 => -3i32..0],
+            0u32..2_000_000,
+            0u8..6,
+            proptest::bool::weighted(0.1),
+            0u8..20,
+        )
+    }
+
+    proptest::proptest! {
+        /// Against a reference written here with `str::parse`: the reader's samples (by runs,
+        /// with blocks ending anywhere) are those of the log's good rows, in order, with their
+        /// lines; in lenient mode the bad rows are skipped, else the first is the error, at its
+        /// line. Times in milliseconds when `ms`.
+        #[test]
+        fn runs_are_the_rows_of_a_reference_parse(
+            rows in proptest::collection::vec(generated_row(), 1..400),
+            sizes in proptest::collection::vec(1usize..300, 0..40),
+            lenient in proptest::bool::ANY,
+            ms in proptest::bool::ANY,
+        ) {
+            let labels = ["U1", "U2", ""];
+            let mut text = String::from(if ms { "# generated\ntime_ms,rate_dph,position\n" } else { "time_s,rate_dph,position\n" });
+            let mut tick = 1000i64;
+            let mut line = 1u64 + u64::from(ms);
+            // (line, time text, rate text, label, good?)
+            let mut expected: Vec<(u64, String, String, &str)> = Vec::new();
+            let mut bad_lines = Vec::new();
+            for (step, rate, label, crlf, kind) in rows {
+                tick += i64::from(step);
+                let time = format!("{}.{:03}", tick / 1000, tick % 1000);
+                let rate_text = format!("{}{}.{:04}", if rate % 3 == 0 { "-" } else { "" }, rate / 10_000, rate % 10_000);
+                let (rate_text, label) = match kind {
+                    0 => ("x".to_string(), labels[0]),
+                    1 => (rate_text, "U9"),
+                    _ => (rate_text, labels[usize::from(label % 3)]),
+                };
+                text.push_str(&format!("{time},{rate_text},{label}{}\n", if crlf { "\r" } else { "" }));
+                line += 1;
+                if kind % 7 == 3 {
+                    text.push_str("# a comment\n");
+                    line += 1;
+                }
+                expected.push((line - u64::from(kind % 7 == 3), time, rate_text, label));
+            }
+            // The reference: good rows in order; a row whose time is not after the last good
+            // row's, a bad number or an unknown label is bad.
+            let scale = if ms { 1e-3 } else { 1.0 };
+            let mut good: Vec<(u64, f64, f64, Option<usize>)> = Vec::new();
+            let mut last: Option<f64> = None;
+            for (line, time, rate, label) in &expected {
+                let t = time.parse::<f64>().unwrap() * scale;
+                let r = rate.parse::<f64>().ok();
+                let position = match *label {
+                    "" => Some(None),
+                    "U1" => Some(Some(0)),
+                    "U2" => Some(Some(1)),
+                    _ => None,
+                };
+                match (r, position) {
+                    (Some(r), Some(p)) if last.is_none_or(|l| t > l) => {
+                        good.push((*line, t, r, p));
+                        last = Some(t);
+                    }
+                    _ => bad_lines.push(*line),
+                }
+            }
+            let options = LogOptions {
+                lenient,
+                time_unit: if ms { TimeUnit::Ms } else { TimeUnit::S },
+                time_column: if ms { "time_ms".into() } else { columns::TIME_S.into() },
+                ..LogOptions::default()
+            };
+            let input = Pieces { bytes: text.into_bytes(), sizes, at: 0, read: 0 };
+            let labels = vec!["U1".to_string(), "U2".to_string()];
+            let mut reader = LogReader::from_reader(Box::new(input), "t.csv", &labels, &options).unwrap();
+            let mut run = SampleRun::default();
+            let mut got = Vec::new();
+            let error = loop {
+                match reader.next_run(&mut run) {
+                    Ok(true) => got.extend((0..run.len()).map(|i| {
+                        let s = run.sample(i);
+                        (s.line, s.time_s, s.rate_dph, s.position)
+                    })),
+                    Ok(false) => break None,
+                    Err(e) => break Some(e),
+                }
+            };
+            let bits = |v: &[(u64, f64, f64, Option<usize>)]| {
+                v.iter().map(|&(l, t, r, p)| (l, t.to_bits(), r.to_bits(), p)).collect::<Vec<_>>()
+            };
+            if lenient || bad_lines.is_empty() {
+                proptest::prop_assert!(error.is_none(), "{:?}", error);
+                proptest::prop_assert_eq!(bits(&got), bits(&good));
+                proptest::prop_assert_eq!(reader.skipped().count, bad_lines.len() as u64);
+            } else {
+                let first_bad = bad_lines[0];
+                let before: Vec<_> = good.iter().copied().filter(|g| g.0 < first_bad).collect();
+                proptest::prop_assert_eq!(bits(&got), bits(&before));
+                let message = error.map(|e| e.to_string()).unwrap_or_default();
+                let at_line = format!("t.csv:{first_bad}:");
+                proptest::prop_assert!(message.starts_with(&at_line), "{}", message);
+            }
+        }
+    }
+
     #[test]
     fn runs_are_the_samples_and_errors_of_next_sample() {
         let texts = [
