@@ -90,7 +90,7 @@ pub fn reduce(
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
-    reduce_slots(samples, |k| k as u64, reduction, window)
+    reduce_slots(samples, |k| k as u64, reduction, window, true)
 }
 
 /// Reduces samples that sit on a regular time grid with holes (a logger that drops samples):
@@ -112,16 +112,17 @@ pub fn reduce_on_grid(
     reduction: Reduction,
     window: usize,
 ) -> Result<ReducedDwell, CoreError> {
-    reduce_slots(samples, slot, reduction, window)
+    reduce_slots(samples, slot, reduction, window, false)
 }
 
-/// [`reduce_on_grid`] for any slot function: [`reduce`]'s identity is inlined, with no call
-/// per sample.
+/// [`reduce_on_grid`] for any slot function; `regular` says that `slot(k) = k` ([`reduce`]),
+/// whose moving average then runs on indices alone.
 fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
     samples: &mut [f64],
     slot: S,
     reduction: Reduction,
     window: usize,
+    regular: bool,
 ) -> Result<ReducedDwell, CoreError> {
     let n = samples.len();
     if n == 0 {
@@ -144,14 +145,17 @@ fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
     }
     let slots = slot(n - 1) + 1;
     let w = (window as u64).min(slots);
-    let mean = mean_of(samples);
-    let raw_std = std_about(samples.iter().copied(), mean);
-    let (ma_mean, reduced_std) = moving_average_stats(samples, slot, w, mean);
-    let value_sigma = batch_means_sigma(samples, slot, w, mean)
-        .or_else(|| raw_std.map(|s| s / math::sqrt(n as f64)));
+    let (mean, blocks) = mean_and_block_means(samples, slot, w);
+    let spreads = if regular {
+        moving_average_regular(samples, w as usize, mean)
+    } else {
+        moving_average_on_grid(samples, slot, w, mean)
+    };
+    let value_sigma = batch_means_sigma(&blocks, samples, slot, w, mean)
+        .or_else(|| spreads.raw_std.map(|s| s / math::sqrt(n as f64)));
 
     let value = match reduction {
-        Reduction::Paper => ma_mean,
+        Reduction::Paper => spreads.ma_mean,
         Reduction::Mean => mean,
         Reduction::Median => {
             sort(samples);
@@ -176,8 +180,8 @@ fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
     Ok(ReducedDwell {
         n,
         value,
-        raw_std,
-        reduced_std,
+        raw_std: spreads.raw_std,
+        reduced_std: spreads.reduced_std,
         value_sigma,
     })
 }
@@ -193,38 +197,150 @@ fn mean_of(xs: &[f64]) -> f64 {
     s.total() / xs.len() as f64
 }
 
-/// Sample standard deviation about a given mean (two-pass form, accurate for any offset).
-fn std_about(xs: impl Iterator<Item = f64>, mean: f64) -> Option<f64> {
-    let mut n = 0usize;
-    let mut ss = CompensatedSum::new();
-    for x in xs {
-        let d = x - mean;
-        ss.add(d * d);
-        n += 1;
-    }
-    (n > 1).then(|| math::sqrt(ss.total() / (n - 1) as f64))
+/// Sample standard deviation from the compensated sum of squared deviations of n values.
+fn std_from(squares: &CompensatedSum, n: usize) -> Option<f64> {
+    (n > 1).then(|| math::sqrt(squares.total() / (n - 1) as f64))
 }
 
-/// Mean and sample std of the moving averages over w-slot time windows (full windows only, empty
-/// ones skipped; see [`reduce_on_grid`]). Works on deviations from `mean` so that a large bias
-/// does not cost digits in the running window sum.
-///
-/// The window content changes only where a sample enters or leaves it, so the positions are
-/// visited in runs of equal content: O(n) whatever the length of the gaps.
-fn moving_average_stats<S: Fn(usize) -> u64>(
+/// The most block means kept on the stack; with more (windows under 1/64 of the dwell) they are
+/// summed again from the samples when needed.
+const KEPT_BLOCK_MEANS: usize = 64;
+
+/// The means of the full, non-empty w-slot time blocks, in order: how many, and the first
+/// [`KEPT_BLOCK_MEANS`] of them.
+struct BlockMeans {
+    count: usize,
+    kept: [f64; KEPT_BLOCK_MEANS],
+}
+
+/// The mean of the samples and the means of the blocks, in one pass: the dwell's sum and the
+/// block's are independent chains of compensated adds that overlap, each fed the same terms in
+/// the same order as a pass of its own.
+fn mean_and_block_means<S: Fn(usize) -> u64 + Copy>(
     xs: &[f64],
     slot: S,
     w: u64,
+) -> (f64, BlockMeans) {
+    let mut total = CompensatedSum::new();
+    let mut blocks = BlockMeans {
+        count: 0,
+        kept: [0.0; KEPT_BLOCK_MEANS],
+    };
+    let mut end = 0;
+    for range in block_ranges(xs.len(), slot, w) {
+        let mut block = CompensatedSum::new();
+        for &x in &xs[range.clone()] {
+            total.add(x);
+            block.add(x);
+        }
+        if let Some(kept) = blocks.kept.get_mut(blocks.count) {
+            *kept = block.total() / range.len() as f64;
+        }
+        blocks.count += 1;
+        end = range.end;
+    }
+    // The samples after the last full block.
+    xs[end..].iter().for_each(|&x| total.add(x));
+    (total.total() / xs.len() as f64, blocks)
+}
+
+/// The spreads that come out of the moving average's pass.
+struct Spreads {
+    /// Mean of the moving averages.
+    ma_mean: f64,
+    /// Sample std of the moving averages.
+    reduced_std: Option<f64>,
+    /// Sample std of the samples about their mean.
+    raw_std: Option<f64>,
+}
+
+/// The moving averages' mean and sample std as the grid's run-by-run pass
+/// ([`moving_average_on_grid`]) gives them for `slot(k) = k`, where every run is one position
+/// long: the factors of one and the slot arithmetic drop out, the compensated sums get the same
+/// terms in the same order. The squared deviations of the raw std ride on the entering samples.
+fn moving_average_regular(xs: &[f64], w: usize, mean: f64) -> Spreads {
+    let n = xs.len();
+    let mut window = CompensatedSum::new();
+    let mut squares = CompensatedSum::new();
+    for &x in &xs[..w] {
+        let d = x - mean;
+        window.add(d);
+        squares.add(d * d);
+    }
+    let size = w as f64;
+    let shift = window.total() / size;
+    let (mut sum, mut sq, mut lin) = (
+        CompensatedSum::new(),
+        CompensatedSum::new(),
+        CompensatedSum::new(),
+    );
+    // Position p's window holds samples p ..= p + w − 1; sample p + w enters, then p leaves.
+    for (&leaving, &entering) in xs.iter().zip(&xs[w..]) {
+        let average = window.total() / size;
+        sum.add(average);
+        let d = average - shift;
+        lin.add(d);
+        sq.add(d * d);
+        let e = entering - mean;
+        window.add(e);
+        squares.add(e * e);
+        window.add(-(leaving - mean));
+    }
+    // The last position.
+    let average = window.total() / size;
+    sum.add(average);
+    let d = average - shift;
+    lin.add(d);
+    sq.add(d * d);
+    let count = (n - w + 1) as u64;
+    ma_spreads(mean, &sum, &lin, &sq, count, std_from(&squares, n))
+}
+
+/// The spreads from the moving averages' sums (`lin`, `sq` about the first average) over
+/// `count` positions.
+fn ma_spreads(
     mean: f64,
-) -> (f64, Option<f64>) {
+    sum: &CompensatedSum,
+    lin: &CompensatedSum,
+    sq: &CompensatedSum,
+    count: u64,
+    raw_std: Option<f64>,
+) -> Spreads {
+    let ma_mean = mean + sum.total() / count as f64;
+    let reduced_std = (count > 1).then(|| {
+        let c = count as f64;
+        let var = (sq.total() - lin.total() * lin.total() / c) / (c - 1.0);
+        math::sqrt(var.max(0.0))
+    });
+    Spreads {
+        ma_mean,
+        reduced_std,
+        raw_std,
+    }
+}
+
+/// Mean and sample std of the moving averages over w-slot time windows (full windows only, empty
+/// ones skipped; see [`reduce_on_grid`]), and the raw std. Works on deviations from `mean` so
+/// that a large bias does not cost digits in the running window sum.
+///
+/// The window content changes only where a sample enters or leaves it, so the positions are
+/// visited in runs of equal content: O(n) whatever the length of the gaps. Every sample enters
+/// once, in order, which is where its squared deviation joins the raw std's sum.
+fn moving_average_on_grid<S: Fn(usize) -> u64>(xs: &[f64], slot: S, w: u64, mean: f64) -> Spreads {
     let n = xs.len();
     let last = slot(n - 1) + 1 - w;
     let mut window = CompensatedSum::new();
+    let mut squares = CompensatedSum::new();
     // The window at position p holds samples lo..hi (slots p ..= p + w − 1).
     let (mut lo, mut hi) = (0usize, 0usize);
+    let mut enter = |hi: &mut usize, window: &mut CompensatedSum| {
+        let d = xs[*hi] - mean;
+        window.add(d);
+        squares.add(d * d);
+        *hi += 1;
+    };
     while hi < n && slot(hi) < w {
-        window.add(xs[hi] - mean);
-        hi += 1;
+        enter(&mut hi, &mut window);
     }
     let mut p = 0u64;
     let mut count = 0u64;
@@ -234,9 +350,9 @@ fn moving_average_stats<S: Fn(usize) -> u64>(
     let mut sq = CompensatedSum::new();
     let mut lin = CompensatedSum::new();
     loop {
-        let enter = if hi < n { slot(hi) + 1 - w } else { u64::MAX };
-        let leave = if lo < hi { slot(lo) + 1 } else { u64::MAX };
-        let next = enter.min(leave).min(last + 1);
+        let enters = if hi < n { slot(hi) + 1 - w } else { u64::MAX };
+        let leaves = if lo < hi { slot(lo) + 1 } else { u64::MAX };
+        let next = enters.min(leaves).min(last + 1);
         if hi > lo {
             let run = next - p;
             let r = run as f64;
@@ -253,21 +369,14 @@ fn moving_average_stats<S: Fn(usize) -> u64>(
         p = next;
         // Entering before leaving, as a sliding sum over evenly spaced samples does.
         while hi < n && slot(hi) < p + w {
-            window.add(xs[hi] - mean);
-            hi += 1;
+            enter(&mut hi, &mut window);
         }
         while lo < hi && slot(lo) < p {
             window.add(-(xs[lo] - mean));
             lo += 1;
         }
     }
-    let ma_mean = mean + sum.total() / count as f64;
-    let std = (count > 1).then(|| {
-        let c = count as f64;
-        let var = (sq.total() - lin.total() * lin.total() / c) / (c - 1.0);
-        math::sqrt(var.max(0.0))
-    });
-    (ma_mean, std)
+    ma_spreads(mean, &sum, &lin, &sq, count, std_from(&squares, n))
 }
 
 /// The sample ranges of the full, non-empty time blocks of w slots, in order.
@@ -286,35 +395,278 @@ fn block_ranges<S: Fn(usize) -> u64>(
         if b >= blocks {
             return None;
         }
-        // Slots increase: the block's samples are those before its end slot.
-        let end = (b + 1) * w;
         let start = k;
-        while k < n && slot(k) < end {
-            k += 1;
-        }
+        k = first_at_or_after(&slot, start, n, (b + 1) * w);
         Some(start..k)
     })
 }
 
+/// The first index in `start..n` whose slot is at least `end_slot` (n if none), for
+/// `slot(start) < end_slot`, by bisection: slots increase by at least one per sample, so it is
+/// at most `end_slot − slot(start)` samples on, which bounds the search to a block's length.
+fn first_at_or_after<S: Fn(usize) -> u64>(
+    slot: &S,
+    start: usize,
+    n: usize,
+    end_slot: u64,
+) -> usize {
+    let reach = usize::try_from(end_slot - slot(start)).unwrap_or(usize::MAX);
+    // slot(lo) < end_slot <= slot(hi) (n counting as past the end).
+    let (mut lo, mut hi) = (start, start.saturating_add(reach).min(n));
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if slot(mid) < end_slot {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
+}
+
 /// Standard error of the mean from the means of non-overlapping w-slot time blocks (empty ones
-/// skipped); `None` with < 2 blocks.
+/// skipped); `None` with < 2 blocks. The means are `blocks`' when it kept them all, else summed
+/// again from `xs`.
 fn batch_means_sigma<S: Fn(usize) -> u64 + Copy>(
+    blocks: &BlockMeans,
     xs: &[f64],
     slot: S,
     w: u64,
     mean: f64,
 ) -> Option<f64> {
-    let block_means = || block_ranges(xs.len(), slot, w).map(|r| mean_of(&xs[r]));
-    let blocks = block_ranges(xs.len(), slot, w).count();
-    if blocks < 2 {
+    let count = blocks.count;
+    if count < 2 {
         return None;
     }
-    let block_mean = {
-        let mut s = CompensatedSum::new();
-        block_means().for_each(|m| s.add(m - mean));
-        mean + s.total() / blocks as f64
+    let block_means = || {
+        let again = (count > KEPT_BLOCK_MEANS)
+            .then(|| block_ranges(xs.len(), slot, w).map(|r| mean_of(&xs[r])));
+        let kept = (count <= KEPT_BLOCK_MEANS).then(|| &blocks.kept[..count]);
+        kept.into_iter()
+            .flatten()
+            .copied()
+            .chain(again.into_iter().flatten())
     };
-    std_about(block_means(), block_mean).map(|s| s / math::sqrt(blocks as f64))
+    let mut s = CompensatedSum::new();
+    block_means().for_each(|m| s.add(m - mean));
+    let block_mean = mean + s.total() / count as f64;
+    let mut squares = CompensatedSum::new();
+    block_means().for_each(|m| {
+        let d = m - block_mean;
+        squares.add(d * d);
+    });
+    std_from(&squares, count).map(|s| s / math::sqrt(count as f64))
+}
+
+/// Today's reduction before the fused passes, verbatim: what the new one must give bit for bit.
+#[cfg(test)]
+mod reference {
+    use crate::math;
+    use crate::reduction::{ReducedDwell, Reduction};
+    use crate::stats::CompensatedSum;
+    use crate::CoreError;
+
+    /// [`reduce_on_grid`] for any slot function: [`reduce`]'s identity is inlined, with no call
+    /// per sample.
+    pub(super) fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
+        samples: &mut [f64],
+        slot: S,
+        reduction: Reduction,
+        window: usize,
+    ) -> Result<ReducedDwell, CoreError> {
+        let n = samples.len();
+        if n == 0 {
+            return Err(CoreError::NoSamples);
+        }
+        if window == 0 {
+            return Err(CoreError::InvalidParameter {
+                name: "window",
+                reason: "the pre-averaging window must be at least one sample",
+            });
+        }
+        if let Some(index) = samples.iter().position(|x| !x.is_finite()) {
+            return Err(CoreError::NonFinite { index });
+        }
+        if slot(0) != 0 || (1..n).any(|k| slot(k) <= slot(k - 1)) {
+            return Err(CoreError::InvalidParameter {
+                name: "slot",
+                reason: "grid slots must start at 0 and increase strictly",
+            });
+        }
+        let slots = slot(n - 1) + 1;
+        let w = (window as u64).min(slots);
+        let mean = mean_of(samples);
+        let raw_std = std_about(samples.iter().copied(), mean);
+        let (ma_mean, reduced_std) = moving_average_stats(samples, slot, w, mean);
+        let value_sigma = batch_means_sigma(samples, slot, w, mean)
+            .or_else(|| raw_std.map(|s| s / math::sqrt(n as f64)));
+
+        let value = match reduction {
+            Reduction::Paper => ma_mean,
+            Reduction::Mean => mean,
+            Reduction::Median => {
+                sort(samples);
+                if n % 2 == 1 {
+                    samples[n / 2]
+                } else {
+                    0.5 * (samples[n / 2 - 1] + samples[n / 2])
+                }
+            }
+            Reduction::Trimmed { fraction } => {
+                if !(0.0..0.5).contains(&fraction) {
+                    return Err(CoreError::InvalidParameter {
+                        name: "trim fraction",
+                        reason: "must be in [0, 0.5)",
+                    });
+                }
+                sort(samples);
+                let cut = math::floor(fraction * n as f64) as usize;
+                mean_of(&samples[cut..n - cut])
+            }
+        };
+        Ok(ReducedDwell {
+            n,
+            value,
+            raw_std,
+            reduced_std,
+            value_sigma,
+        })
+    }
+
+    fn sort(samples: &mut [f64]) {
+        // Finite values only reach here, so total_cmp orders them numerically.
+        samples.sort_unstable_by(f64::total_cmp);
+    }
+
+    fn mean_of(xs: &[f64]) -> f64 {
+        let mut s = CompensatedSum::new();
+        xs.iter().for_each(|&x| s.add(x));
+        s.total() / xs.len() as f64
+    }
+
+    /// Sample standard deviation about a given mean (two-pass form, accurate for any offset).
+    fn std_about(xs: impl Iterator<Item = f64>, mean: f64) -> Option<f64> {
+        let mut n = 0usize;
+        let mut ss = CompensatedSum::new();
+        for x in xs {
+            let d = x - mean;
+            ss.add(d * d);
+            n += 1;
+        }
+        (n > 1).then(|| math::sqrt(ss.total() / (n - 1) as f64))
+    }
+
+    /// Mean and sample std of the moving averages over w-slot time windows (full windows only, empty
+    /// ones skipped; see [`reduce_on_grid`]). Works on deviations from `mean` so that a large bias
+    /// does not cost digits in the running window sum.
+    ///
+    /// The window content changes only where a sample enters or leaves it, so the positions are
+    /// visited in runs of equal content: O(n) whatever the length of the gaps.
+    fn moving_average_stats<S: Fn(usize) -> u64>(
+        xs: &[f64],
+        slot: S,
+        w: u64,
+        mean: f64,
+    ) -> (f64, Option<f64>) {
+        let n = xs.len();
+        let last = slot(n - 1) + 1 - w;
+        let mut window = CompensatedSum::new();
+        // The window at position p holds samples lo..hi (slots p ..= p + w − 1).
+        let (mut lo, mut hi) = (0usize, 0usize);
+        while hi < n && slot(hi) < w {
+            window.add(xs[hi] - mean);
+            hi += 1;
+        }
+        let mut p = 0u64;
+        let mut count = 0u64;
+        let mut sum = CompensatedSum::new();
+        // Second moments are accumulated about the first moving average (shifted data).
+        let shift = window.total() / (hi - lo) as f64;
+        let mut sq = CompensatedSum::new();
+        let mut lin = CompensatedSum::new();
+        loop {
+            let enter = if hi < n { slot(hi) + 1 - w } else { u64::MAX };
+            let leave = if lo < hi { slot(lo) + 1 } else { u64::MAX };
+            let next = enter.min(leave).min(last + 1);
+            if hi > lo {
+                let run = next - p;
+                let r = run as f64;
+                let average = window.total() / (hi - lo) as f64;
+                sum.add(average * r);
+                let d = average - shift;
+                lin.add(d * r);
+                sq.add(d * d * r);
+                count += run;
+            }
+            if next > last {
+                break;
+            }
+            p = next;
+            // Entering before leaving, as a sliding sum over evenly spaced samples does.
+            while hi < n && slot(hi) < p + w {
+                window.add(xs[hi] - mean);
+                hi += 1;
+            }
+            while lo < hi && slot(lo) < p {
+                window.add(-(xs[lo] - mean));
+                lo += 1;
+            }
+        }
+        let ma_mean = mean + sum.total() / count as f64;
+        let std = (count > 1).then(|| {
+            let c = count as f64;
+            let var = (sq.total() - lin.total() * lin.total() / c) / (c - 1.0);
+            math::sqrt(var.max(0.0))
+        });
+        (ma_mean, std)
+    }
+
+    /// The sample ranges of the full, non-empty time blocks of w slots, in order.
+    fn block_ranges<S: Fn(usize) -> u64>(
+        n: usize,
+        slot: S,
+        w: u64,
+    ) -> impl Iterator<Item = core::ops::Range<usize>> {
+        let blocks = (slot(n - 1) + 1) / w;
+        let mut k = 0;
+        core::iter::from_fn(move || {
+            if k >= n {
+                return None;
+            }
+            let b = slot(k) / w;
+            if b >= blocks {
+                return None;
+            }
+            // Slots increase: the block's samples are those before its end slot.
+            let end = (b + 1) * w;
+            let start = k;
+            while k < n && slot(k) < end {
+                k += 1;
+            }
+            Some(start..k)
+        })
+    }
+
+    /// Standard error of the mean from the means of non-overlapping w-slot time blocks (empty ones
+    /// skipped); `None` with < 2 blocks.
+    fn batch_means_sigma<S: Fn(usize) -> u64 + Copy>(
+        xs: &[f64],
+        slot: S,
+        w: u64,
+        mean: f64,
+    ) -> Option<f64> {
+        let block_means = || block_ranges(xs.len(), slot, w).map(|r| mean_of(&xs[r]));
+        let blocks = block_ranges(xs.len(), slot, w).count();
+        if blocks < 2 {
+            return None;
+        }
+        let block_mean = {
+            let mut s = CompensatedSum::new();
+            block_means().for_each(|m| s.add(m - mean));
+            mean + s.total() / blocks as f64
+        };
+        std_about(block_means(), block_mean).map(|s| s / math::sqrt(blocks as f64))
+    }
 }
 
 #[cfg(test)]
@@ -452,6 +804,111 @@ mod tests {
             }
         }
         sum / count
+    }
+
+    /// A reduction's result as bits: every f64 field (the `Option`s included), or the error.
+    fn bits(r: Result<ReducedDwell, CoreError>) -> Result<[Option<u64>; 5], CoreError> {
+        r.map(|r| {
+            [
+                Some(r.n as u64),
+                Some(r.value.to_bits()),
+                r.raw_std.map(f64::to_bits),
+                r.reduced_std.map(f64::to_bits),
+                r.value_sigma.map(f64::to_bits),
+            ]
+        })
+    }
+
+    /// Seeded uniform numbers in [−0.5, 0.5) (an LCG: the tests' data, not statistics).
+    fn uniforms(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed ^ 0x9e37_79b9_7f4a_7c15;
+        move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(600))]
+        /// The fused passes give today's reduction bit for bit: every kind, regular grids (by
+        /// [`reduce`] and by [`reduce_on_grid`] with `slot(k) = k`) and grids with holes, small
+        /// and large offsets, constant, quantized (ties, zero deviations) and heavy-tailed data
+        /// (magnitudes over up to 19 decades, where every rounding counts), windows
+        /// from 1 to beyond n, and the same errors for NaN, ±∞ and bad parameters.
+        #[test]
+        fn fused_passes_are_the_reference_bit_for_bit(
+            n in 1usize..3000,
+            window_draw in 0usize..usize::MAX,
+            small_window in proptest::bool::ANY,
+            kind in 0usize..5,
+            fraction in -0.05f64..0.55,
+            offset in proptest::prop_oneof![
+                proptest::strategy::Just(0.0),
+                proptest::strategy::Just(1e6),
+                -1e9f64..1e9,
+            ],
+            scale in proptest::prop_oneof![proptest::strategy::Just(0.0), 1e-6f64..1e3],
+            quantum in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.01f64..10.0],
+            decades in proptest::prop_oneof![proptest::strategy::Just(0u32), 1u32..20],
+            holes in proptest::prop_oneof![
+                proptest::strategy::Just(0u64),
+                1u64..3,
+                1u64..200,
+            ],
+            bad in proptest::option::of((0usize..3000, 0usize..3)),
+            seed in 0u64..u64::MAX,
+        ) {
+            let window = 1 + window_draw % if small_window { 8 } else { n + 4 };
+            let reduction = match kind {
+                0 => Reduction::Paper,
+                1 => Reduction::Mean,
+                2 => Reduction::Median,
+                3 => Reduction::Trimmed { fraction },
+                _ => Reduction::Trimmed { fraction: Reduction::DEFAULT_TRIM_FRACTION },
+            };
+            let mut uniform = uniforms(seed);
+            let mut xs: Vec<f64> = (0..n)
+                .map(|_| {
+                    // Magnitudes over `decades` decades, where the compensations matter.
+                    let x = scale * uniform() * 10f64.powf(decades as f64 * uniform());
+                    offset + if quantum > 0.0 { (x / quantum).round() * quantum } else { x }
+                })
+                .collect();
+            if let Some((i, which)) = bad {
+                xs[i % n] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][which];
+            }
+            // A hole after one sample in eight, of up to `holes` missing slots.
+            let mut slot = 0u64;
+            let slots: Vec<u64> = (0..n)
+                .map(|k| {
+                    if k > 0 {
+                        let draw = ((uniform() + 0.5) * 8.0 * holes as f64) as u64;
+                        slot += 1 + if draw < holes { draw } else { 0 };
+                    }
+                    slot
+                })
+                .collect();
+            let on_grid = |k: usize| slots[k];
+            let identity = |k: usize| k as u64;
+            let mut want_xs = xs.clone();
+            let mut got_xs = xs.clone();
+            if holes == 0 {
+                let want = bits(reference::reduce_slots(&mut want_xs, identity, reduction, window));
+                let got = reduce(&mut got_xs, reduction, window);
+                let mut grid_xs = xs.clone();
+                let grid = reduce_on_grid(&mut grid_xs, &identity, reduction, window);
+                proptest::prop_assert_eq!(bits(got), want.clone());
+                proptest::prop_assert_eq!(bits(grid), want);
+            } else {
+                let want = reference::reduce_slots(&mut want_xs, on_grid, reduction, window);
+                let got = reduce_on_grid(&mut got_xs, &on_grid, reduction, window);
+                proptest::prop_assert_eq!(bits(got), bits(want));
+            }
+            let order = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(order(&got_xs), order(&want_xs));
+        }
     }
 
     /// Sums of up to 200 values of |x| < 1e3 in plain f64: 1e-9 bounds the difference between
