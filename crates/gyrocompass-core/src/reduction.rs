@@ -134,7 +134,8 @@ fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
             reason: "the pre-averaging window must be at least one sample",
         });
     }
-    if let Some(index) = samples.iter().position(|x| !x.is_finite()) {
+    if !all_finite(samples) {
+        let index = samples.iter().position(|x| !x.is_finite()).unwrap_or(0);
         return Err(CoreError::NonFinite { index });
     }
     if slot(0) != 0 || (1..n).any(|k| slot(k) <= slot(k - 1)) {
@@ -184,6 +185,13 @@ fn reduce_slots<S: Fn(usize) -> u64 + Copy>(
         reduced_std: spreads.reduced_std,
         value_sigma,
     })
+}
+
+/// Whether no sample is NaN or ±∞, in chunks without an early exit inside, which the compiler
+/// vectorizes (a search for the first stops at every sample); the search runs only for an error.
+fn all_finite(xs: &[f64]) -> bool {
+    xs.chunks(64)
+        .all(|chunk| chunk.iter().fold(true, |ok, x| ok & x.is_finite()))
 }
 
 fn sort(samples: &mut [f64]) {
