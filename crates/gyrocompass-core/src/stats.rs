@@ -26,8 +26,35 @@ pub fn median(values: &mut [f64]) -> Option<f64> {
         return Some(m);
     }
     // The largest of the lower half is the other middle value.
-    let below = lower.iter().copied().max_by(f64::total_cmp).unwrap_or(m);
+    let below = max_in_total_order(lower).unwrap_or(m);
     Some((below + m) / 2.0)
+}
+
+/// The largest of `values` in [`f64::total_cmp`]'s order, `None` for an empty slice: the value
+/// of `max_by(f64::total_cmp)`, from the integer keys that order compares, kept in independent
+/// lanes that the compiler vectorizes (a single running maximum chains every value to the
+/// last). Equal keys are equal bits, so the largest is one number whatever the order.
+fn max_in_total_order(values: &[f64]) -> Option<f64> {
+    const LANES: usize = 8;
+    // `total_cmp`'s key: negative values' magnitude bits flipped, then a signed comparison.
+    let key = |x: f64| {
+        let bits = x.to_bits() as i64;
+        bits ^ (((bits >> 63) as u64) >> 1) as i64
+    };
+    let first = key(*values.first()?);
+    let mut lanes = [first; LANES];
+    let mut chunks = values.chunks_exact(LANES);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane = (*lane).max(key(x));
+        }
+    }
+    let tail = chunks.remainder().iter().map(|&x| key(x));
+    let largest = lanes.into_iter().chain(tail).max().unwrap_or(first);
+    // The key's transform is its own inverse (it keeps the sign bit).
+    Some(f64::from_bits(
+        (largest ^ (((largest >> 63) as u64) >> 1) as i64) as u64,
+    ))
 }
 
 /// The upper median of `values` (the value at index n/2 in order: an element, never a mean),
@@ -186,6 +213,27 @@ mod tests {
         assert!((MAD_TO_SIGMA - 1.0 / 0.674_489_750_196_081_7).abs() < 1e-12);
     }
     use crate::units::{deg_to_rad, rad_to_deg};
+
+    proptest::proptest! {
+        /// The lane-wise maximum is `max_by(f64::total_cmp)` bit for bit: signed zeros, NaNs of
+        /// both signs, infinities, subnormals, ties, any length.
+        #[test]
+        fn max_in_total_order_is_max_by_total_cmp(
+            values in proptest::collection::vec(
+                proptest::prop_oneof![
+                    proptest::num::f64::ANY,
+                    proptest::sample::select(vec![
+                        0.0, -0.0, f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY,
+                        f64::MIN_POSITIVE / 4.0, -f64::MIN_POSITIVE / 4.0, 1.0, -1.0,
+                    ]),
+                ],
+                0..100,
+            ),
+        ) {
+            let want = values.iter().copied().max_by(f64::total_cmp).map(f64::to_bits);
+            proptest::prop_assert_eq!(max_in_total_order(&values).map(f64::to_bits), want);
+        }
+    }
 
     #[test]
     fn running_stats_match_two_pass() {
