@@ -177,11 +177,7 @@ pub fn outlier_warning(
     scratch: &mut [f64],
 ) -> Option<String> {
     let median = stats::median(scratch)?;
-    let mut max_dev = 0.0_f64;
-    for (d, &x) in scratch.iter_mut().zip(rates) {
-        *d = (x - median).abs();
-        max_dev = max_dev.max(*d);
-    }
+    let max_dev = deviations(scratch, rates, median);
     if no_outlier_without_the_mad(scratch, max_dev) {
         return None;
     }
@@ -210,6 +206,35 @@ pub fn outlier_warning(
         Num(rates[i]),
     ))
 }
+
+/// Writes |x − median| of `rates` into `devs` (as far as both go) and returns the largest, 0
+/// without any (a NaN is passed over, as `f64::max` does).
+///
+/// The largest is kept in [`DEVIATION_LANES`] lanes: one running maximum is a chain of
+/// dependent `max`es, one per sample; lanes are independent and the compiler vectorizes them.
+/// The deviations are ≥ 0 (`abs`), so the largest is one number whatever the order.
+fn deviations(devs: &mut [f64], rates: &[f64], median: f64) -> f64 {
+    let n = devs.len().min(rates.len());
+    let (devs, rates) = (&mut devs[..n], &rates[..n]);
+    let mut lanes = [0.0_f64; DEVIATION_LANES];
+    let mut dev_chunks = devs.chunks_exact_mut(DEVIATION_LANES);
+    let mut rate_chunks = rates.chunks_exact(DEVIATION_LANES);
+    for (d, x) in (&mut dev_chunks).zip(&mut rate_chunks) {
+        for i in 0..DEVIATION_LANES {
+            d[i] = (x[i] - median).abs();
+            lanes[i] = lanes[i].max(d[i]);
+        }
+    }
+    let tail = dev_chunks.into_remainder().iter_mut();
+    for (d, &x) in tail.zip(rate_chunks.remainder()) {
+        *d = (x - median).abs();
+        lanes[0] = lanes[0].max(*d);
+    }
+    lanes.into_iter().fold(0.0, f64::max)
+}
+
+/// The running maxima of [`deviations`].
+const DEVIATION_LANES: usize = 8;
 
 /// Whether the deviations `devs` (largest `max_dev`) hold no outlier, decided without their
 /// median where that is cheap: none when the largest is within the floor, or when more than
@@ -453,12 +478,18 @@ fn few_values_upper_median(values: impl Iterator<Item = f64>) -> Option<f64> {
     let mut used = 0;
     let mut last = 0;
     let mut n = 0usize;
+    // The current run of equal values is counted in a register and added to its value's count
+    // when it ends: an increment in memory per value chains every value to the last one's store.
+    let (mut run_bits, mut run) = (0u64, 0usize);
     for v in values {
         let bits = v.to_bits();
         n += 1;
-        if used > 0 && distinct[last].0 == bits {
-            distinct[last].1 += 1;
+        if run > 0 && run_bits == bits {
+            run += 1;
             continue;
+        }
+        if run > 0 {
+            distinct[last].1 += run;
         }
         match distinct[..used].iter().position(|&(b, _)| b == bits) {
             Some(i) => last = i,
@@ -469,7 +500,10 @@ fn few_values_upper_median(values: impl Iterator<Item = f64>) -> Option<f64> {
             }
             None => return None,
         }
-        distinct[last].1 += 1;
+        (run_bits, run) = (bits, 1);
+    }
+    if run > 0 {
+        distinct[last].1 += run;
     }
     let distinct = &mut distinct[..used];
     distinct.sort_unstable_by(|a, b| f64::from_bits(a.0).total_cmp(&f64::from_bits(b.0)));
@@ -543,6 +577,59 @@ mod tests {
                 let expected_line = format!("the worst: line {}", lines[worst]);
                 proptest::prop_assert!(text.contains(&expected_count), "{}", text);
                 proptest::prop_assert!(text.contains(&expected_line), "{}", text);
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// The lane-wise deviations are the single running maximum's, bit for bit, with NaNs,
+        /// infinities, signed zeros and a scratch shorter or longer than the rates.
+        #[test]
+        fn deviations_in_lanes_are_the_running_maximum(
+            rates in proptest::collection::vec(
+                proptest::prop_oneof![
+                    -1e3f64..1e3,
+                    proptest::sample::select(vec![0.0, -0.0, f64::NAN, f64::INFINITY, -1e300]),
+                ],
+                0..100,
+            ),
+            median in proptest::prop_oneof![-1e3f64..1e3, proptest::strategy::Just(f64::NAN)],
+            extra in -3isize..3,
+        ) {
+            let len = (rates.len() as isize + extra).max(0) as usize;
+            let mut want_devs = vec![7.0; len];
+            let mut want = 0.0_f64;
+            for (d, &x) in want_devs.iter_mut().zip(&rates) {
+                *d = (x - median).abs();
+                want = want.max(*d);
+            }
+            let mut got_devs = vec![7.0; len];
+            let got = deviations(&mut got_devs, &rates, median);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            proptest::prop_assert_eq!(got.to_bits(), want.to_bits());
+            proptest::prop_assert_eq!(bits(&got_devs), bits(&want_devs));
+        }
+
+        /// Counting in runs gives the selection's upper median: values from a few distinct ones
+        /// (more than [`FEW_VALUES`] at times), in runs of any length.
+        #[test]
+        fn counted_runs_give_the_upper_median(
+            runs in proptest::collection::vec((0usize..20, 1usize..6), 0..60),
+            palette in proptest::collection::vec(-1e3f64..1e3, 20),
+        ) {
+            let values: Vec<f64> = runs
+                .iter()
+                .flat_map(|&(i, len)| std::iter::repeat_n(palette[i], len))
+                .collect();
+            let mut distinct: Vec<u64> = values.iter().map(|v| v.to_bits()).collect();
+            distinct.sort_unstable();
+            distinct.dedup();
+            let counted = few_values_upper_median(values.iter().copied()).map(f64::to_bits);
+            if distinct.len() <= FEW_VALUES {
+                let selected = stats::upper_median(&mut values.clone()).map(f64::to_bits);
+                proptest::prop_assert_eq!(counted, selected);
+            } else {
+                proptest::prop_assert_eq!(counted, None);
             }
         }
     }
