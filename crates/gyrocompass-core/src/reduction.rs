@@ -236,11 +236,18 @@ fn mean_and_block_means<S: Fn(usize) -> u64 + Copy>(
     };
     let mut end = 0;
     for range in block_ranges(xs.len(), slot, w) {
-        let mut block = CompensatedSum::new();
-        for &x in &xs[range.clone()] {
-            total.add(x);
-            block.add(x);
-        }
+        let block = if range.start == 0 {
+            // The first block's sum is the dwell's so far: the same terms from an empty sum.
+            xs[range.clone()].iter().for_each(|&x| total.add(x));
+            total
+        } else {
+            let mut block = CompensatedSum::new();
+            for &x in &xs[range.clone()] {
+                total.add(x);
+                block.add(x);
+            }
+            block
+        };
         if let Some(kept) = blocks.kept.get_mut(blocks.count) {
             *kept = block.total() / range.len() as f64;
         }
