@@ -473,7 +473,8 @@ fn batch_means_sigma<S: Fn(usize) -> u64 + Copy>(
     std_from(&squares, count).map(|s| s / math::sqrt(count as f64))
 }
 
-/// Today's reduction before the fused passes, verbatim: what the new one must give bit for bit.
+/// The reduction as it was before the fused passes (commit 744430b), verbatim: what the fused
+/// passes must give bit for bit.
 #[cfg(test)]
 mod reference {
     use crate::math;
