@@ -168,8 +168,9 @@ pub const OUTLIER_FLOOR_DPH: f64 = 15.041_067;
 
 /// The warning for samples of a dwell beyond [`OUTLIER_ROBUST_SIGMAS`] robust σ (and at least
 /// [`OUTLIER_FLOOR_DPH`]) from its median: how many, and the worst one's line and value. `rates`
-/// and `lines` are the dwell's samples after the settle cut, `scratch` as long as `rates` (its
-/// contents are overwritten). `None` when no sample is that far.
+/// and `lines` are the dwell's samples after the settle cut, `scratch` as long as `rates` and
+/// holding the same values in any order (only their median is read; then they are overwritten).
+/// `None` when no sample is that far.
 pub fn outlier_warning(
     label: &str,
     rates: &[f64],
@@ -381,9 +382,11 @@ pub fn reduce_found(
             (outliers, r)
         })
     } else {
-        let outliers = scan(&mut rates);
-        rates.copy_from_slice(used_rates);
-        (outliers, reduce(&mut rates))
+        // The reduction first: the scan takes only the median of its scratch, which the
+        // reduction's reordering (the median's and trimmed mean's sort) does not change, so the
+        // samples need no second copy (and a sorted scratch is the quickest to select in).
+        let r = reduce(&mut rates);
+        (scan(&mut rates), r)
     };
     let r = r.map_err(|e| at(first_line, InputErrorKind::Invalid(e.to_string())))?;
     let last_line = dwell.lines.last().copied().unwrap_or(first_line);
@@ -736,6 +739,45 @@ mod tests {
                 d.reduced_std_dph.map(f64::to_bits),
                 r.reduced_std.map(f64::to_bits)
             );
+        }
+    }
+
+    /// A short dwell is reduced, then scanned on the reduction's (sorted, for the median and
+    /// the trimmed mean) copy: the warning and the values are those of the two functions on
+    /// copies of their own, for every reduction, with and without an outlier.
+    #[test]
+    fn a_short_dwell_scans_the_reductions_copy_with_the_same_values() {
+        let n = 300;
+        let times: Vec<f64> = (0..n).map(f64::from).collect();
+        let lines: Vec<u64> = (0..n as u64).map(|l| l + 10).collect();
+        let reductions = [
+            Reduction::Paper,
+            Reduction::Mean,
+            Reduction::Median,
+            Reduction::Trimmed { fraction: 0.1 },
+        ];
+        for spike in [None, Some(1e5)] {
+            let rates: Vec<f64> = (0..n)
+                .map(|i| match spike {
+                    Some(v) if i == 123 => v,
+                    _ => 20.0 + 30.0 * (f64::from(i) * 0.37).sin(),
+                })
+                .collect();
+            for reduction in reductions {
+                let opts = DwellOptions {
+                    reduction,
+                    ..DwellOptions::default()
+                };
+                let d = reduce_dwell(found(&times, &rates), &Cyclogram::paper(), &opts, "f.csv")
+                    .unwrap();
+                let warning = outlier_warning("U2", &rates, &lines, &mut rates.clone());
+                assert_eq!(warning.is_some(), spike.is_some());
+                assert_eq!(d.outliers, warning);
+                let window = reduction::preaverage_window(opts.preaverage_s, 1.0);
+                let r = reduction::reduce(&mut rates.clone(), reduction, window).unwrap();
+                assert_eq!(d.value_dph.to_bits(), r.value.to_bits());
+                assert_eq!(d.raw_std_dph.map(f64::to_bits), r.raw_std.map(f64::to_bits));
+            }
         }
     }
 
