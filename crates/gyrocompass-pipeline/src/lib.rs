@@ -23,6 +23,7 @@ pub mod pipeline;
 pub mod plausibility;
 pub mod segment;
 pub mod session;
+pub mod steps;
 pub mod text;
 pub mod tilt;
 pub mod warning;

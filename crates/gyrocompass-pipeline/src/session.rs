@@ -419,21 +419,14 @@ impl<'a> Session<'a> {
         };
         let times = &run.times_s;
         let to = match gap_s {
-            Some(g) => {
-                from + times[from - 1..]
-                    .windows(2)
-                    .take_while(|w| w[1] - w[0] <= g)
-                    .count()
-            }
+            Some(g) => from + crate::steps::steps_within(&times[from - 1..], g),
             None => times.len(),
         };
         let taken = open.segmenter.extend(run, from, to);
         if taken > 0 {
             let last = from + taken - 1;
-            for w in times[from - 1..=last].windows(2) {
-                let dt = w[1] - w[0];
-                open.min_interval_s = Some(open.min_interval_s.map_or(dt, |m| m.min(dt)));
-            }
+            let least = crate::steps::least_step_s(&times[from - 1..=last]);
+            open.min_interval_s = Some(open.min_interval_s.map_or(least, |m| m.min(least)));
             open.pushed += taken as u64;
             open.last = Some((times[last], run.head.run));
         }

@@ -108,7 +108,8 @@ pub(crate) fn number_parts(b: &[u8], at: usize) -> Option<(usize, f64, u8)> {
     if integer + fraction == 0 || ((integer | fraction) >= 8 && mantissa >= 1 << 53) {
         return None;
     }
-    let m = mantissa as f64;
+    // Below 2⁵³ (checked above or by the digit count): exact, and as an i64 one instruction.
+    let m = mantissa as i64 as f64;
     Some((end, if negative { -m } else { m }, fraction as u8))
 }
 

@@ -86,10 +86,8 @@ impl Segmenter for LabelSegmenter {
             None => 0,
             Some(dwell) => {
                 // Same label: up to the first gap that splits.
-                let taken = run.times_s[from - 1..to]
-                    .windows(2)
-                    .take_while(|w| w[1] - w[0] <= self.split_gap_s)
-                    .count();
+                let taken =
+                    crate::steps::steps_within(&run.times_s[from - 1..to], self.split_gap_s);
                 dwell.extend(run, from, from + taken);
                 taken
             }
