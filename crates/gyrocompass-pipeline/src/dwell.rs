@@ -312,8 +312,16 @@ pub fn reduce_found(
     let mut longest_gap_s: Option<f64> = None;
     let mut gap_excess_s = 0.0;
     let mut refused: Option<usize> = None;
-    for (i, w) in used_times.windows(2).enumerate() {
-        let dt = w[1] - w[0];
+    // Step i is from sample i to i + 1. The stretches without a gap are passed over eight steps
+    // at a time (`steps_within`); the gaps are then met one by one, in order.
+    let steps = used_times.len().saturating_sub(1);
+    let mut i = 0;
+    while i < steps {
+        i += crate::steps::steps_within(&used_times[i..], gap_threshold_s);
+        if i >= steps {
+            break;
+        }
+        let dt = used_times[i + 1] - used_times[i];
         if dt > gap_threshold_s {
             gap_count += 1;
             gap_excess_s += dt - interval_s;
@@ -322,6 +330,7 @@ pub fn reduce_found(
                 refused = Some(i);
             }
         }
+        i += 1;
     }
     let covered_s = match (used_times.first(), used_times.last()) {
         (Some(a), Some(b)) => b - a + interval_s - gap_excess_s,
