@@ -32,6 +32,7 @@ use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::Arc;
 
 pub use parse::{cut, escape_controls, excerpt, excerpt_escaped, EXCERPT_CHARS, MAX_ABS_RATE_DPH};
 use parse::{Batch, Buffers, Delivery, Item, PendingBatch, PlainRun, RowParser, RunField};
@@ -451,6 +452,8 @@ impl LogReader {
                         let _ = self.recycle.try_send(Buffers {
                             items: used.items,
                             plain: used.plain,
+                            // The block's bytes, once both of its halves are done with.
+                            block: Arc::try_unwrap(used.block).ok(),
                         });
                         self.next = 0;
                         self.sub = 0;

@@ -348,6 +348,8 @@ fn close_run(items: &mut Vec<Item>, plain: &PlainColumns, open: Option<OpenRun>)
 pub(crate) struct Buffers {
     pub items: Vec<Item>,
     pub plain: PlainColumns,
+    /// A block's bytes that nothing points into any more, to read a later block into.
+    pub block: Option<Vec<u8>>,
 }
 
 /// Parsed lines of one block, in order.
@@ -885,7 +887,7 @@ impl RowParser {
         offset: usize,
         buffers: &mut Buffers,
     ) -> (Vec<Vec<u8>>, u64) {
-        let Buffers { items, plain } = buffers;
+        let Buffers { items, plain, .. } = buffers;
         items.clear();
         plain.clear();
         let temperatures = self.columns.temperature.is_some();
@@ -1335,22 +1337,36 @@ pub(crate) fn produce(
         } else {
             block_bytes.max(carry.len() - cut) + READ_STEP_BYTES
         };
-        let mut rest = Vec::with_capacity(room);
+        // Buffers come back from the consumer: no fresh pages per block, for the parsed rows
+        // nor (when one has come back with room enough) for the bytes.
+        let mut halves = [
+            recycle.try_recv().unwrap_or_default(),
+            recycle.try_recv().unwrap_or_default(),
+        ];
+        let spare = halves
+            .iter_mut()
+            .filter_map(|b| b.block.take())
+            .find(|b| b.capacity() >= room);
+        let mut rest = match spare {
+            Some(mut spare) => {
+                spare.clear();
+                spare
+            }
+            None => Vec::with_capacity(room),
+        };
         rest.extend_from_slice(&carry[cut..]);
         carry.truncate(cut);
         let block = std::mem::replace(&mut carry, rest);
         let half = block.len() / 2;
         let mid = memchr::memchr(b'\n', &block[half..]).map_or(block.len(), |i| half + i + 1);
-        // Buffers come back from the consumer: no fresh pages per block.
         let block = Arc::new(block);
-        for range in [0..mid, mid..block.len()] {
-            let mut buffers = recycle.try_recv().unwrap_or_default();
+        for (range, mut buffers) in [0..mid, mid..block.len()].into_iter().zip(halves) {
             let (done, pending) = sync_channel(1);
             let (parser, block) = (Arc::clone(&parser), Arc::clone(&block));
             rayon::spawn(move || {
                 let offset = range.start;
                 let (extra, newlines) = parser.parse_block(&block[range], offset, &mut buffers);
-                let Buffers { items, plain } = buffers;
+                let Buffers { items, plain, .. } = buffers;
                 // The consumer may have hung up; then nobody needs the batch.
                 let _ = done.send(Batch {
                     items,
