@@ -113,6 +113,37 @@ pub(crate) fn number_parts(b: &[u8], at: usize) -> Option<(usize, f64, u8)> {
     Some((end, if negative { -m } else { m }, fraction as u8))
 }
 
+/// [`number_parts`] for a decimal whose digits and dot fit in one word (`[+-]` then at most six
+/// integer digits, a dot and up to seven digits in all): the dot is taken out of the loaded word
+/// and the digits converted at once, one conversion instead of two. `None` for any other
+/// number (the caller then tries [`number_parts`]); where it gives a value, it is
+/// [`number_parts`]'s.
+#[inline(always)]
+pub(crate) fn short_number_parts(b: &[u8], at: usize) -> Option<(usize, f64, u8)> {
+    let first = *b.get(at)?;
+    let negative = first == b'-';
+    let start = at + usize::from(negative || first == b'+');
+    let x = load8(b, start)?;
+    let (integer, _) = leading_digits(x);
+    if integer >= 7 || (x >> (8 * integer)) as u8 != b'.' {
+        return None;
+    }
+    // The bytes above the dot moved down by one; the top byte is then 0, not a digit.
+    let below_dot = low_bytes(integer);
+    let merged = (x & below_dot) | ((x >> 8) & !below_dot);
+    let (digits, values) = leading_digits(merged);
+    // Seven digits fill the word: an eighth after them would belong to the number.
+    if digits == 0 || (digits == 7 && b.get(start + 8).is_some_and(u8::is_ascii_digit)) {
+        return None;
+    }
+    let m = digits_value(values, digits) as i64 as f64;
+    Some((
+        start + digits + 1,
+        if negative { -m } else { m },
+        (digits - integer) as u8,
+    ))
+}
+
 /// [`number_parts`] as one value: where the number ends and its value.
 #[cfg(test)]
 pub(crate) fn number(b: &[u8], at: usize) -> Option<(usize, f64)> {
@@ -223,7 +254,9 @@ pub(crate) fn line(block: &[u8], at: usize, delimiter: u8, with_label: bool) -> 
     if *block.get(end)? != delimiter {
         return None;
     }
-    let (end, rate_m, rate_k) = number_parts(block, end + 1)?;
+    // Rates are short (`-29.6473`); times often are not (`12345.678`), and go the general way.
+    let (end, rate_m, rate_k) =
+        short_number_parts(block, end + 1).or_else(|| number_parts(block, end + 1))?;
     let (label, key, newline) = if with_label {
         if *block.get(end)? != delimiter {
             return None;
@@ -284,6 +317,23 @@ mod tests {
         }
         // Too near the end to load eight bytes.
         assert_eq!(digit_run(b"1234567", 0), None);
+    }
+
+    #[test]
+    fn short_numbers_by_hand() {
+        let v = |t: &str| super::short_number_parts(&padded(t), 0);
+        assert_eq!(v("-29.6473,"), Some((8, -296473.0, 4)));
+        assert_eq!(v(".5,"), Some((2, 5.0, 1)));
+        assert_eq!(v("12.,"), Some((3, 12.0, 0)));
+        assert_eq!(v("123456.7,"), Some((8, 1234567.0, 1)));
+        assert_eq!(v("1.234567,"), Some((8, 1234567.0, 6)));
+        // An eighth digit, a long integer part, no dot: the other way.
+        assert_eq!(v("1.2345678,"), None);
+        assert_eq!(v("12345.678,"), None);
+        assert_eq!(v("1234567.8,"), None);
+        assert_eq!(v("12345,"), None);
+        assert_eq!(v(".,"), None);
+        assert_eq!(v("-,"), None);
     }
 
     #[test]
@@ -371,6 +421,20 @@ mod tests {
             if let Some((end, v)) = number(&padded(&text), 0) {
                 prop_assert_eq!(end, text.len());
                 prop_assert_eq!(v.to_bits(), text.parse::<f64>().unwrap().to_bits(), "{}", text);
+            }
+        }
+
+        /// Where the one-word way takes a number, it gives `number_parts`'s end and parts.
+        #[test]
+        fn short_numbers_equal_number_parts(text in "[-+]?[0-9]{0,8}[.]?[0-9]{0,8}[,\n0-9.]?") {
+            let bytes = padded(&text);
+            if let Some(short) = super::short_number_parts(&bytes, 0) {
+                let parts = super::number_parts(&bytes, 0);
+                prop_assert_eq!(
+                    Some((short.0, short.1.to_bits(), short.2)),
+                    parts.map(|(e, m, k)| (e, m.to_bits(), k)),
+                    "{}", text
+                );
             }
         }
 
