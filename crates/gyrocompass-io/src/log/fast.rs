@@ -5,8 +5,11 @@
 //! gives the count of leading digits (a mask of the bytes outside `'0'..='9'`) and three
 //! multiplications give their value, so a field costs a few instructions and no branch per digit
 //! (the digit loops' exits were the parser's mispredicted branches: field lengths vary from row
-//! to row). The value is then formed as [`super::parse`]'s fast path forms it, an exact integer
-//! mantissa over an exact power of ten (Clinger), so the bits are the same.
+//! to row). A rate that fits in one word (`-29.6473`) has its dot taken out of the word and all
+//! its digits converted at once. The value is then formed as [`super::parse`]'s fast path forms
+//! it, an exact integer mantissa over an exact power of ten (Clinger), so the bits are the same;
+//! the division itself waits for a pass after the half-block, where divisions do not hold up each
+//! row.
 //!
 //! This way declines anything it does not fully take (more digits than it handles, the end of a
 //! block within sixteen bytes, spaces, a quote, a field count other than the layout's); the line
