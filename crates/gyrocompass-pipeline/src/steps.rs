@@ -6,13 +6,19 @@
 
 const LANES: usize = 8;
 
+/// The times where each step starts and where it ends (`times[..n - 1]`, `times[1..]`; both empty
+/// for fewer than two).
+fn ends(times: &[f64]) -> (&[f64], &[f64]) {
+    match times.split_first() {
+        Some((_, later)) => (&times[..later.len()], later),
+        None => (&[], &[]),
+    }
+}
+
 /// The least step between consecutive `times` (increasing; at least two): the running minimum of
 /// the steps, which is the same in any order for positive steps.
 pub fn least_step_s(times: &[f64]) -> f64 {
-    let (earlier, later) = (
-        &times[..times.len().saturating_sub(1)],
-        &times[1.min(times.len())..],
-    );
+    let (earlier, later) = ends(times);
     let mut lanes = [f64::INFINITY; LANES];
     let mut earlier_chunks = earlier.chunks_exact(LANES);
     let mut later_chunks = later.chunks_exact(LANES);
@@ -32,10 +38,7 @@ pub fn least_step_s(times: &[f64]) -> f64 {
 /// How many of the steps between consecutive `times`, from the first, are each at most
 /// `limit_s` (`times.windows(2).take_while(|w| w[1] - w[0] <= limit_s).count()`).
 pub fn steps_within(times: &[f64], limit_s: f64) -> usize {
-    let (earlier, later) = (
-        &times[..times.len().saturating_sub(1)],
-        &times[1.min(times.len())..],
-    );
+    let (earlier, later) = ends(times);
     let mut done = 0;
     for (a, b) in earlier.chunks_exact(LANES).zip(later.chunks_exact(LANES)) {
         // `step <= limit` as the scan tests it (a NaN limit stops it too).

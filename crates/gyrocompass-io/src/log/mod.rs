@@ -408,16 +408,24 @@ impl LogReader {
             temperature_c: plain.temperatures_c.get(i).copied().filter(|t| !t.is_nan()),
             tilt: None,
         };
-        self.rows += 1;
         self.last_time_s = Some(sample.time_s);
-        self.sub += 1;
         // The rest of the run follows this sample.
-        self.trusted = self.sub < run.len as usize;
-        if !self.trusted {
+        self.trusted = self.step_plain(run);
+        sample
+    }
+
+    /// Moves the cursor past the plain row at it (counted as read); returns whether rows of
+    /// `run` remain.
+    #[inline]
+    fn step_plain(&mut self, run: PlainRun) -> bool {
+        self.rows += 1;
+        self.sub += 1;
+        let more = self.sub < run.len as usize;
+        if !more {
             self.next += 1;
             self.sub = 0;
         }
-        sample
+        more
     }
 
     fn next_sample_slow(&mut self) -> Result<Option<Sample>, InputError> {
@@ -483,12 +491,7 @@ impl LogReader {
                         Some(kind) => {
                             // Refused: the next row of the run is checked in turn.
                             let line = self.batch.first_line + u64::from(self.batch.plain.lines[i]);
-                            self.rows += 1;
-                            self.sub += 1;
-                            if self.sub == run.len as usize {
-                                self.next += 1;
-                                self.sub = 0;
-                            }
+                            self.step_plain(run);
                             Err(InputError::at(
                                 &self.path,
                                 line,

@@ -318,7 +318,7 @@ fn split_disordered_runs(items: &mut Vec<Item>, times_s: &[f64]) {
 }
 
 /// The plain run being filled: its label and its first row in the columns.
-pub(crate) struct OpenRun {
+struct OpenRun {
     position: u32,
     start: usize,
 }
