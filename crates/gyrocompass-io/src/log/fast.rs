@@ -40,7 +40,7 @@ fn leading_digits(x: u64) -> (usize, u64) {
 /// The value of the eight digits whose values sit in the bytes of `digits` (the first in the
 /// lowest byte): pairs, then quads, then all eight (Lemire's eight-digit conversion).
 #[inline(always)]
-fn eight_digits_value(digits: u64) -> u64 {
+pub(crate) fn eight_digits_value(digits: u64) -> u64 {
     let v = ((digits & 0x0F0F_0F0F_0F0F_0F0F).wrapping_mul(2561)) >> 8;
     let v = ((v & 0x00FF_00FF_00FF_00FF).wrapping_mul(6_553_601)) >> 16;
     ((v & 0x0000_FFFF_0000_FFFF).wrapping_mul(42_949_672_960_001)) >> 32

@@ -25,6 +25,7 @@
 
 mod fast;
 mod parse;
+mod window;
 
 pub(crate) use parse::tilt_pair;
 

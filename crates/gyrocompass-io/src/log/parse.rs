@@ -343,6 +343,65 @@ fn close_run(items: &mut Vec<Item>, plain: &PlainColumns, open: Option<OpenRun>)
     }
 }
 
+/// Lines taken the fastest way in one go ([`RowParser::fast_chunk`]).
+const FAST_CHUNK: usize = 128;
+
+/// Up to [`FAST_CHUNK`] lines taken the fastest way, held in fixed arrays until they join the
+/// columns together ([`append_chunk`]): the loop over lines then writes to its own memory, with
+/// no capacity check or length store per row and column.
+struct FastChunk {
+    times: [Mantissa; FAST_CHUNK],
+    rates: [Mantissa; FAST_CHUNK],
+    positions: [u32; FAST_CHUNK],
+}
+
+impl Default for FastChunk {
+    fn default() -> Self {
+        Self {
+            times: [(0.0, 0); FAST_CHUNK],
+            rates: [(0.0, 0); FAST_CHUNK],
+            positions: [0; FAST_CHUNK],
+        }
+    }
+}
+
+/// Appends the first `n` rows of `chunk` (lines `line_no..`) to the columns and their runs, as
+/// [`RowParser::push_plain`] of each would.
+fn append_chunk(
+    items: &mut Vec<Item>,
+    plain: &mut PlainColumns,
+    open: &mut Option<OpenRun>,
+    chunk: &FastChunk,
+    n: usize,
+    line_no: u64,
+) {
+    let base = plain.times_s.len();
+    for (i, &position) in chunk.positions[..n].iter().enumerate() {
+        if open.as_ref().is_none_or(|run| run.position != position) {
+            if let Some(run) = open.take() {
+                items.push(Item::Plain(PlainRun {
+                    position: run.position,
+                    start: run.start as u32,
+                    len: (base + i - run.start) as u32,
+                }));
+            }
+            *open = Some(OpenRun {
+                position,
+                start: base + i,
+            });
+        }
+    }
+    let rows = &chunk.times[..n];
+    plain.times_s.extend(rows.iter().map(|t| t.0));
+    plain.time_fractions.extend(rows.iter().map(|t| t.1));
+    let rows = &chunk.rates[..n];
+    plain.rates_dph.extend(rows.iter().map(|r| r.0));
+    plain.rate_fractions.extend(rows.iter().map(|r| r.1));
+    // A block's lines are far fewer than u32::MAX (a block is a few MiB).
+    let first = line_no as u32;
+    plain.lines.extend(first..first + n as u32);
+}
+
 /// A batch's buffers, handed back by the consumer to be filled again (no fresh pages per block).
 #[derive(Debug, Default)]
 pub(crate) struct Buffers {
@@ -725,7 +784,11 @@ impl RowParser {
         time_scale: Option<f64>,
     ) -> Self {
         let roles = roles(&columns, n_fields);
+        // The fast ways find fields by their delimiter: one that can stand in a plain decimal
+        // or end a line leaves every line to the general way.
+        let plain_delimiter = !(delimiter.is_ascii_digit() || b".+-\"\r\n".contains(&delimiter));
         let fast_label = match roles.as_slice() {
+            _ if !plain_delimiter => None,
             [Role::Time, Role::Rate] => Some(false),
             [Role::Time, Role::Rate, Role::Position] => Some(true),
             _ => None,
@@ -900,14 +963,20 @@ impl RowParser {
         let mut open: Option<OpenRun> = None;
         let mut line_no = 0u64;
         let mut at = 0;
+        let mut chunk = FastChunk::default();
+        let mut template = super::window::Template::default();
         while at < block.len() {
             if let Some(with_label) = self.fast_label {
-                if let Some(row) = self.fast_row(block, at, with_label, &mut last_label) {
-                    let (time, rate, position, next) = row;
-                    let row = (time, rate, position, f64::NAN);
-                    self.push_plain(items, plain, &mut open, row, line_no);
-                    line_no += 1;
-                    at = next;
+                let taken = self.fast_chunk(
+                    block,
+                    with_label,
+                    &mut at,
+                    &mut chunk,
+                    (&mut last_label, &mut template),
+                );
+                if taken > 0 {
+                    append_chunk(items, plain, &mut open, &chunk, taken, line_no);
+                    line_no += taken as u64;
                     continue;
                 }
             }
@@ -953,6 +1022,32 @@ impl RowParser {
         (extra, line_no)
     }
 
+    /// Lines from `at` taken the fastest way ([`RowParser::fast_row`]) into `chunk`, until it
+    /// is full or a line declines: their count. `at` is moved past them.
+    #[inline(always)]
+    fn fast_chunk(
+        &self,
+        block: &[u8],
+        with_label: bool,
+        at: &mut usize,
+        chunk: &mut FastChunk,
+        (last_label, template): (&mut (u64, u32), &mut super::window::Template),
+    ) -> usize {
+        let mut n = 0;
+        while n < FAST_CHUNK {
+            let Some(row) = self.fast_row(block, *at, with_label, last_label, template) else {
+                break;
+            };
+            let (time, rate, position, next) = row;
+            chunk.times[n] = time;
+            chunk.rates[n] = rate;
+            chunk.positions[n] = position;
+            n += 1;
+            *at = next;
+        }
+        n
+    }
+
     /// The line at `at` the fastest way ([`super::fast::line`]): its time and rate as
     /// mantissas with their counts of fraction digits (finished by [`PlainColumns::finish`]),
     /// label index and where the next line starts, with the one-pass way's checks; `None` where
@@ -965,8 +1060,10 @@ impl RowParser {
         at: usize,
         with_label: bool,
         last_label: &mut (u64, u32),
+        template: &mut super::window::Template,
     ) -> Option<(Mantissa, Mantissa, u32, usize)> {
-        let line = super::fast::line(block, at, self.delimiter, with_label)?;
+        let line = super::window::line(block, at, self.delimiter, with_label, template)
+            .or_else(|| super::fast::line(block, at, self.delimiter, with_label))?;
         if !self.fast_rates_in_range {
             let (m, k) = line.rate;
             let rate_dph = m / EXACT_POW10[usize::from(k & 15)] * self.rate_factor;
@@ -1602,7 +1699,82 @@ mod tests {
         ]
     }
 
+    /// Lines of a few layouts (digit counts, signs, labels), each line's digits drawn afresh:
+    /// the lines a real log is made of, which the fastest way reads by template.
+    fn repeated_layouts() -> impl Strategy<Value = String> {
+        proptest::collection::vec(log_line(), 1..4).prop_flat_map(|layouts| {
+            let n = layouts.len();
+            proptest::collection::vec((0..n, any::<u64>(), 0..40u8), 1..80).prop_map(move |picks| {
+                let mut lines = Vec::new();
+                for (i, seed, odd) in picks {
+                    let mut s = seed;
+                    let mut line: String = layouts[i]
+                        .chars()
+                        .map(|c| {
+                            s = s.rotate_left(5) ^ 0x9E37_79B9_7F4A_7C15;
+                            if c.is_ascii_digit() {
+                                char::from(b'0' + (s % 10) as u8)
+                            } else {
+                                c
+                            }
+                        })
+                        .collect();
+                    // Now and then a byte of the layout changed.
+                    if odd == 0 && !line.is_empty() {
+                        let at = (seed as usize) % line.len();
+                        if line.is_char_boundary(at) && line.is_char_boundary(at + 1) {
+                            line.replace_range(at..at + 1, "x");
+                        }
+                    }
+                    lines.push(line);
+                }
+                lines.join("\n")
+            })
+        })
+    }
+
+    #[test]
+    fn a_log_of_one_layout_is_read_by_template() {
+        let p = parser("time_s,rate_dph,position", &LogOptions::default());
+        let mut text = String::new();
+        for i in 0..200 {
+            text.push_str(&format!(
+                "{}.{:03},-{}.{:04},U{}\n",
+                1000 + i / 7,
+                i % 1000,
+                29 - i % 3,
+                (i * 7919) % 10_000,
+                1 + i / 100
+            ));
+        }
+        let before = super::super::window::tests::TEMPLATE_HITS.with(std::cell::Cell::get);
+        prop_assert_eq_outcomes(&p, &text);
+        let hits = super::super::window::tests::TEMPLATE_HITS.with(std::cell::Cell::get) - before;
+        // Every line but the first and the last few (the window needs 48 bytes) by template.
+        assert!(hits >= 195, "{hits} of 200");
+    }
+
+    fn prop_assert_eq_outcomes(p: &RowParser, text: &str) {
+        assert_eq!(
+            outcomes(p, text.as_bytes()),
+            line_by_line(p, text.as_bytes(), 1.0)
+        );
+    }
+
     proptest! {
+        /// Blocks of repeated layouts: every line's outcome of the one-pass and general ways.
+        #[test]
+        fn blocks_of_repeated_layouts_give_the_rows_of_line_by_line_parsing(
+            text in repeated_layouts(),
+            delimiter in prop_oneof![Just(b','), Just(b';'), Just(b'\t'), Just(b'.'), Just(b'1')],
+        ) {
+            let options = LogOptions { delimiter, ..LogOptions::default() };
+            let d = char::from(delimiter).to_string();
+            let p = parser(&["time_s", "rate_dph", "position"].join(&d), &options);
+            let text = if delimiter == b',' { text } else { text.replace(',', &d) };
+            prop_assert_eq!(outcomes(&p, text.as_bytes()), line_by_line(&p, text.as_bytes(), 1.0));
+        }
+
         /// Whole blocks: the plain runs and items give every line's outcome of the one-pass and
         /// general ways, bit for bit, in order, also with a time unit to convert.
         #[test]
@@ -1649,10 +1821,10 @@ mod tests {
         assert_eq!(outcomes(&fast, block), line_by_line(&fast, block, 1.0));
         // These lines take the fastest way.
         let mut last = (0, u32::MAX);
-        let row = fast.fast_row(block, 16, true, &mut last);
+        let row = fast.fast_row(block, 16, true, &mut last, &mut Default::default());
         assert_eq!(row, Some(((1.0, 3), (-284623.0, 4), 0, 34)));
         assert_eq!(
-            fast.fast_row(block, 34, true, &mut last),
+            fast.fast_row(block, 34, true, &mut last, &mut Default::default()),
             Some(((2.0, 3), (-271816.0, 4), 0, 53))
         );
     }
