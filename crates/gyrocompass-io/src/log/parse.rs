@@ -230,14 +230,7 @@ pub(crate) struct PlainColumns {
     pub lines: Vec<u32>,
     /// Temperatures, NaN for none; empty when the layout has no temperature column.
     pub temperatures_c: Vec<f64>,
-    /// While a block is parsed: how each row's time and rate are to be finished
-    /// ([`PlainColumns::finish`]), a count of fraction digits for a mantissa or [`FINISHED`].
-    time_fractions: Vec<u8>,
-    rate_fractions: Vec<u8>,
 }
-
-/// A plain row's number already in its final form (not a mantissa).
-const FINISHED: u8 = u8::MAX;
 
 impl PlainColumns {
     fn clear(&mut self) {
@@ -245,51 +238,28 @@ impl PlainColumns {
         self.rates_dph.clear();
         self.lines.clear();
         self.temperatures_c.clear();
-        self.time_fractions.clear();
-        self.rate_fractions.clear();
     }
 
     fn reserve(&mut self, rows: usize, temperatures: bool) {
         self.times_s.reserve(rows);
         self.rates_dph.reserve(rows);
         self.lines.reserve(rows);
-        self.time_fractions.reserve(rows);
-        self.rate_fractions.reserve(rows);
         if temperatures {
             self.temperatures_c.reserve(rows);
         }
     }
 
-    /// Turns the mantissas of the fastest way into values, as the one-pass way forms them (the
-    /// division by the power of ten, then the time's unit and the rate's factor), in a pass of
-    /// its own: the divisions do not wait on each other there, where in the parsing loop each
-    /// one's latency held up the row. Returns whether every time is later than the one before.
-    fn finish(&mut self, time_scale: Option<f64>, rate_factor: f64) -> bool {
-        let mut previous = f64::NEG_INFINITY;
-        let mut ordered = true;
-        let rows = self.times_s.iter_mut().zip(&self.time_fractions);
-        for (t, &k) in rows {
-            if k != FINISHED {
-                *t /= EXACT_POW10[usize::from(k & 15)];
-                if let Some(scale) = time_scale {
-                    *t *= scale;
-                }
-            }
-            ordered &= *t > previous;
-            previous = *t;
-        }
-        let rows = self.rates_dph.iter_mut().zip(&self.rate_fractions);
-        for (r, &k) in rows {
-            if k != FINISHED {
-                *r = *r / EXACT_POW10[usize::from(k & 15)] * rate_factor;
-            }
-        }
-        ordered
+    /// Whether every time is later than the one before (the runs were formed by label only).
+    fn ordered(&self) -> bool {
+        // Compared in lanes, the whole way: no early exit to wait on.
+        self.times_s
+            .windows(2)
+            .fold(true, |ordered, w| ordered & (w[1] > w[0]))
     }
 }
 
-/// Splits the plain runs of `items` where a time is not later than the one before (the runs were
-/// formed by label only while the times were mantissas).
+/// Splits the plain runs of `items` where a time is not later than the one before (the runs are
+/// formed by label only, while the fastest way's times are still mantissas).
 fn split_disordered_runs(items: &mut Vec<Item>, times_s: &[f64]) {
     let formed = std::mem::take(items);
     for item in formed {
@@ -323,13 +293,13 @@ struct OpenRun {
     start: usize,
 }
 
-/// A number as a signed mantissa and its count of fraction digits, or (with [`FINISHED`]) as
-/// its value.
+/// A number as a signed mantissa and its count of fraction digits (the fastest way's form, in
+/// which the division by the power of ten is yet to be made).
 type Mantissa = (f64, u8);
 
-/// A plain row on its way into the columns: time and rate ([`Mantissa`]), the label's index,
-/// the temperature or NaN.
-type PlainRow = (Mantissa, Mantissa, u32, f64);
+/// A plain row on its way into the columns: time (s) and rate (°/h), the label's index, the
+/// temperature or NaN.
+type PlainRow = (f64, f64, u32, f64);
 
 /// Ends the `open` run as an [`Item::Plain`] of the rows from its start to the columns' end.
 fn close_run(items: &mut Vec<Item>, plain: &PlainColumns, open: Option<OpenRun>) {
@@ -366,14 +336,17 @@ impl Default for FastChunk {
 }
 
 /// Appends the first `n` rows of `chunk` (lines `line_no..`) to the columns and their runs, as
-/// [`RowParser::push_plain`] of each would.
+/// [`RowParser::push_plain`] of each would. The mantissas become values here, as the one-pass
+/// way forms them (the division by the power of ten, then the time's unit and the rate's
+/// factor): in a loop of their own, the divisions do not wait on each other, where in the
+/// parsing loop each one's latency held up the row.
 fn append_chunk(
     items: &mut Vec<Item>,
     plain: &mut PlainColumns,
     open: &mut Option<OpenRun>,
-    chunk: &FastChunk,
-    n: usize,
+    (chunk, n): (&FastChunk, usize),
     line_no: u64,
+    (time_scale, rate_factor): (Option<f64>, f64),
 ) {
     let base = plain.times_s.len();
     for (i, &position) in chunk.positions[..n].iter().enumerate() {
@@ -391,12 +364,14 @@ fn append_chunk(
             });
         }
     }
-    let rows = &chunk.times[..n];
-    plain.times_s.extend(rows.iter().map(|t| t.0));
-    plain.time_fractions.extend(rows.iter().map(|t| t.1));
-    let rows = &chunk.rates[..n];
-    plain.rates_dph.extend(rows.iter().map(|r| r.0));
-    plain.rate_fractions.extend(rows.iter().map(|r| r.1));
+    let value = |&(m, k): &Mantissa| m / EXACT_POW10[usize::from(k & 15)];
+    let times = chunk.times[..n].iter().map(value);
+    match time_scale {
+        Some(scale) => plain.times_s.extend(times.map(|t| t * scale)),
+        None => plain.times_s.extend(times),
+    }
+    let rates = chunk.rates[..n].iter().map(value);
+    plain.rates_dph.extend(rates.map(|r| r * rate_factor));
     // A block's lines are far fewer than u32::MAX (a block is a few MiB).
     let first = line_no as u32;
     plain.lines.extend(first..first + n as u32);
@@ -975,7 +950,14 @@ impl RowParser {
                     (&mut last_label, &mut template),
                 );
                 if taken > 0 {
-                    append_chunk(items, plain, &mut open, &chunk, taken, line_no);
+                    append_chunk(
+                        items,
+                        plain,
+                        &mut open,
+                        (&chunk, taken),
+                        line_no,
+                        (self.time_scale, self.rate_factor),
+                    );
                     line_no += taken as u64;
                     continue;
                 }
@@ -996,12 +978,7 @@ impl RowParser {
                 match item {
                     Item::Row(row) if row.continues_plainly() => {
                         let time_s = self.time_scale.map_or(row.time_s, |f| row.time_s * f);
-                        let row = (
-                            (time_s, FINISHED),
-                            (row.rate_dph, FINISHED),
-                            row.position,
-                            row.temperature_or_nan(),
-                        );
+                        let row = (time_s, row.rate_dph, row.position, row.temperature_or_nan());
                         self.push_plain(items, plain, &mut open, row, line_no);
                     }
                     item => {
@@ -1016,7 +993,7 @@ impl RowParser {
             at = end + 1;
         }
         close_run(items, plain, open.take());
-        if !plain.finish(self.time_scale, self.rate_factor) {
+        if !plain.ordered() {
             split_disordered_runs(items, &plain.times_s);
         }
         (extra, line_no)
@@ -1049,7 +1026,7 @@ impl RowParser {
     }
 
     /// The line at `at` the fastest way ([`super::fast::line`]): its time and rate as
-    /// mantissas with their counts of fraction digits (finished by [`PlainColumns::finish`]),
+    /// mantissas with their counts of fraction digits (made values by [`append_chunk`]),
     /// label index and where the next line starts, with the one-pass way's checks; `None` where
     /// that way would decline it or another way must decide. `last_label` caches the last short
     /// label's key and index.
@@ -1101,15 +1078,14 @@ impl RowParser {
     }
 
     /// Appends a plain row to the `open` run if it continues its label, else to a new one (runs
-    /// are split where time does not increase once the times are values:
-    /// [`split_disordered_runs`]).
+    /// are split where time does not increase after the block: [`split_disordered_runs`]).
     #[inline(always)]
     fn push_plain(
         &self,
         items: &mut Vec<Item>,
         plain: &mut PlainColumns,
         open: &mut Option<OpenRun>,
-        ((time, time_k), (rate, rate_k), position, temperature_c): PlainRow,
+        (time_s, rate_dph, position, temperature_c): PlainRow,
         line_no: u64,
     ) {
         if open.as_ref().is_none_or(|run| run.position != position) {
@@ -1119,10 +1095,8 @@ impl RowParser {
                 start: plain.times_s.len(),
             });
         }
-        plain.times_s.push(time);
-        plain.time_fractions.push(time_k);
-        plain.rates_dph.push(rate);
-        plain.rate_fractions.push(rate_k);
+        plain.times_s.push(time_s);
+        plain.rates_dph.push(rate_dph);
         // A block's lines are far fewer than u32::MAX (a block is a few MiB).
         plain.lines.push(line_no as u32);
         if self.columns.temperature.is_some() {
