@@ -8,9 +8,17 @@
 //! one go. Nothing here waits on a digit count to find where the next field starts, so the work
 //! of one line is short and mostly independent of the one before.
 //!
+//! A log's lines mostly repeat one layout: the same field widths, signs, dots and label
+//! characters, only the digits changing. The layout of the last line taken is kept
+//! ([`Template`]); a line whose bytes other than digits are the template's, at the same places,
+//! and whose other bytes are all digits, has the template's fields (every check the full read
+//! makes is on those bytes), so only its digits are read: two comparisons and two conversions.
+//! Any other line is read in full and becomes the template.
+//!
 //! The value of a field is formed as [`super::fast::number_parts`] forms it (a signed mantissa
 //! below 10⁸ and its count of fraction digits), so the bits are the same. A line this way does
 //! not take (longer, more digits, near the end of the block) goes to [`super::fast::line`].
+//! The vectors are `wide`'s (safe SIMD: SSE2 on x86-64, NEON on AArch64, scalar elsewhere).
 
 use wide::u8x16;
 
