@@ -177,6 +177,15 @@ pub fn outlier_warning(
     lines: &[u64],
     scratch: &mut [f64],
 ) -> Option<String> {
+    if no_outlier_without_the_median(rates) {
+        return None;
+    }
+    outlier_scan(label, rates, lines, scratch)
+}
+
+/// [`outlier_warning`] without the histogram's proof: the median, the deviations and, where
+/// they do not decide, the MAD.
+fn outlier_scan(label: &str, rates: &[f64], lines: &[u64], scratch: &mut [f64]) -> Option<String> {
     let median = stats::median(scratch)?;
     let max_dev = deviations(scratch, rates, median);
     if no_outlier_without_the_mad(scratch, max_dev) {
@@ -249,6 +258,111 @@ fn no_outlier_without_the_mad(devs: &[f64], max_dev: f64) -> bool {
     }
     let share = max_dev / (OUTLIER_ROBUST_SIGMAS * stats::MAD_TO_SIGMA) * (1.0 + 1e-9);
     devs.iter().filter(|&&d| d >= share).count() > devs.len() / 2
+}
+
+/// Buckets of the histogram by which [`no_outlier_without_the_median`] brackets the median (one
+/// more holds the maximum).
+const OUTLIER_BUCKETS: usize = 256;
+
+/// Interleaved histograms: consecutive samples, often in one bucket, do not wait on each other's
+/// count.
+const HISTOGRAM_LANES: usize = 4;
+
+/// The least, the largest and whether all are finite, in [`DEVIATION_LANES`] independent lanes
+/// that the compiler vectorizes (NaNs are passed over by the comparisons and caught by the flag).
+fn finite_extremes(xs: &[f64]) -> (f64, f64, bool) {
+    let mut lo = [f64::INFINITY; DEVIATION_LANES];
+    let mut hi = [f64::NEG_INFINITY; DEVIATION_LANES];
+    let mut finite = [true; DEVIATION_LANES];
+    let mut chunks = xs.chunks_exact(DEVIATION_LANES);
+    for chunk in &mut chunks {
+        for i in 0..DEVIATION_LANES {
+            let x = chunk[i];
+            lo[i] = if x < lo[i] { x } else { lo[i] };
+            hi[i] = if x > hi[i] { x } else { hi[i] };
+            finite[i] &= x.abs() < f64::INFINITY;
+        }
+    }
+    for &x in chunks.remainder() {
+        lo[0] = if x < lo[0] { x } else { lo[0] };
+        hi[0] = if x > hi[0] { x } else { hi[0] };
+        finite[0] &= x.abs() < f64::INFINITY;
+    }
+    let least = lo.into_iter().fold(f64::INFINITY, f64::min);
+    let largest = hi.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    (least, largest, finite.into_iter().all(|f| f))
+}
+
+/// Whether the samples `rates` hold no outlier, proved from their range and a histogram, without
+/// their median (a selection, most of the scan's cost); `false` where that does not prove it
+/// (then the scan takes the median and decides).
+///
+/// Every deviation from the median (which lies in [min, max]) is at most the range, so a range
+/// within the floor holds none. Otherwise the histogram's buckets bracket the median, m ∈ [a, b],
+/// so that every deviation is at most D = max(max − a, b − min); and when fewer than half the
+/// samples lie within t = D / (10 · 1.4826) of [a, b], at least half the deviations are ≥ t, so
+/// the MAD is ≥ t and the limit ≥ D. A sample's bucket is its offset from the minimum in
+/// buckets, rounded to an integer in floating point: monotone in the sample and within one of
+/// the exact floor (the rounding errors are far below a unit). The bracket takes two buckets of
+/// slack on each side and the bounds a relative margin of 10⁻⁶. Typical dwells (noise, ripple)
+/// are proved quiet this way; a dwell with a sample near or beyond the limit is left to the scan.
+fn no_outlier_without_the_median(rates: &[f64]) -> bool {
+    let n = rates.len();
+    if n < 8 {
+        return false;
+    }
+    let (lo, hi, finite) = finite_extremes(rates);
+    if !finite {
+        return false;
+    }
+    let range = hi - lo;
+    if range <= OUTLIER_FLOOR_DPH {
+        return true;
+    }
+    let buckets = OUTLIER_BUCKETS as f64;
+    let per_dph = buckets / range;
+    // Offsets in 0..=256 buckets: 2⁵² added rounds one to an integer in the low mantissa bits.
+    let two_52 = 4_503_599_627_370_496.0_f64;
+    let bucket = |x: f64| (((x - lo) * per_dph + two_52).to_bits() & 511) as usize;
+    let mut lanes = [[0u32; 512]; HISTOGRAM_LANES];
+    let mut chunks = rates.chunks_exact(HISTOGRAM_LANES);
+    for chunk in &mut chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            lane[bucket(x)] += 1;
+        }
+    }
+    for &x in chunks.remainder() {
+        lanes[0][bucket(x)] += 1;
+    }
+    let mut counts = [0usize; OUTLIER_BUCKETS + 1];
+    for (b, count) in counts.iter_mut().enumerate() {
+        *count = lanes.iter().map(|lane| lane[b] as usize).sum();
+    }
+    // The buckets of the two middle samples (ranks n/2 − 1 and n/2 in order).
+    let rank_bucket = |rank: usize| {
+        let mut seen = 0usize;
+        counts
+            .iter()
+            .position(|&c| {
+                seen += c;
+                seen > rank
+            })
+            .unwrap_or(OUTLIER_BUCKETS)
+    };
+    let (first, last) = (rank_bucket((n / 2).saturating_sub(1)), rank_bucket(n / 2));
+    let width = range / buckets;
+    let edge = |b: f64| lo + b * width;
+    let a = edge(first as f64 - 2.0).max(lo);
+    let b = edge(last as f64 + 3.0).min(hi);
+    let margin = 1.0 + 1e-6;
+    let most = (hi - a).max(b - lo) * margin;
+    let t = most / (OUTLIER_ROBUST_SIGMAS * stats::MAD_TO_SIGMA) * margin;
+    // The samples within t of [a, b], counted generously: whole buckets, two more each side.
+    let from = ((a - t - lo) / width).floor() - 2.0;
+    let to = ((b + t - lo) / width).floor() + 2.0;
+    let (from, to) = (from.max(0.0) as usize, to.min(buckets) as usize);
+    let near: usize = counts[from..=to.max(from)].iter().sum();
+    near < n / 2
 }
 
 /// `x` to 4 decimals when that is short, for a message.
@@ -365,7 +479,7 @@ pub fn reduce_found(
     let used_rates = &dwell.rates_dph[cut..];
     let used_lines = &dwell.lines[cut..];
     // The scan's scratch is then the reduction's copy of the samples.
-    let scan = |scratch: &mut [f64]| outlier_warning(&label, used_rates, used_lines, scratch);
+    let scan = |scratch: &mut [f64]| outlier_scan(&label, used_rates, used_lines, scratch);
     // `rates` holds a copy of the used samples.
     let reduce = |rates: &mut Vec<f64>| {
         if gap_count == 0 {
@@ -379,7 +493,10 @@ pub fn reduce_found(
     // The outlier scan and the reduction are independent functions of the same samples: for a
     // long dwell the scan runs on a second thread meanwhile (when one can be started), on its
     // own copy, which takes it off the path of the samples; the values are the same either way.
-    let (outliers, r) = if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
+    let (outliers, r) = if no_outlier_without_the_median(used_rates) {
+        // Proved quiet from a histogram: no scan, no copy, no second thread.
+        (None, reduce(&mut rates))
+    } else if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
         std::thread::scope(|s| {
             let handle =
                 std::thread::Builder::new().spawn_scoped(s, || scan(&mut used_rates.to_vec()));
@@ -589,6 +706,92 @@ mod tests {
                 let expected_line = format!("the worst: line {}", lines[worst]);
                 proptest::prop_assert!(text.contains(&expected_count), "{}", text);
                 proptest::prop_assert!(text.contains(&expected_line), "{}", text);
+            }
+        }
+    }
+
+    /// A dwell of `n` samples: a ripple, noise from a sum of uniforms (near normal) or a cube of
+    /// one (heavy-tailed), readings quantized, and outliers added.
+    fn dwell_rates(
+        n: usize,
+        (ripple, noise, heavy): (f64, f64, bool),
+        quantum: f64,
+        outliers: &[(usize, f64)],
+        seed: u64,
+    ) -> Vec<f64> {
+        let mut state = seed | 1;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut rates: Vec<f64> = (0..n)
+            .map(|i| {
+                let e = if heavy {
+                    8.0 * uniform().powi(3)
+                } else {
+                    uniform() + uniform() + uniform() + uniform()
+                };
+                let x = -29.6 + ripple * (i as f64 * 0.37).sin() + noise * e;
+                if quantum > 0.0 {
+                    (x / quantum).round() * quantum
+                } else {
+                    x
+                }
+            })
+            .collect();
+        for &(i, v) in outliers {
+            if let Some(r) = rates.get_mut(i) {
+                *r += v;
+            }
+        }
+        rates
+    }
+
+    #[test]
+    fn typical_dwells_are_proved_quiet_without_the_median() {
+        for (ripple, noise, heavy) in [
+            (0.0, 3.0, false),
+            (250.0, 0.5, false),
+            (0.0, 0.01, false),
+            (5.0, 2.0, true),
+        ] {
+            let rates = dwell_rates(120_000, (ripple, noise, heavy), 1e-4, &[], 7);
+            assert!(
+                no_outlier_without_the_median(&rates),
+                "{ripple} {noise} {heavy}"
+            );
+            assert_eq!(outliers_with_the_mad(&rates), None);
+        }
+        // One sample far out: left to the scan, which finds it.
+        let rates = dwell_rates(120_000, (0.0, 3.0, false), 1e-4, &[(500, 400.0)], 7);
+        assert!(!no_outlier_without_the_median(&rates));
+        assert_eq!(outliers_with_the_mad(&rates), Some((1, 500)));
+        // Too few samples, or a NaN: not decided here.
+        assert!(!no_outlier_without_the_median(&[1.0, 2.0, 3.0]));
+        let mut with_nan = dwell_rates(100, (0.0, 1.0, false), 0.0, &[], 3);
+        with_nan[10] = f64::NAN;
+        assert!(!no_outlier_without_the_median(&with_nan));
+    }
+
+    proptest::proptest! {
+        /// Where the histogram proves a dwell quiet, the full scan finds no outlier: dwells of up
+        /// to 5000 samples, near-normal and heavy-tailed noise, ripples, quantized readings, and
+        /// outliers from well inside to far beyond the limit.
+        #[test]
+        fn a_dwell_proved_quiet_has_no_outlier(
+            n in 8usize..5000,
+            ripple in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0f64..400.0],
+            noise in 0.0f64..40.0,
+            heavy in proptest::prelude::any::<bool>(),
+            quantum in proptest::prop_oneof![proptest::strategy::Just(0.0), 1e-4f64..3.0],
+            outliers in proptest::collection::vec((0usize..5000, -3000.0f64..3000.0), 0..4),
+            seed in proptest::prelude::any::<u64>(),
+        ) {
+            let rates = dwell_rates(n, (ripple, noise, heavy), quantum, &outliers, seed);
+            if no_outlier_without_the_median(&rates) {
+                proptest::prop_assert_eq!(outliers_with_the_mad(&rates), None);
             }
         }
     }
