@@ -264,6 +264,9 @@ fn no_outlier_without_the_mad(devs: &[f64], max_dev: f64) -> bool {
 /// more holds the maximum).
 const OUTLIER_BUCKETS: usize = 256;
 
+/// The least dwell that [`no_outlier_without_the_median`] tries to prove quiet.
+const OUTLIER_HISTOGRAM_MIN_SAMPLES: usize = 2048;
+
 /// Interleaved histograms: consecutive samples, often in one bucket, do not wait on each other's
 /// count.
 const HISTOGRAM_LANES: usize = 4;
@@ -308,7 +311,8 @@ fn finite_extremes(xs: &[f64]) -> (f64, f64, bool) {
 /// are proved quiet this way; a dwell with a sample near or beyond the limit is left to the scan.
 fn no_outlier_without_the_median(rates: &[f64]) -> bool {
     let n = rates.len();
-    if n < 8 {
+    // Below this the histogram's fixed cost (8 KiB of counts) is more than the selection's.
+    if n < OUTLIER_HISTOGRAM_MIN_SAMPLES {
         return false;
     }
     let (lo, hi, finite) = finite_extremes(rates);
@@ -770,23 +774,23 @@ mod tests {
         assert_eq!(outliers_with_the_mad(&rates), Some((1, 500)));
         // Too few samples, or a NaN: not decided here.
         assert!(!no_outlier_without_the_median(&[1.0, 2.0, 3.0]));
-        let mut with_nan = dwell_rates(100, (0.0, 1.0, false), 0.0, &[], 3);
+        let mut with_nan = dwell_rates(3000, (0.0, 1.0, false), 0.0, &[], 3);
         with_nan[10] = f64::NAN;
         assert!(!no_outlier_without_the_median(&with_nan));
     }
 
     proptest::proptest! {
-        /// Where the histogram proves a dwell quiet, the full scan finds no outlier: dwells of up
-        /// to 5000 samples, near-normal and heavy-tailed noise, ripples, quantized readings, and
+        /// Where the histogram proves a dwell quiet, the full scan finds no outlier: dwells of 2048
+        /// to 6000 samples, near-normal and heavy-tailed noise, ripples, quantized readings, and
         /// outliers from well inside to far beyond the limit.
         #[test]
         fn a_dwell_proved_quiet_has_no_outlier(
-            n in 8usize..5000,
+            n in OUTLIER_HISTOGRAM_MIN_SAMPLES..6000,
             ripple in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0f64..400.0],
             noise in 0.0f64..40.0,
             heavy in proptest::prelude::any::<bool>(),
             quantum in proptest::prop_oneof![proptest::strategy::Just(0.0), 1e-4f64..3.0],
-            outliers in proptest::collection::vec((0usize..5000, -3000.0f64..3000.0), 0..4),
+            outliers in proptest::collection::vec((0usize..6000, -3000.0f64..3000.0), 0..4),
             seed in proptest::prelude::any::<u64>(),
         ) {
             let rates = dwell_rates(n, (ripple, noise, heavy), quantum, &outliers, seed);
