@@ -389,20 +389,22 @@ pub const PARALLEL_SCAN_SAMPLES: usize = 1 << 16;
 /// [`InputErrorKind::DwellTooShort`] (time range named), [`InputErrorKind::GapInDwell`],
 /// [`InputErrorKind::NonFiniteDwell`] when the value or a spread overflows.
 pub fn reduce_dwell(
-    found: FoundDwell,
+    mut found: FoundDwell,
     cyclogram: &Cyclogram,
     options: &DwellOptions,
     path: &str,
 ) -> Result<DwellReport, InputError> {
-    reduce_found(&found, cyclogram, options, path)
+    reduce_found(&mut found, cyclogram, options, path)
 }
 
-/// [`reduce_dwell`] of a dwell the caller keeps (its buffers can then hold the next dwell).
+/// [`reduce_dwell`] of a dwell the caller keeps (its buffers can then hold the next dwell). The
+/// dwell's rates after the settle cut may be left reordered (a dwell proved free of outliers is
+/// reduced in place, without a copy).
 ///
 /// # Errors
 /// As [`reduce_dwell`].
 pub fn reduce_found(
-    found: &FoundDwell,
+    found: &mut FoundDwell,
     cyclogram: &Cyclogram,
     options: &DwellOptions,
     path: &str,
@@ -484,8 +486,8 @@ pub fn reduce_found(
     let used_lines = &dwell.lines[cut..];
     // The scan's scratch is then the reduction's copy of the samples.
     let scan = |scratch: &mut [f64]| outlier_scan(&label, used_rates, used_lines, scratch);
-    // `rates` holds a copy of the used samples.
-    let reduce = |rates: &mut Vec<f64>| {
+    // `rates` holds the used samples (the dwell's own, or a copy), to be reordered.
+    let reduce = |rates: &mut [f64]| {
         if gap_count == 0 {
             reduction::reduce(rates, options.reduction, window)
         } else {
@@ -493,14 +495,15 @@ pub fn reduce_found(
             reduction::reduce_on_grid(rates, &|k| slots[k], options.reduction, window)
         }
     };
-    let mut rates = used_rates.to_vec();
     // The outlier scan and the reduction are independent functions of the same samples: for a
     // long dwell the scan runs on a second thread meanwhile (when one can be started), on its
     // own copy, which takes it off the path of the samples; the values are the same either way.
     let (outliers, r) = if no_outlier_without_the_median(used_rates) {
-        // Proved quiet from a histogram: no scan, no copy, no second thread.
-        (None, reduce(&mut rates))
+        // Proved quiet from a histogram: no scan, no second thread, and the samples reduced in
+        // place (nothing reads them after).
+        (None, reduce(&mut dwell.rates_dph[cut..]))
     } else if used_rates.len() >= PARALLEL_SCAN_SAMPLES {
+        let mut rates = used_rates.to_vec();
         std::thread::scope(|s| {
             let handle =
                 std::thread::Builder::new().spawn_scoped(s, || scan(&mut used_rates.to_vec()));
@@ -515,6 +518,7 @@ pub fn reduce_found(
         // The reduction first: the scan takes only the median of its scratch, which the
         // reduction's reordering (the median's and trimmed mean's sort) does not change, so the
         // samples need no second copy (and a sorted scratch is the quickest to select in).
+        let mut rates = used_rates.to_vec();
         let r = reduce(&mut rates);
         (scan(&mut rates), r)
     };

@@ -621,11 +621,15 @@ impl<'a> Session<'a> {
             self.found.clear();
             return Ok(());
         };
-        for f in self.found.drain(..) {
+        for mut f in self.found.drain(..) {
             let n = f.dwell.len() as u64;
             self.parts.dwells_found += 1;
-            let reduced =
-                reduce_found(&f, &self.options.cyclogram, &self.options.dwell, &open.name);
+            let reduced = reduce_found(
+                &mut f,
+                &self.options.cyclogram,
+                &self.options.dwell,
+                &open.name,
+            );
             // The segmenter may fill the buffers again (no fresh pages for every dwell).
             open.segmenter.recycle(f.dwell);
             match reduced {
