@@ -24,8 +24,9 @@ use wide::u8x16;
 
 use super::fast::{eight_digits_value, FastLine};
 
-/// Bytes read past a line's start: the line's 32 and the loads of its last field's digits.
-const WINDOW_BYTES: usize = 48;
+/// Bytes read past a line's start: the line's 32 and room for a word at any offset up to 63, so
+/// that a masked offset needs no bounds check.
+const WINDOW_BYTES: usize = 72;
 
 /// The bits `from..to` (`to` at most 32) of a mask.
 #[inline(always)]
@@ -34,10 +35,11 @@ fn span(from: u32, to: u32) -> u32 {
     below_to & !(((1u64 << from) - 1) as u32)
 }
 
-/// The word of `window` at `at` (at most 40), little-endian.
+/// The word of `window` at `at` (at most 32: a field's digits or a label), little-endian.
 #[inline(always)]
 fn word(window: &[u8; WINDOW_BYTES], at: usize) -> u64 {
-    let at = at.min(WINDOW_BYTES - 8);
+    // Offsets are below 64: the mask only tells the compiler so.
+    let at = at & 63;
     let mut bytes = [0u8; 8];
     bytes.copy_from_slice(&window[at..at + 8]);
     u64::from_le_bytes(bytes)
@@ -275,7 +277,7 @@ pub(crate) mod tests {
     /// `text` followed by padding, so that the window has its bytes.
     fn padded(text: &str) -> Vec<u8> {
         let mut b = text.as_bytes().to_vec();
-        b.extend_from_slice(&[b'#'; 64]);
+        b.extend_from_slice(&[b'#'; 96]);
         b
     }
 
