@@ -113,7 +113,8 @@ impl Field {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Template {
     bytes: [u8; 32],
-    /// The bits of the bytes other than digits, up to the newline's (included); 0 for none.
+    /// The bits of the bytes other than digits, up to the newline's (included); all ones in
+    /// the default, which no line matches.
     others: u32,
     newline: u32,
     time: Field,
