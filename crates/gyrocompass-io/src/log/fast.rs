@@ -189,6 +189,12 @@ fn low_bytes(n: usize) -> u64 {
     (1u64 << (8 * n)) - 1
 }
 
+/// [`label_key`] of the label held in the low `len` (at most 7) bytes of the word `x`.
+#[inline(always)]
+pub(crate) fn word_label_key(x: u64, len: usize) -> u64 {
+    (x & low_bytes(len)) | (len as u64) << 56
+}
+
 /// A label of up to seven bytes as one integer: its bytes, and its length in the top byte, so
 /// that equal keys are equal byte strings; 0 for the empty label. (The reader forms it from the
 /// loaded word; this is its definition.)
@@ -213,7 +219,7 @@ fn short_label(block: &[u8], start: usize) -> Option<(u64, usize)> {
         return None;
     }
     let len = (newlines.trailing_zeros() / 8) as usize;
-    Some(((x & low_bytes(len)) | (len as u64) << 56, start + len))
+    Some((word_label_key(x, len), start + len))
 }
 
 /// The label field `block[start..newline]` checked as the fast way takes it: without a

@@ -185,16 +185,18 @@ pub(crate) fn line(
         tests::TEMPLATE_HITS.with(|h| h.set(h.get() + 1));
         t
     } else {
-        let layout = layout(window, head, digits, delimiter, with_label)?;
+        let layout = layout(window, head, (vectors, digits), delimiter, with_label)?;
         *template = layout;
         layout
     };
     let key = if !with_label {
         Some(0)
     } else if layout.label.1 <= 7 {
-        let len = layout.label.1;
-        let bytes = word(window, layout.label.0 as usize) & ((1u64 << (8 * len)) - 1);
-        Some(bytes | u64::from(len) << 56)
+        let (start, len) = layout.label;
+        Some(super::fast::word_label_key(
+            word(window, start as usize),
+            len as usize,
+        ))
     } else {
         None
     };
@@ -208,17 +210,16 @@ pub(crate) fn line(
     })
 }
 
-/// The layout of the line at the window's start, found from its bytes' masks ([`line`]'s
-/// conditions); a label of eight bytes or more is checked ([`super::fast::check_label`]).
+/// The layout of the line at the window's start (`head`, as two vectors, and its digits' bits),
+/// found from its bytes' masks ([`line`]'s conditions); a label of eight bytes or more is checked ([`super::fast::check_label`]).
 #[inline(always)]
 fn layout(
     window: &[u8; WINDOW_BYTES],
     head: &[u8; 32],
-    digits: u32,
+    ([lo, hi], digits): ([u8x16; 2], u32),
     delimiter: u8,
     with_label: bool,
 ) -> Option<Template> {
-    let [lo, hi] = halves(head);
     let bits = |byte: u8| {
         let b = u8x16::splat(byte);
         lo.simd_eq(b).to_bitmask() | hi.simd_eq(b).to_bitmask() << 16
